@@ -1,0 +1,86 @@
+"""The `regiongrasp` command line: a Typer app whose commands are thin wrappers over the library.
+
+Each command lives in its own module here and is registered below. Heavy imports (torch,
+trimesh, pybullet) happen inside command bodies so that `--help` and usage errors stay fast.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from regiongrasp_cli import __version__
+from regiongrasp_cli.cli import _common
+from regiongrasp_cli.cli.info import info
+
+
+app = typer.Typer(
+    name="regiongrasp",
+    help="Region-controllable hand grasp generation: give a mesh and a point, get hand grasps.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"regiongrasp {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+    debug: bool = typer.Option(False, "--debug", help="Show full tracebacks on errors."),
+) -> None:
+    """Region-controllable hand grasp generation."""
+    _common.STATE.debug = debug or _common.STATE.debug
+
+
+
+app.command()(info)
+
+
+def _usage_error_types() -> tuple[type[BaseException], ...]:
+    """Click's exception base, wherever this Typer version keeps click (vendored since 0.2x)."""
+    types: list[type[BaseException]] = []
+    try:
+        from typer.exceptions import TyperException
+
+        types.append(TyperException)
+    except ImportError:  # older Typer
+        pass
+    try:
+        import click
+
+        types.append(click.ClickException)
+    except ImportError:
+        pass
+    return tuple(types)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: one-line errors, exit 2 for usage errors, 130 on Ctrl-C."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    if "--debug" in args:
+        _common.STATE.debug = True
+    try:
+        result = app(args=args, prog_name="regiongrasp", standalone_mode=False)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except (typer.Abort, KeyboardInterrupt):
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
+    except _usage_error_types() as exc:
+        if _common.STATE.debug:
+            raise
+        message = " ".join(exc.format_message().split())
+        if message:  # an empty one means help was already shown (no arguments)
+            print(f"error: {message} (see --help)", file=sys.stderr)
+        sys.exit(getattr(exc, "exit_code", 2))
+    sys.exit(result if isinstance(result, int) else 0)

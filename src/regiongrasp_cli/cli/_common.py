@@ -1,0 +1,96 @@
+"""What every command shares: error handling, warnings on stderr, option parsing, JSON output."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import sys
+import warnings
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import typer
+
+
+@dataclass
+class _State:
+    debug: bool = os.environ.get("REGIONGRASP_DEBUG", "") not in ("", "0")
+
+
+STATE = _State()
+
+
+def err_console():
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
+    """Run a command body; turn package errors into one line on stderr and their exit code."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from regiongrasp_cli.errors import RegionGraspError
+
+        previous = warnings.showwarning
+        warnings.showwarning = _show_warning
+        try:
+            return func(*args, **kwargs)
+        except (typer.Exit, typer.Abort):
+            raise
+        except RegionGraspError as exc:
+            if STATE.debug:
+                raise
+            print(f"error: {exc}", file=sys.stderr)
+            raise typer.Exit(exc.exit_code) from None
+        except MemoryError:
+            if STATE.debug:
+                raise
+            print("error: out of memory", file=sys.stderr)
+            raise typer.Exit(1) from None
+        except Exception as exc:  # an unexpected failure: still one line, traceback on --debug
+            if STATE.debug:
+                raise
+            print(f"error: internal error: {type(exc).__name__}: {exc} (rerun with --debug)", file=sys.stderr)
+            raise typer.Exit(1) from None
+        finally:
+            warnings.showwarning = previous
+
+    return wrapper
+
+
+def print_json(data: Any) -> None:
+    """Write a result to stdout as JSON (the machine-readable channel)."""
+    sys.stdout.write(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    sys.stdout.flush()
+
+
+def parse_vector(text: str, name: str, size: int = 3) -> tuple[float, ...]:
+    """Parse 'x,y,z' into floats; raise InputError naming the option on anything else."""
+    import math
+
+    from regiongrasp_cli.errors import InputError
+
+    parts = [p.strip() for p in text.replace(" ", ",").split(",") if p.strip()]
+    if len(parts) != size:
+        raise InputError(f"{name} needs {size} comma-separated numbers, got {len(parts)}: {text!r}")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise InputError(f"{name} must be numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"{name} must be finite numbers, got {text!r}")
+    return values
+
+
+def require_positive(value: int | float | None, name: str) -> None:
+    from regiongrasp_cli.errors import InputError
+
+    if value is not None and value <= 0:
+        raise InputError(f"{name} must be positive, got {value}")

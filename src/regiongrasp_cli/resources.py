@@ -1,0 +1,38 @@
+"""Where bundled and user-supplied files are found: hand assets, model weights, the cache."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def cache_dir() -> Path:
+    """The user cache folder (REGIONGRASP_CACHE, else XDG_CACHE_HOME/regiongrasp, else ~/.cache)."""
+    env = os.environ.get("REGIONGRASP_CACHE")
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "regiongrasp"
+
+
+def weights_dirs() -> list[Path]:
+    """Folders searched for bundled weights: the package's own, then a source checkout's `weights/`."""
+    dirs = [PACKAGE_DIR / "weights", PACKAGE_DIR.parent.parent / "weights"]
+    return [d for d in dirs if d.is_dir()]
+
+
+def weights_files() -> list[str]:
+    """Names of the safetensors weight files found in the weights folders."""
+    return sorted({p.name for d in weights_dirs() for p in d.glob("*.safetensors")})
+
+
+def hand_models() -> dict[str, str]:
+    """Hand models available here: the bundled open hand and a user's MANO file if configured."""
+    found: dict[str, str] = {}
+    asset = PACKAGE_DIR / "hand" / "assets" / "open_hand.npz"
+    found["open"] = str(asset) if asset.is_file() else "missing (rebuild with the hand build script)"
+    mano = os.environ.get("REGIONGRASP_MANO_MODEL")
+    found["mano"] = mano if mano else "not configured (set REGIONGRASP_MANO_MODEL or pass --mano-model)"
+    return found
