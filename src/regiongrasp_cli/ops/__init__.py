@@ -1,0 +1,1 @@
+"""Pure tensor operations shared by every stage: rotations, farthest point sampling, kNN."""
