@@ -1,0 +1,44 @@
+"""Write object meshes to disk atomically (temp file in the target folder, then rename)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import trimesh
+
+from regiongrasp_cli.errors import InputError
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".off")
+
+
+def export_mesh(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:
+    """Write `mesh` to `path` (format from the suffix); nothing half-written on failure."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise InputError(f"cannot write {path.name!r}: use one of {', '.join(MESH_SUFFIXES)}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"output folder does not exist: {folder}")
+    if suffix == ".obj":
+        data = trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
+                                               include_texture=False, digits=7, header=None)
+        payload = data.encode("utf-8")
+    else:
+        payload = mesh.export(file_type=suffix[1:])
+        payload = payload.encode("utf-8") if isinstance(payload, str) else payload
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path

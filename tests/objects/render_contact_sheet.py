@@ -1,0 +1,59 @@
+"""Dev tool: render a contact sheet of procedural objects to PNG (matplotlib, not a test).
+
+    PYTHONPATH=src python tests/objects/render_contact_sheet.py OUT.png [--per-family 4] [--families a,b]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+
+
+def draw(ax, mesh, title: str) -> None:
+    tris = mesh.vertices[mesh.faces]
+    light = np.array([0.4, -0.5, 0.8])
+    light /= np.linalg.norm(light)
+    shade = 0.35 + 0.65 * np.clip(mesh.face_normals @ light, 0, 1)
+    colors = np.column_stack([0.55 * shade, 0.7 * shade, 0.9 * shade, np.ones_like(shade)])
+    ax.add_collection3d(Poly3DCollection(tris, facecolors=colors, edgecolors="none"))
+    lo, hi = mesh.bounds
+    c, r = (lo + hi) / 2, (hi - lo).max() / 2
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=22, azim=-60)
+    ax.set_axis_off()
+    e = np.sort(mesh.extents)[::-1] * 100
+    ax.set_title(f"{title}\n{e[0]:.1f}x{e[1]:.1f}x{e[2]:.1f} cm", fontsize=7)
+
+
+def main() -> None:
+    from regiongrasp_cli.objects.families import FAMILIES
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("out")
+    parser.add_argument("--per-family", type=int, default=4)
+    parser.add_argument("--families", default="")
+    parser.add_argument("--seed0", type=int, default=0)
+    args = parser.parse_args()
+    names = [n for n in args.families.split(",") if n] or list(FAMILIES)
+    n = args.per_family
+    fig = plt.figure(figsize=(2.0 * n, 2.0 * len(names)), dpi=110)
+    for i, name in enumerate(names):
+        for j in range(n):
+            seed = args.seed0 + j
+            ax = fig.add_subplot(len(names), n, i * n + j + 1, projection="3d")
+            draw(ax, FAMILIES[name].make(seed), f"{name}-{seed:04d}")
+    fig.tight_layout()
+    fig.savefig(args.out)
+
+
+if __name__ == "__main__":
+    main()
