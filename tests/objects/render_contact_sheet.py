@@ -12,10 +12,19 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import trimesh  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
 
 def draw(ax, mesh, title: str) -> None:
+    # split big faces so matplotlib's per-face depth sort does not draw hidden faces on top
+    for _ in range(3):
+        tri = mesh.vertices[mesh.faces]
+        longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(1)
+        big = np.nonzero(longest > mesh.extents.max() / 16)[0]
+        if len(big) == 0:
+            break
+        mesh = mesh.subdivide(face_index=big)
     tris = mesh.vertices[mesh.faces]
     light = np.array([0.4, -0.5, 0.8])
     light /= np.linalg.norm(light)

@@ -10,8 +10,8 @@ from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.objects.families._base import FAMILIES, Family, family_rng, finish, register
 from regiongrasp_cli.objects.families import containers as _containers  # noqa: F401  (registers)
 from regiongrasp_cli.objects.families import solids as _solids  # noqa: F401
-# from regiongrasp_cli.objects.families import devices as _devices  # noqa: F401
-# from regiongrasp_cli.objects.families import irregular as _irregular  # noqa: F401
+from regiongrasp_cli.objects.families import devices as _devices  # noqa: F401
+from regiongrasp_cli.objects.families import irregular as _irregular  # noqa: F401
 
 
 def family_names() -> list[str]:
