@@ -13,6 +13,7 @@ import typer
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.region import region
 
 
 app = typer.Typer(
@@ -43,6 +44,7 @@ def _root(
 
 
 
+app.command()(region)
 app.command()(info)
 
 

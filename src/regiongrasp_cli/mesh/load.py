@@ -1,0 +1,183 @@
+"""Load an object mesh (or point cloud) from disk into metres, refusing what cannot be used.
+
+- Formats: OBJ, PLY, STL, OFF, GLB/GLTF (trimesh). A scene of several geometries is merged
+  with each node's transform applied. A PLY with vertices but no faces is a point cloud.
+- Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows.
+- Units: the file's coordinates times `UNIT_SCALE[units]` are metres. Implausible sizes for a
+  hand-held object warn with the likely unit mistake.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import warnings
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from regiongrasp_cli.errors import InputError, RegionGraspWarning
+
+SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+# Bounding-box diagonal of a plausible one-hand object, metres.
+PLAUSIBLE_DIAGONAL_M = (0.02, 0.60)
+
+
+@dataclass(frozen=True, eq=False)
+class LoadedMesh:
+    """An object as read from disk.
+
+    vertices : (V, 3) float64, in the file's own units and frame
+    faces    : (F, 3) int64, or None for a point cloud
+    units    : "m", "cm" or "mm"; `scale` converts file units to metres
+    """
+
+    path: Path
+    sha256: str
+    vertices: np.ndarray
+    faces: np.ndarray | None
+    units: str
+    scale: float
+
+    @property
+    def is_point_cloud(self) -> bool:
+        return self.faces is None
+
+    @property
+    def vertices_m(self) -> np.ndarray:
+        """(V, 3) vertices in metres, in the file's frame."""
+        return self.vertices * self.scale
+
+    @cached_property
+    def trimesh(self):
+        """The surface in metres as a `trimesh.Trimesh` (raises for a point cloud)."""
+        import trimesh
+
+        self.require_surface("this step")
+        return trimesh.Trimesh(self.vertices_m, self.faces, process=False, validate=False)
+
+    def require_surface(self, what: str) -> None:
+        """Refuse a point cloud where a surface is needed (metrics, simulation)."""
+        if self.faces is None:
+            raise InputError(f"{self.path.name} is a point cloud (no faces): {what} needs a surface mesh")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _read_geometry(path: Path):
+    import trimesh
+
+    kwargs = {"process": False}
+    if path.suffix.lower() == ".obj":
+        kwargs.update(maintain_order=True, skip_materials=True, group_material=False)
+    try:
+        loaded = trimesh.load(str(path), **kwargs)
+    except Exception as exc:  # trimesh raises many kinds for broken files
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"cannot read {path.name}: {reason[:200]}") from exc
+    if isinstance(loaded, trimesh.Scene):
+        parts = []
+        for name in loaded.graph.nodes_geometry:
+            transform, geometry_name = loaded.graph[name]
+            geometry = loaded.geometry[geometry_name]
+            if isinstance(geometry, (trimesh.Trimesh, trimesh.PointCloud)):
+                parts.append(geometry.copy().apply_transform(transform))
+        return parts
+    return [loaded]
+
+
+def _merge(parts, path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    import trimesh
+
+    meshes = [p for p in parts if isinstance(p, trimesh.Trimesh) and len(p.faces)]
+    clouds = [p for p in parts if isinstance(p, trimesh.PointCloud) or (isinstance(p, trimesh.Trimesh) and not len(p.faces))]
+    if meshes:
+        vertices, faces, offset = [], [], 0
+        for m in meshes:
+            vertices.append(np.asarray(m.vertices, dtype=np.float64))
+            faces.append(np.asarray(m.faces, dtype=np.int64) + offset)
+            offset += len(m.vertices)
+        return np.concatenate(vertices), np.concatenate(faces)
+    if clouds:
+        return np.concatenate([np.asarray(c.vertices, dtype=np.float64) for c in clouds]), None
+    raise InputError(f"{path.name} contains no geometry")
+
+
+def _check(vertices: np.ndarray, faces: np.ndarray | None, path: Path) -> np.ndarray | None:
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0:
+        raise InputError(f"{path.name} is empty: no vertices")
+    if not np.isfinite(vertices).all():
+        bad = int((~np.isfinite(vertices)).any(axis=1).sum())
+        raise InputError(f"{path.name} has {bad} vertices with NaN or infinite coordinates")
+    if faces is None:
+        if len(vertices) < 32:
+            raise InputError(f"{path.name} is a point cloud of only {len(vertices)} points")
+        return None
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise InputError(f"{path.name} has faces that are not triangles")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise InputError(f"{path.name} has faces that index missing vertices")
+    tri = vertices[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    extent = float(np.ptp(vertices, axis=0).max())
+    if not (area2 > (extent * 1e-9) ** 2).any():
+        raise InputError(f"{path.name} has only degenerate (zero-area) faces")
+    return faces
+
+
+def _warn_units(vertices_m: np.ndarray, units: str, name: str) -> None:
+    diagonal = float(np.linalg.norm(np.ptp(vertices_m, axis=0)))
+    low, high = PLAUSIBLE_DIAGONAL_M
+    if low <= diagonal <= high:
+        return
+    base = vertices_m / UNIT_SCALE[units]
+    hints = [
+        u for u, s in UNIT_SCALE.items()
+        if u != units and low <= np.linalg.norm(np.ptp(base * s, axis=0)) <= high
+    ]
+    hint = f"; if the file is in {hints[0]}, pass --units {hints[0]}" if hints else ""
+    size = "large" if diagonal > high else "small"
+    warnings.warn(
+        f"{name} is {diagonal:.4g} m across (bounding-box diagonal), too {size} for a hand-held "
+        f"object read as --units {units}{hint}",
+        RegionGraspWarning,
+        stacklevel=3,
+    )
+
+
+def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
+    """Read a mesh or point cloud file and check it.
+
+    Raises InputError with a one-line reason for a missing, unreadable, empty or broken file.
+    """
+    path = Path(path)
+    if units not in UNIT_SCALE:
+        raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
+    if not path.exists():
+        raise InputError(f"mesh file not found: {path}")
+    if path.is_dir():
+        raise InputError(f"mesh path is a directory, not a file: {path}")
+    if path.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise InputError(
+            f"unsupported mesh format {path.suffix or '(no extension)'!r} for {path.name}; "
+            f"use one of {', '.join(SUPPORTED_SUFFIXES)}"
+        )
+    try:
+        sha = _sha256(path)
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror or exc}") from exc
+    if path.stat().st_size == 0:
+        raise InputError(f"{path.name} is an empty file")
+    vertices, faces = _merge(_read_geometry(path), path)
+    faces = _check(vertices, faces, path)
+    scale = UNIT_SCALE[units]
+    _warn_units(vertices * scale, units, path.name)
+    return LoadedMesh(path=path, sha256=sha, vertices=vertices, faces=faces, units=units, scale=scale)

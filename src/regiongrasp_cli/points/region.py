@@ -1,0 +1,173 @@
+"""The condition region: the R patches nearest (over the surface) to a chosen centre point.
+
+The paper takes the top-R patches by Euclidean distance; on thin parts (a knife blade, a
+mug wall) that jumps to the other side. Here distances run over a kNN graph of the resampled
+points whose edges join only points with compatible normals, so a region stays on the side
+of the surface it was asked for. Unreachable patches (separate parts) fall back to Euclidean
+order after all reachable ones.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from regiongrasp_cli.errors import InputError, RegionGraspWarning
+
+WARN_OFF_SURFACE_M = 0.01
+MAX_OFF_SURFACE_M = 0.05
+GRAPH_K = 10
+# Edges between points whose normals differ by more than ~107 degrees are cut (opposite walls).
+MIN_NORMAL_DOT = -0.3
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """A condition region on the N resampled points.
+
+    anchor_index : index (into N) of the resampled point the centre snapped to
+    center       : (3,) that point, metres, mesh frame
+    requested    : (3,) the centre as asked, metres, mesh frame
+    off_surface  : distance from `requested` to the surface, metres
+    patch_ids    : (R,) patch indices, nearest first
+    mask         : (G,) bool, True for region patches (the paper's b_c)
+    point_ids    : (P,) sorted indices (into N) of the region's points: the members of the
+                   region patches, less those whose normal opposes their patch centre's (kNN
+                   grouping reaches through thin walls; those points are on the far side)
+    """
+
+    anchor_index: int
+    center: np.ndarray
+    requested: np.ndarray
+    off_surface: float
+    patch_ids: np.ndarray
+    mask: np.ndarray
+    point_ids: np.ndarray
+
+
+def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K) -> np.ndarray:
+    """(N,) shortest-path distances from point `source` over the kNN graph of (N, 3) points.
+
+    Edges join each point to its k nearest; with normals given, edges between points whose
+    normals have a dot product below MIN_NORMAL_DOT are removed. Unreachable points get inf.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    k = min(k + 1, n)
+    dist, idx = cKDTree(points).query(points, k=k)
+    rows = np.repeat(np.arange(n), k - 1)
+    cols = idx[:, 1:].reshape(-1)
+    weights = dist[:, 1:].reshape(-1)
+    keep = weights > 0
+    if normals is not None:
+        keep &= (normals[rows] * normals[cols]).sum(axis=1) >= MIN_NORMAL_DOT
+    graph = coo_matrix((weights[keep], (rows[keep], cols[keep])), shape=(n, n)).tocsr()
+    return dijkstra(graph, directed=False, indices=source)
+
+
+def region_patch_ids(
+    points: np.ndarray,
+    normals: np.ndarray | None,
+    center_idx: np.ndarray,
+    anchor: int,
+    region_size: int,
+) -> np.ndarray:
+    """The `region_size` patch ids whose centres are nearest to point `anchor` over the surface.
+
+    points : (N, 3); normals : (N, 3) or None; center_idx : (G,) indices of patch centres in N.
+    """
+    graph = surface_graph_distances(points, normals, anchor)[center_idx]  # (G,)
+    euclid = np.linalg.norm(points[center_idx] - points[anchor], axis=1)
+    reachable = np.isfinite(graph)
+    # Reachable patches first, by surface distance; then the rest by straight-line distance.
+    order = np.lexsort((np.where(reachable, graph, euclid), ~reachable))
+    return order[:region_size].astype(np.int64)
+
+
+def nearest_point(points: np.ndarray, query: np.ndarray) -> tuple[int, float]:
+    """Index of the (N, 3) point nearest to (3,) `query`, and the distance."""
+    d = np.linalg.norm(points - query[None, :], axis=1)
+    i = int(d.argmin())
+    return i, float(d[i])
+
+
+def distance_to_surface(loaded, point_m: np.ndarray) -> float:
+    """Distance in metres from a point (mesh frame, metres) to the loaded mesh's surface
+    (to its nearest vertex for a point cloud)."""
+    if loaded.is_point_cloud:
+        return float(np.linalg.norm(loaded.vertices_m - point_m[None, :], axis=1).min())
+    import trimesh
+
+    _, distance, _ = trimesh.proximity.closest_point(loaded.trimesh, point_m[None, :])
+    return float(distance[0])
+
+
+def select_region(
+    obj,
+    *,
+    center: tuple[float, float, float] | None = None,
+    point_index: int | None = None,
+    region_size: int = 16,
+) -> Region:
+    """Choose the condition region of a prepared object (`points.prepare.ObjectInput`) from a
+    centre in the file's coordinates and units, or from a vertex index of the file."""
+    loaded, sample = obj.mesh, obj.sample
+    num_patches = len(obj.center_idx)
+    if (center is None) == (point_index is None):
+        raise InputError("give exactly one of --center or --point-index")
+    if region_size <= 0:
+        raise InputError(f"--region-size must be positive, got {region_size}")
+    if region_size > num_patches:
+        raise InputError(f"--region-size {region_size} is larger than the {num_patches} patches")
+    if point_index is not None:
+        count = len(loaded.vertices)
+        if not 0 <= point_index < count:
+            raise InputError(
+                f"--point-index {point_index} is out of range: {loaded.path.name} has {count} vertices (0..{count - 1})"
+            )
+        requested = loaded.vertices_m[point_index]
+        off = 0.0  # a vertex lies on the surface by definition
+    else:
+        requested = np.asarray(center, dtype=np.float64) * loaded.scale
+        off = distance_to_surface(loaded, requested)
+        shown = f"{off / loaded.scale:.4g} {loaded.units}"
+        if off > MAX_OFF_SURFACE_M:
+            raise InputError(
+                f"--center is {shown} from the surface of {loaded.path.name} "
+                f"(more than {MAX_OFF_SURFACE_M * 100:g} cm); pick a point on the object"
+            )
+        if off > WARN_OFF_SURFACE_M:
+            warnings.warn(
+                f"--center is {shown} off the surface; snapped to the nearest surface point",
+                RegionGraspWarning,
+                stacklevel=2,
+            )
+    points = sample.points.astype(np.float64)
+    anchor, _ = nearest_point(points, requested)
+    normals = sample.normals if sample.face_ids is not None else None
+    patch_ids = region_patch_ids(points, normals, obj.center_idx, anchor, region_size)
+    mask = np.zeros(num_patches, dtype=bool)
+    mask[patch_ids] = True
+    return Region(
+        anchor_index=anchor,
+        center=points[anchor].copy(),
+        requested=np.asarray(requested, dtype=np.float64),
+        off_surface=off,
+        patch_ids=patch_ids,
+        mask=mask,
+        point_ids=region_point_ids(obj.patch_idx[patch_ids], obj.center_idx[patch_ids], normals),
+    )
+
+
+def region_point_ids(members: np.ndarray, centers: np.ndarray, normals: np.ndarray | None) -> np.ndarray:
+    """Sorted unique ids of (R, S) patch `members`, dropping those whose normal is opposite to
+    their (R,) patch centre's; all members when normals are None."""
+    keep = np.ones(members.shape, dtype=bool)
+    if normals is not None:
+        keep = (normals[members] * normals[centers][:, None, :]).sum(-1) >= MIN_NORMAL_DOT
+    return np.unique(members[keep])
