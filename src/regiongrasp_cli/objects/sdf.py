@@ -1,0 +1,136 @@
+"""Signed distance to an object: a precomputed grid and a differentiable trilinear query.
+
+Sign convention (metres):
+
+- negative inside the object, positive outside, zero on the surface;
+- beyond the grid the value is the grid value at the nearest grid point plus the distance to
+  that point (positive, continuous, an upper bound on the true distance).
+
+Grid values are exact point-to-mesh distances (libigl) at every grid node within a band
+around the surface (|d| below one coarse-cell diagonal, 4 * sqrt(3) * spacing); further out
+they are trilinear from a 4x coarser exact grid (right sign, within that band of the truth).
+Shapes: N query points, (X, Y, Z) grid nodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+COARSE = 4  # fine nodes per coarse cell
+
+
+@dataclass(frozen=True, eq=False)
+class SDFGrid:
+    """values : (X, Y, Z) signed distances at nodes origin + spacing * (i, j, k);
+    origin : (3,) metres; spacing : metres between nodes."""
+
+    values: torch.Tensor
+    origin: torch.Tensor
+    spacing: float
+
+    @property
+    def upper(self) -> torch.Tensor:
+        """(3,) position of the last grid node."""
+        return self.origin + self.spacing * (torch.tensor(self.values.shape, dtype=self.origin.dtype) - 1)
+
+    def to(self, device=None, dtype=None) -> "SDFGrid":
+        return SDFGrid(self.values.to(device=device, dtype=dtype), self.origin.to(device=device, dtype=dtype), self.spacing)
+
+
+def query_sdf(grid: SDFGrid, points: torch.Tensor) -> torch.Tensor:
+    """Signed distance at `points` (..., 3) -> (...), trilinear in the grid, differentiable
+    with respect to `points`. Computed in the points' dtype and on their device."""
+    if points.shape[-1] != 3:
+        raise ValueError(f"points must have shape (..., 3), got {tuple(points.shape)}")
+    values = grid.values.to(device=points.device, dtype=points.dtype)
+    origin = grid.origin.to(device=points.device, dtype=points.dtype)
+    X, Y, Z = values.shape
+    size = torch.tensor([X - 1, Y - 1, Z - 1], device=points.device, dtype=points.dtype)
+    flat_pts = points.reshape(-1, 3)  # (N, 3)
+    upper = origin + grid.spacing * size
+    inside = torch.minimum(torch.maximum(flat_pts, origin), upper)
+    outside_gap = torch.linalg.vector_norm(flat_pts - inside, dim=-1)  # (N,) 0 within the grid
+    u = (inside - origin) / grid.spacing  # (N, 3) in node units
+    cell = torch.minimum(torch.floor(u).detach(), size - 1).clamp_min(0)
+    t = u - cell  # (N, 3) in [0, 1]
+    i, j, k = cell.long().unbind(-1)
+    flat = values.reshape(-1)
+    base = (i * Y + j) * Z + k  # (N,)
+    c000, c001 = flat[base], flat[base + 1]
+    c010, c011 = flat[base + Z], flat[base + Z + 1]
+    c100, c101 = flat[base + Y * Z], flat[base + Y * Z + 1]
+    c110, c111 = flat[base + Y * Z + Z], flat[base + Y * Z + Z + 1]
+    tx, ty, tz = t.unbind(-1)
+    c00 = c000 + (c001 - c000) * tz
+    c01 = c010 + (c011 - c010) * tz
+    c10 = c100 + (c101 - c100) * tz
+    c11 = c110 + (c111 - c110) * tz
+    c0 = c00 + (c01 - c00) * ty
+    c1 = c10 + (c11 - c10) * ty
+    d = c0 + (c1 - c0) * tx  # (N,)
+    return (d + outside_gap).reshape(points.shape[:-1])
+
+
+def exact_signed_distance(mesh, points: np.ndarray, sign: str = "pseudonormal") -> np.ndarray:
+    """Exact signed distance (M,) from `points` (M, 3) to a trimesh, negative inside (libigl).
+
+    sign : "pseudonormal" (fast, for watertight meshes) or "winding" (robust for open ones).
+    """
+    import igl
+
+    kind = {
+        "pseudonormal": igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL,
+        "winding": igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_FAST_WINDING_NUMBER,
+    }[sign]
+    if len(points) == 0:
+        return np.zeros(0)
+    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    F = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    return np.asarray(igl.signed_distance(np.ascontiguousarray(points, dtype=np.float64), V, F, sign_type=kind)[0])
+
+
+def _trilinear_np(coarse: np.ndarray, fx: np.ndarray, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
+    """Trilinear upsampling of a (x, y, z) array at fractional node coordinates (separable)."""
+
+    def along(a: np.ndarray, f: np.ndarray, axis: int) -> np.ndarray:
+        i = np.minimum(np.floor(f).astype(int), a.shape[axis] - 2)
+        t = (f - i).reshape([-1 if d == axis else 1 for d in range(3)])
+        return np.take(a, i, axis=axis) * (1 - t) + np.take(a, i + 1, axis=axis) * t
+
+    return along(along(along(coarse, fx, 0), fy, 1), fz, 2)
+
+
+def build_sdf_values(mesh, spacing: float = 0.002, padding: float = 0.01, max_nodes: int = 160,
+                     sign: str = "pseudonormal") -> tuple[np.ndarray, np.ndarray, float]:
+    """Grid of signed distances around `mesh` (see module docstring).
+
+    spacing : node step in metres (raised if an axis would need more than `max_nodes`);
+    padding : margin around the mesh bounds. Returns (values (X, Y, Z) float64, origin (3,), spacing).
+    """
+    lo, hi = np.asarray(mesh.bounds[0], dtype=np.float64), np.asarray(mesh.bounds[1], dtype=np.float64)
+    span = hi - lo + 2 * padding
+    spacing = float(max(spacing, span.max() / (max_nodes - 1)))
+    coarse_cells = np.maximum(np.ceil(span / (spacing * COARSE)).astype(int), 1)
+    nodes = coarse_cells * COARSE + 1  # fine nodes per axis, aligned with the coarse grid
+    origin = (lo + hi) / 2 - spacing * (nodes - 1) / 2
+    coarse_axes = [origin[a] + spacing * COARSE * np.arange(coarse_cells[a] + 1) for a in range(3)]
+    cg = np.stack(np.meshgrid(*coarse_axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    coarse = exact_signed_distance(mesh, cg, sign).reshape([len(a) for a in coarse_axes])
+    f = [np.arange(n) / COARSE for n in nodes]
+    values = _trilinear_np(coarse, *f)
+    band = COARSE * spacing * np.sqrt(3.0)
+    near = np.abs(values) < band
+    idx = np.nonzero(near)
+    pts = origin + spacing * np.column_stack(idx)
+    values[idx] = exact_signed_distance(mesh, pts, sign)
+    return values, origin, spacing
+
+
+def build_sdf_grid(mesh, spacing: float = 0.002, padding: float = 0.01, max_nodes: int = 160,
+                   sign: str = "pseudonormal") -> SDFGrid:
+    """`build_sdf_values` wrapped as a float32 `SDFGrid`."""
+    values, origin, spacing = build_sdf_values(mesh, spacing, padding, max_nodes, sign)
+    return SDFGrid(torch.as_tensor(values, dtype=torch.float32), torch.as_tensor(origin, dtype=torch.float32), spacing)
