@@ -13,6 +13,7 @@ import typer
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.region import region
 
 
@@ -46,6 +47,7 @@ def _root(
 
 app.command()(region)
 app.command()(info)
+app.add_typer(objects_app, name="objects")
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:
