@@ -29,7 +29,6 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
-import torch
 import trimesh
 
 from regiongrasp_cli.errors import RegionGraspError
@@ -124,7 +123,7 @@ def _build_into(folder: Path, mesh: trimesh.Trimesh, what: str, key: str) -> Non
     (folder / "mesh.obj").write_text(_obj_text(solid))
     (folder / "convex.obj").write_text(_convex_obj_text(parts))
     info = {
-        "key": key, "what": what, "settings": _settings(), "repair": list(repaired.steps),
+        "key": key, "settings": _settings(), "repair": list(repaired.steps),
         "mesh": {"vertices": len(solid.vertices), "faces": len(solid.faces), "bodies": int(solid.body_count),
                  "volume_m3": round(float(solid.volume), 12), "extents_m": [round(float(e), 7) for e in solid.extents]},
         "sdf": {"shape": list(values.shape), "spacing_m": float(spacing)},
@@ -165,6 +164,7 @@ def ensure_geometry(mesh: trimesh.Trimesh, what: str = "mesh") -> Path:
 
 def read_geometry(folder: Path) -> ObjectGeometry:
     """Load a built cache folder."""
+    import torch
     from safetensors import safe_open
     from safetensors.numpy import load_file
 

@@ -6,9 +6,10 @@ Sign convention (metres):
 - beyond the grid the value is the grid value at the nearest grid point plus the distance to
   that point (positive, continuous, an upper bound on the true distance).
 
-Grid values are exact point-to-mesh distances (libigl) at every grid node within a band
-around the surface (|d| below one coarse-cell diagonal, 4 * sqrt(3) * spacing); further out
-they are trilinear from a 4x coarser exact grid (right sign, within that band of the truth).
+Grid values are exact point-to-mesh distances (libigl) at every grid node inside the object
+and within a band outside it (d below one coarse-cell diagonal, 4 * sqrt(3) * spacing);
+further out they are trilinear from a 4x coarser exact grid (positive, within that band of
+the truth), which keeps the build cheap where nothing touches the object.
 Shapes: N query points, (X, Y, Z) grid nodes.
 """
 
@@ -16,8 +17,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
+
+if TYPE_CHECKING:  # torch is imported where it is used, so cache builders need not load it
+    import torch
 
 COARSE = 4  # fine nodes per coarse cell
 
@@ -34,6 +39,8 @@ class SDFGrid:
     @property
     def upper(self) -> torch.Tensor:
         """(3,) position of the last grid node."""
+        import torch
+
         return self.origin + self.spacing * (torch.tensor(self.values.shape, dtype=self.origin.dtype) - 1)
 
     def to(self, device=None, dtype=None) -> "SDFGrid":
@@ -43,6 +50,8 @@ class SDFGrid:
 def query_sdf(grid: SDFGrid, points: torch.Tensor) -> torch.Tensor:
     """Signed distance at `points` (..., 3) -> (...), trilinear in the grid, differentiable
     with respect to `points`. Computed in the points' dtype and on their device."""
+    import torch
+
     if points.shape[-1] != 3:
         raise ValueError(f"points must have shape (..., 3), got {tuple(points.shape)}")
     values = grid.values.to(device=points.device, dtype=points.dtype)
@@ -122,7 +131,7 @@ def build_sdf_values(mesh, spacing: float = 0.002, padding: float = 0.01, max_no
     f = [np.arange(n) / COARSE for n in nodes]
     values = _trilinear_np(coarse, *f)
     band = COARSE * spacing * np.sqrt(3.0)
-    near = np.abs(values) < band
+    near = values < band  # inside (penetration depths matter) or close outside
     idx = np.nonzero(near)
     pts = origin + spacing * np.column_stack(idx)
     values[idx] = exact_signed_distance(mesh, pts, sign)
@@ -132,5 +141,7 @@ def build_sdf_values(mesh, spacing: float = 0.002, padding: float = 0.01, max_no
 def build_sdf_grid(mesh, spacing: float = 0.002, padding: float = 0.01, max_nodes: int = 160,
                    sign: str = "pseudonormal") -> SDFGrid:
     """`build_sdf_values` wrapped as a float32 `SDFGrid`."""
+    import torch
+
     values, origin, spacing = build_sdf_values(mesh, spacing, padding, max_nodes, sign)
     return SDFGrid(torch.as_tensor(values, dtype=torch.float32), torch.as_tensor(origin, dtype=torch.float32), spacing)

@@ -80,6 +80,5 @@ def toy(rng: np.random.Generator) -> trimesh.Trimesh:
     if len(pieces) > 1:  # keep the core's connected piece (parts are placed to overlap, so rare)
         mesh = max(pieces, key=lambda m: m.volume)
     e = mesh.extents.max()
-    if e > 0.155:
-        mesh.apply_scale(0.155 / e)
+    mesh.apply_scale(float(np.clip(e, 0.045, 0.155)) / e)  # keep it hand-sized
     return mesh
