@@ -1,4 +1,4 @@
-"""Dev tool: render a contact sheet of procedural objects to PNG (matplotlib, not a test).
+"""Dev tool: render a contact sheet of library objects to PNG (matplotlib, not a test).
 
     PYTHONPATH=src python tests/objects/render_contact_sheet.py OUT.png [--per-family 4] [--families a,b]
 """
@@ -44,7 +44,7 @@ def draw(ax, mesh, title: str) -> None:
 
 
 def main() -> None:
-    from regiongrasp_cli.objects.families import FAMILIES
+    from regiongrasp_cli.objects.library import all_families, list_objects, load_mesh
 
     parser = argparse.ArgumentParser()
     parser.add_argument("out")
@@ -52,14 +52,17 @@ def main() -> None:
     parser.add_argument("--families", default="")
     parser.add_argument("--seed0", type=int, default=0)
     args = parser.parse_args()
-    names = [n for n in args.families.split(",") if n] or list(FAMILIES)
+    names = [n for n in args.families.split(",") if n] or all_families()
     n = args.per_family
     fig = plt.figure(figsize=(2.0 * n, 2.0 * len(names)), dpi=110)
     for i, name in enumerate(names):
         for j in range(n):
-            seed = args.seed0 + j
+            records = list_objects(family=name)
+            if j >= len(records):
+                continue
+            record = records[min(args.seed0 + j * max(1, len(records) // n), len(records) - 1)] if len(records) > n else records[j]
             ax = fig.add_subplot(len(names), n, i * n + j + 1, projection="3d")
-            draw(ax, FAMILIES[name].make(seed), f"{name}-{seed:04d}")
+            draw(ax, load_mesh(record.id), f"{record.id} ({record.split})")
     fig.tight_layout()
     fig.savefig(args.out)
 

@@ -71,12 +71,16 @@ def cap_hull(points: np.ndarray, max_vertices: int) -> trimesh.Trimesh:
 
 
 def _vhacd(mesh: trimesh.Trimesh, max_hull_vertices: int, resolution: int) -> list[trimesh.Trimesh]:
+    """V-HACD parts of `mesh` (before capping); [] if it wrote nothing."""
     with tempfile.TemporaryDirectory(prefix="regiongrasp-vhacd-") as tmp:
         src, dst, log = (os.path.join(tmp, n) for n in ("in.obj", "out.obj", "log.txt"))
         with open(src, "w") as fh:
             fh.write(trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
                                                      include_texture=False, header=None))
-        _run_vhacd(src, dst, log, resolution=resolution, maxNumVerticesPerCH=max_hull_vertices)
+        # coarser plane search and hull sampling than V-HACD's defaults (4, 4): about 1.5x
+        # faster on thin-walled objects (bowls), with fewer, similar parts
+        _run_vhacd(src, dst, log, resolution=resolution, maxNumVerticesPerCH=max_hull_vertices,
+                   planeDownsampling=8, convexhullDownsampling=8)
         if not os.path.isfile(dst):
             return []
         loaded = trimesh.load(dst, force="scene", process=False, group_material=False, split_object=True)
@@ -89,7 +93,7 @@ def _vhacd(mesh: trimesh.Trimesh, max_hull_vertices: int, resolution: int) -> li
     return parts
 
 
-def convex_parts(mesh: trimesh.Trimesh, max_hull_vertices: int = 64, resolution: int = 100_000) -> list[trimesh.Trimesh]:
+def convex_parts(mesh: trimesh.Trimesh, max_hull_vertices: int = 64, resolution: int = 50_000) -> list[trimesh.Trimesh]:
     """Convex pieces covering `mesh` (metres), each a closed hull with <= max_hull_vertices
     vertices, ordered by decreasing volume."""
     if max_hull_vertices < 4:
