@@ -56,7 +56,9 @@ def revolve(profile: np.ndarray, sections: int = 48) -> trimesh.Trimesh:
         profile[0, 0] = profile[-1, 0] = 0.0
     # drop repeated points, they would make zero-area faces
     keep = np.ones(len(profile), dtype=bool)
-    keep[1:] = np.linalg.norm(np.diff(profile, axis=0), axis=1) > 1e-9
+    keep[1:] = np.linalg.norm(np.diff(profile, axis=0), axis=1) > 2e-5  # 20 um: finer steps are fillet noise
+    if not keep[-1]:  # keep the closing point (on the axis); drop its near twin instead
+        keep[-1], keep[-2] = True, False
     mesh = creation.revolve(profile[keep], sections=sections)
     return _oriented(mesh)
 

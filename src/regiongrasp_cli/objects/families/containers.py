@@ -74,7 +74,7 @@ def can(rng: np.random.Generator) -> trimesh.Trimesh:
                (R + rim, 0.004, 0.0004), (R, 0.005, 0.0)]
         ribs = int(rng.integers(0, 6))
         if ribs:
-            zs = np.linspace(0.15, 0.85, ribs) * H
+            zs = np.linspace(0.012, H - 0.012, ribs + 2)[1:-1]  # clear of the end rims
             for z in zs:
                 pts += [(R, z - 0.003, 0.001), (R - 0.0015, z, 0.001), (R, z + 0.003, 0.001)]
         pts += [(R, H - 0.005, 0.0), (R + rim, H - 0.004, 0.0004), (R + rim, H, 0.0004), (R - 0.002, H, 0.0),
@@ -82,7 +82,7 @@ def can(rng: np.random.Generator) -> trimesh.Trimesh:
     return S.revolve(_profile(pts), sections=56)
 
 
-@register("cup", (0.06, 0.14), 0.05, "cup without handle: tapered thin wall (paper cup, tumbler), optional rolled rim")
+@register("cup", (0.06, 0.14), 0.04, "cup without handle: tapered thin wall (paper cup, tumbler), optional rolled rim")
 def cup(rng: np.random.Generator) -> trimesh.Trimesh:
     Rb = U(rng, 0.022, 0.034)
     Rt = Rb * U(rng, 1.05, 1.45)
@@ -159,7 +159,7 @@ def mug(rng: np.random.Generator) -> trimesh.Trimesh:
     return S.union(body, handle)
 
 
-@register("bowl", (0.09, 0.19), 0.02, "bowl: elliptic wall on a foot ring, optional flared rim")
+@register("bowl", (0.09, 0.2), 0.02, "bowl: elliptic wall on a foot ring, optional flared rim")
 def bowl(rng: np.random.Generator) -> trimesh.Trimesh:
     R = U(rng, 0.045, 0.09)
     H = R * U(rng, 0.45, 0.8)

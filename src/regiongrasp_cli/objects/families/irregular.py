@@ -35,7 +35,7 @@ def blob(rng: np.random.Generator) -> trimesh.Trimesh:
     return S._oriented(mesh)
 
 
-@register("stone", (0.04, 0.13), 0.015, "faceted stone: convex hull of random points in a flattened ellipsoid")
+@register("stone", (0.03, 0.13), 0.012, "faceted stone: convex hull of random points in a flattened ellipsoid")
 def stone(rng: np.random.Generator) -> trimesh.Trimesh:
     n = int(rng.integers(14, 60))
     pts = _unit(rng, n) * rng.uniform(0.75, 1.0, size=(n, 1))

@@ -25,7 +25,7 @@ def box(rng: np.random.Generator) -> trimesh.Trimesh:
     return S.rounded_box(extents, 0.0)
 
 
-@register("ball", (0.035, 0.13), 0.03, "ball: sphere or slightly squashed/stretched ball")
+@register("ball", (0.035, 0.135), 0.03, "ball: sphere or slightly squashed/stretched ball")
 def ball(rng: np.random.Generator) -> trimesh.Trimesh:
     r = U(rng, 0.02, 0.06)
     mesh = creation.icosphere(subdivisions=3, radius=r)
