@@ -91,3 +91,16 @@ def test_two_processes_building_at_once(tmp_path, monkeypatch):
     monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path / "serial"))
     alone = cache.ensure_geometry(make_object("cup", 3))
     assert _digest(alone) == _digest(next(root.iterdir()))
+
+
+def test_pybullet_loads_the_convex_obj_as_one_shape_per_part(tmp_path, monkeypatch):
+    pybullet = pytest.importorskip("pybullet")
+    monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path))
+    geo = cache.object_geometry("mug-0001")
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=str(geo.folder / "convex.obj"), physicsClientId=client)
+        body = pybullet.createMultiBody(baseMass=0.2, baseCollisionShapeIndex=shape, physicsClientId=client)
+        assert len(pybullet.getCollisionShapeData(body, -1, physicsClientId=client)) == len(geo.convex) > 1
+    finally:
+        pybullet.disconnect(client)
