@@ -16,8 +16,9 @@ import time
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--points", type=int, default=100_000)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads for the SDF queries (a shared machine is noisy with more)")
     args = parser.parse_args()
     os.environ["REGIONGRASP_CACHE"] = tempfile.mkdtemp(prefix="regiongrasp-bench-")
 
@@ -27,7 +28,7 @@ def main() -> None:
     from regiongrasp_cli.objects.convex import convex_parts
     from regiongrasp_cli.objects.families import FAMILIES
     from regiongrasp_cli.objects.library import load_mesh
-    from regiongrasp_cli.objects.sdf import build_sdf_values, query_sdf
+    from regiongrasp_cli.objects.sdf import build_sdf_values, query_sdf, query_sdf_reference
     from regiongrasp_cli.points.sample import sample_surface
 
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
@@ -62,18 +63,21 @@ def main() -> None:
     gen = torch.Generator().manual_seed(0)
     lo, hi = geo.sdf.origin, geo.sdf.upper
     query_sdf(geo.sdf, torch.zeros(10, 3))  # warm-up
-    for dtype, grad in ((torch.float32, False), (torch.float32, True), (torch.float64, False)):
-        rates = []
-        for _ in range(args.repeats):
-            pts = (lo + (hi - lo) * torch.rand(args.points, 3, generator=gen)).to(dtype)
-            pts.requires_grad_(grad)
-            t = time.perf_counter()
-            d = query_sdf(geo.sdf, pts)
-            if grad:
-                d.sum().backward()
-            rates.append(args.points / (time.perf_counter() - t))
-        label = f"{str(dtype).replace('torch.', '')}{' + backward' if grad else ''}"
-        print(f"sdf query {args.points} points, {label}: median {statistics.median(rates) / 1e6:.1f} M points/s")
+    torch.set_num_threads(args.threads)
+    print(f"sdf queries on {args.threads} thread(s), grid {tuple(geo.sdf.values.shape)}")
+    for fn in (query_sdf, query_sdf_reference):
+        for dtype, grad in ((torch.float32, False), (torch.float32, True), (torch.float64, False)):
+            rates = []
+            for _ in range(args.repeats):
+                pts = (lo + (hi - lo) * torch.rand(args.points, 3, generator=gen)).to(dtype)
+                pts.requires_grad_(grad)
+                t = time.perf_counter()
+                d = fn(geo.sdf, pts)
+                if grad:
+                    d.sum().backward()
+                rates.append(args.points / (time.perf_counter() - t))
+            label = f"{str(dtype).replace('torch.', '')}{' + backward' if grad else ''}"
+            print(f"{fn.__name__} {args.points} points, {label}: median {statistics.median(rates) / 1e6:.1f} M points/s")
 
 
 if __name__ == "__main__":

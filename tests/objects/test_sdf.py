@@ -88,3 +88,17 @@ def test_grid_matches_exact_distance_near_a_mug():
     assert np.abs(d - exact).max() < 1e-3
     clear = np.abs(exact) > 1e-3
     assert (np.sign(d[clear]) == np.sign(exact[clear])).mean() == 1.0
+
+
+def test_fast_query_matches_the_reference_values_and_gradients(box_grid):
+    from regiongrasp_cli.objects.sdf import query_sdf_reference
+
+    g = torch.Generator().manual_seed(3)
+    p = ((torch.rand(5000, 3, generator=g, dtype=torch.float64) * 2 - 1) * 0.08).requires_grad_(True)
+    fast = query_sdf(box_grid, p)
+    (grad_fast,) = torch.autograd.grad(fast.sum(), p)
+    ref = query_sdf_reference(box_grid, p)
+    (grad_ref,) = torch.autograd.grad(ref.sum(), p)
+    torch.testing.assert_close(fast, ref, rtol=0, atol=1e-9)
+    # gradients differ only on cell faces, where trilinear interpolation has a kink
+    assert (grad_fast - grad_ref).abs().max(dim=1).values.lt(1e-6).float().mean() > 0.999

@@ -47,21 +47,47 @@ class SDFGrid:
         return SDFGrid(self.values.to(device=device, dtype=dtype), self.origin.to(device=device, dtype=dtype), self.spacing)
 
 
-def query_sdf(grid: SDFGrid, points: torch.Tensor) -> torch.Tensor:
-    """Signed distance at `points` (..., 3) -> (...), trilinear in the grid, differentiable
-    with respect to `points`. Computed in the points' dtype and on their device."""
+def _prepare(grid: SDFGrid, points: "torch.Tensor"):
+    """Shared by both queries: grid in the points' dtype/device, clamped points (N, 3) and
+    the distance (N,) from each point to the grid box (0 inside it)."""
     import torch
 
     if points.shape[-1] != 3:
         raise ValueError(f"points must have shape (..., 3), got {tuple(points.shape)}")
     values = grid.values.to(device=points.device, dtype=points.dtype)
     origin = grid.origin.to(device=points.device, dtype=points.dtype)
-    X, Y, Z = values.shape
-    size = torch.tensor([X - 1, Y - 1, Z - 1], device=points.device, dtype=points.dtype)
-    flat_pts = points.reshape(-1, 3)  # (N, 3)
+    size = torch.tensor([n - 1 for n in values.shape], device=points.device, dtype=points.dtype)
     upper = origin + grid.spacing * size
-    inside = torch.minimum(torch.maximum(flat_pts, origin), upper)
-    outside_gap = torch.linalg.vector_norm(flat_pts - inside, dim=-1)  # (N,) 0 within the grid
+    flat = points.reshape(-1, 3)  # (N, 3)
+    inside = torch.minimum(torch.maximum(flat, origin), upper)
+    gap = torch.linalg.vector_norm(flat - inside, dim=-1)  # (N,)
+    return values, origin, upper, size, inside, gap
+
+
+def query_sdf(grid: SDFGrid, points: "torch.Tensor") -> "torch.Tensor":
+    """Signed distance at `points` (..., 3) -> (...), trilinear in the grid, differentiable
+    with respect to `points`. Computed in the points' dtype and on their device.
+
+    Uses `torch.nn.functional.grid_sample` (one fused op; on this project's 2-core CPU its
+    forward pass ran ~1.3x the speed of `query_sdf_reference`'s 8-corner gather, and
+    forward + backward about 0.8x; it is tested against that reference)."""
+    import torch.nn.functional as F
+
+    values, origin, upper, _, inside, gap = _prepare(grid, points)
+    u = (inside - origin) / (upper - origin) * 2 - 1  # (N, 3) in [-1, 1]
+    # grid_sample's input is (1, C, D, H, W) = (1, 1, X, Y, Z) and its last coordinate
+    # indexes W, so the query coordinates go in (z, y, x) order
+    coords = u.flip(-1).reshape(1, 1, 1, -1, 3)
+    d = F.grid_sample(values[None, None], coords, mode="bilinear", padding_mode="border", align_corners=True)
+    return (d.reshape(-1) + gap).reshape(points.shape[:-1])
+
+
+def query_sdf_reference(grid: SDFGrid, points: "torch.Tensor") -> "torch.Tensor":
+    """The same as `query_sdf`, written out: gather the 8 cell corners and blend them."""
+    import torch
+
+    values, origin, _, size, inside, gap = _prepare(grid, points)
+    X, Y, Z = values.shape
     u = (inside - origin) / grid.spacing  # (N, 3) in node units
     cell = torch.minimum(torch.floor(u).detach(), size - 1).clamp_min(0)
     t = u - cell  # (N, 3) in [0, 1]
@@ -80,7 +106,7 @@ def query_sdf(grid: SDFGrid, points: torch.Tensor) -> torch.Tensor:
     c0 = c00 + (c01 - c00) * ty
     c1 = c10 + (c11 - c10) * ty
     d = c0 + (c1 - c0) * tx  # (N,)
-    return (d + outside_gap).reshape(points.shape[:-1])
+    return (d + gap).reshape(points.shape[:-1])
 
 
 def exact_signed_distance(mesh, points: np.ndarray, sign: str = "pseudonormal") -> np.ndarray:
