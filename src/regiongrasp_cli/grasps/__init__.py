@@ -1,0 +1,1 @@
+"""Grasps out: the result of a generation run and the files it is written to."""

@@ -1,0 +1,63 @@
+"""One generation run's result, held in the model frame (metres, object points' mean at 0)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from regiongrasp_cli.points.prepare import ObjectInput
+from regiongrasp_cli.points.region import Region
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSet:
+    """K grasps of one object and region.
+
+    global_orient : (K, 3) axis-angle     hand_pose : (K, 45) axis-angle, 15 joints
+    betas         : (K, 10)               transl    : (K, 3) metres, model frame
+    vertices      : (K, V, 3) metres, model frame
+    faces         : (F, 3) hand faces;  sealed_faces : (F', 3) with the wrist closed
+    vertex_sets   : named hand vertex-id sets (thumb_pulp, tip_*, finger_*, palm, ...)
+    metrics       : one dict of values per grasp (may be empty dicts)
+    meta          : run facts (version, command, seed, ...) written to grasps.json
+    """
+
+    obj: ObjectInput
+    region: Region
+    hand_id: str
+    global_orient: np.ndarray
+    hand_pose: np.ndarray
+    betas: np.ndarray
+    transl: np.ndarray
+    vertices: np.ndarray
+    faces: np.ndarray
+    sealed_faces: np.ndarray
+    vertex_sets: dict[str, np.ndarray]
+    metrics: list[dict] = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        k = len(self.vertices)
+        for name, width in (("global_orient", 3), ("hand_pose", 45), ("betas", 10), ("transl", 3)):
+            value = getattr(self, name)
+            if value.shape != (k, width):
+                raise ValueError(f"{name} must be ({k}, {width}), got {value.shape}")
+        if self.vertices.ndim != 3 or self.vertices.shape[2] != 3:
+            raise ValueError(f"vertices must be (K, V, 3), got {self.vertices.shape}")
+        if self.metrics and len(self.metrics) != k:
+            raise ValueError(f"{len(self.metrics)} metric rows for {k} grasps")
+
+    def __len__(self) -> int:
+        return len(self.vertices)
+
+    def vertices_file(self) -> np.ndarray:
+        """(K, V, 3) hand vertices in the input file's own frame and units."""
+        return self.obj.frame.to_file(self.vertices)
+
+    def transl_mesh_frame(self) -> np.ndarray:
+        """(K, 3) translation that poses the hand in the mesh's frame, in metres.
+
+        Hand parameters cannot carry a unit scale, so they stay in metres: adding the frame
+        offset to `transl` moves every vertex by it (the layer adds transl last)."""
+        return self.transl + self.obj.frame.offset[None, :]

@@ -1,0 +1,187 @@
+"""Write a GraspSet to an output folder, all at once or not at all.
+
+Layout (in the input mesh's frame; meshes in its units, hand parameters in metres):
+
+    grasps.json       tool version, command, seed, mesh path + sha256, units, hand model,
+                      the region, and per grasp its parameters and metrics
+    grasps.npz        the same arrays stacked (K, ...) plus vertices, faces, object points
+    hands/grasp_000.obj ...   one hand mesh per grasp, vertex order of the hand model
+    object.obj        the mesh used;  region.ply  the resampled cloud, region coloured
+    scene.glb         object (region coloured) and every grasp as a named node
+
+Everything is written into a temporary sibling folder that is renamed into place at the end,
+so a crash or a concurrent run never leaves a half-written folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.grasps.result import GraspSet
+from regiongrasp_cli.outputs import point_cloud_ply
+
+REGION_RGB = (230, 80, 30)
+ANCHOR_RGB = (20, 90, 230)
+OBJECT_RGB = (170, 170, 170)
+HAND_RGB = (224, 172, 140)
+FORMAT = "regiongrasp-generate/1"
+
+
+def check_output_dir(path: str | Path, overwrite: bool) -> Path:
+    """Refuse, before any work, an output folder that exists (without overwrite) or can't be made."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {path} exists and is not a folder")
+    if path.exists() and any(path.iterdir()) and not overwrite:
+        raise InputError(f"--out {path} already exists and is not empty; pass --overwrite to replace it")
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise InputError(f"--out parent folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise InputError(f"--out parent folder {parent} is not writable")
+    return path
+
+
+def _region_colors(grasps: GraspSet) -> np.ndarray:
+    n = len(grasps.obj.sample.points)
+    colors = np.tile(np.array(OBJECT_RGB, dtype=np.uint8), (n, 1))
+    colors[grasps.region.point_ids] = REGION_RGB
+    colors[grasps.region.anchor_index] = ANCHOR_RGB
+    return colors
+
+
+def _mesh_vertex_colors(grasps: GraspSet) -> np.ndarray:
+    """Colour each object vertex like its nearest resampled point (region or not)."""
+    from scipy.spatial import cKDTree
+
+    sample_colors = _region_colors(grasps)
+    _, nearest = cKDTree(grasps.obj.sample.points).query(grasps.obj.mesh.vertices_m)
+    rgba = np.full((len(nearest), 4), 255, dtype=np.uint8)
+    rgba[:, :3] = sample_colors[nearest]
+    return rgba
+
+
+def _json_doc(grasps: GraspSet) -> dict:
+    obj, region = grasps.obj, grasps.region
+    scale = obj.mesh.scale
+    transl = grasps.transl_mesh_frame()
+    return {
+        "format": FORMAT,
+        **grasps.meta,
+        "mesh": {"path": str(obj.mesh.path), "sha256": obj.mesh.sha256, "units": obj.mesh.units,
+                 "is_point_cloud": obj.mesh.is_point_cloud},
+        "frames": {
+            "meshes": f"input mesh frame, {obj.mesh.units}",
+            "hand_parameters": "input mesh frame, metres (mesh coordinates x unit scale)",
+            "model_frame_offset_m": obj.frame.offset.round(9).tolist(),
+        },
+        "hand": {
+            "id": grasps.hand_id,
+            "num_vertices": int(grasps.vertices.shape[1]),
+            "thumb_pulp_vertex_ids": np.asarray(grasps.vertex_sets.get("thumb_pulp", []), dtype=int).tolist(),
+            "parameters": "MANO layout: global_orient (3) and hand_pose (45) axis-angle, betas (10), transl (3)",
+        },
+        "region": {
+            "center": (region.center / scale).round(9).tolist(),
+            "requested_center": (region.requested / scale).round(9).tolist(),
+            "center_point_id": int(region.anchor_index),
+            "size": int(len(region.patch_ids)),
+            "patch_ids": region.patch_ids.tolist(),
+            "point_ids": region.point_ids.tolist(),
+            "num_points": int(len(obj.sample.points)),
+        },
+        "grasps": [
+            {
+                "index": i,
+                "mesh": f"hands/grasp_{i:03d}.obj",
+                "global_orient": grasps.global_orient[i].round(7).tolist(),
+                "hand_pose": grasps.hand_pose[i].round(7).tolist(),
+                "betas": grasps.betas[i].round(7).tolist(),
+                "transl": transl[i].round(9).tolist(),
+                "metrics": grasps.metrics[i] if grasps.metrics else {},
+            }
+            for i in range(len(grasps))
+        ],
+    }
+
+
+def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str) -> str:
+    lines = [f"# {name}, written by regiongrasp", f"o {name}"]
+    lines += [f"v {x:.7g} {y:.7g} {z:.7g}" for x, y, z in vertices]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    return "\n".join(lines) + "\n"
+
+
+def _write_all(grasps: GraspSet, folder: Path) -> None:
+    import trimesh
+
+    obj = grasps.obj
+    hands_file = grasps.vertices_file()  # (K, V, 3) file units
+    (folder / "hands").mkdir()
+    for i, verts in enumerate(hands_file):
+        (folder / "hands" / f"grasp_{i:03d}.obj").write_text(_obj_text(verts, grasps.faces, f"grasp_{i:03d}"))
+    points_file = obj.sample.points / obj.mesh.scale
+    (folder / "region.ply").write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
+    if obj.mesh.is_point_cloud:
+        object_geometry = trimesh.PointCloud(obj.mesh.vertices)
+    else:
+        (folder / "object.obj").write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
+        object_geometry = trimesh.Trimesh(obj.mesh.vertices, obj.mesh.faces, process=False,
+                                          vertex_colors=_mesh_vertex_colors(grasps))
+    scene = trimesh.Scene()
+    scene.add_geometry(object_geometry, node_name="object", geom_name="object")
+    hand_rgba = np.array([*HAND_RGB, 255], dtype=np.uint8)
+    for i, verts in enumerate(hands_file):
+        hand = trimesh.Trimesh(verts, grasps.faces, process=False,
+                               vertex_colors=np.tile(hand_rgba, (len(verts), 1)))
+        scene.add_geometry(hand, node_name=f"grasp_{i:03d}", geom_name=f"grasp_{i:03d}")
+    scene.export(folder / "scene.glb")
+
+    arrays = {
+        "global_orient": grasps.global_orient.astype(np.float32),
+        "hand_pose": grasps.hand_pose.astype(np.float32),
+        "betas": grasps.betas.astype(np.float32),
+        "transl": grasps.transl_mesh_frame().astype(np.float32),
+        "vertices": hands_file.astype(np.float32),
+        "faces": grasps.faces.astype(np.int64),
+        "sealed_faces": grasps.sealed_faces.astype(np.int64),
+        "object_points": points_file.astype(np.float32),
+        "object_normals": obj.sample.normals.astype(np.float32),
+        "region_point_ids": grasps.region.point_ids.astype(np.int64),
+        "region_patch_ids": grasps.region.patch_ids.astype(np.int64),
+        "region_center": (grasps.region.center / obj.mesh.scale).astype(np.float64),
+        "unit_scale": np.float64(obj.mesh.scale),
+        **{f"vs_{name}": np.asarray(ids, dtype=np.int64) for name, ids in grasps.vertex_sets.items()},
+    }
+    np.savez_compressed(folder / "grasps.npz", **arrays)
+    (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
+
+
+def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = False) -> Path:
+    """Write every output file of `grasps` into `out_dir`, atomically (see the module doc)."""
+    out_dir = check_output_dir(out_dir, overwrite)
+    parent = out_dir.resolve().parent
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial", dir=parent))
+    try:
+        _write_all(grasps, tmp)
+        if out_dir.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".old", dir=parent))
+            os.replace(out_dir, old / "run")
+            os.replace(tmp, out_dir)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out_dir)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise InputError(f"cannot write {out_dir}: {exc.strerror or exc}") from exc
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir

@@ -1,0 +1,85 @@
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.grasps.result import GraspSet
+from regiongrasp_cli.grasps.write import write_grasp_set
+from regiongrasp_cli.points.prepare import prepare_object
+from regiongrasp_cli.points.region import select_region
+
+
+def _grasp_set(path, units="m", k=3):
+    obj = prepare_object(path, units=units)
+    region = select_region(obj, point_index=0)
+    hand = trimesh.creation.box(extents=(0.02, 0.08, 0.1))  # a stand-in hand surface, model frame
+    vertices = np.stack([np.asarray(hand.vertices) + (0.01 * i, 0, 0.1) for i in range(k)])
+    return GraspSet(
+        obj=obj, region=region, hand_id="test-box",
+        global_orient=np.zeros((k, 3)), hand_pose=np.zeros((k, 45)), betas=np.zeros((k, 10)),
+        transl=np.tile([0.0, 0.0, 0.1], (k, 1)), vertices=vertices,
+        faces=np.asarray(hand.faces), sealed_faces=np.asarray(hand.faces),
+        vertex_sets={"thumb_pulp": np.array([0, 1])},
+        metrics=[{"cr": 1.0}] * k, meta={"version": "test", "seed": 0},
+    )
+
+
+def test_every_file_is_written_and_consistent(tmp_path, box_obj):
+    grasps = _grasp_set(box_obj)
+    out = write_grasp_set(grasps, tmp_path / "run")
+    names = {p.name for p in out.iterdir()}
+    assert names == {"grasps.json", "grasps.npz", "hands", "object.obj", "region.ply", "scene.glb"}
+    doc = json.loads((out / "grasps.json").read_text())
+    assert doc["format"] == "regiongrasp-generate/1" and len(doc["grasps"]) == 3
+    assert doc["hand"]["thumb_pulp_vertex_ids"] == [0, 1]
+    assert len(doc["grasps"][0]["hand_pose"]) == 45 and doc["grasps"][0]["metrics"] == {"cr": 1.0}
+    data = np.load(out / "grasps.npz")
+    assert data["vertices"].shape == (3, 8, 3) and data["object_points"].shape == (2048, 3)
+    hand0 = trimesh.load(out / "hands" / "grasp_000.obj", process=False)
+    np.testing.assert_allclose(hand0.vertices, data["vertices"][0], atol=1e-6)
+    scene = trimesh.load(out / "scene.glb")
+    assert {"object", "grasp_000", "grasp_002"} <= set(scene.graph.nodes_geometry)
+    # Hand vertices come back in the mesh's frame: model frame + offset.
+    np.testing.assert_allclose(data["vertices"], grasps.vertices + grasps.obj.frame.offset, atol=1e-6)
+    np.testing.assert_allclose(doc["grasps"][1]["transl"], grasps.transl[1] + grasps.obj.frame.offset, atol=1e-8)
+
+
+def test_meshes_go_back_to_the_file_units(tmp_path):
+    path = tmp_path / "box_cm.obj"
+    trimesh.creation.box(extents=(8, 6, 4)).apply_translation((10, 0, 0)).export(path)
+    grasps = _grasp_set(path, units="cm")
+    out = write_grasp_set(grasps, tmp_path / "run")
+    data = np.load(out / "grasps.npz")
+    np.testing.assert_allclose(data["vertices"], (grasps.vertices + grasps.obj.frame.offset) * 100, atol=1e-4)
+    np.testing.assert_allclose(data["object_points"].mean(0), (10, 0, 0), atol=0.5)
+
+
+def test_existing_folder_is_refused_then_replaced_with_overwrite(tmp_path, box_obj):
+    grasps = _grasp_set(box_obj)
+    out = write_grasp_set(grasps, tmp_path / "run")
+    with pytest.raises(InputError, match="already exists"):
+        write_grasp_set(grasps, out)
+    write_grasp_set(_grasp_set(box_obj, k=2), out, overwrite=True)
+    assert len(json.loads((out / "grasps.json").read_text())["grasps"]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["box.obj", "run"]  # no .partial or .old left
+
+
+def test_a_crash_mid_write_leaves_nothing(tmp_path, box_obj, monkeypatch):
+    grasps = _grasp_set(box_obj)
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(trimesh.Scene, "export", boom)
+    with pytest.raises(RuntimeError):
+        write_grasp_set(grasps, tmp_path / "run")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["box.obj"]
+
+
+def test_shape_mismatch_is_caught():
+    with pytest.raises(ValueError, match="hand_pose"):
+        GraspSet(obj=None, region=None, hand_id="x", global_orient=np.zeros((2, 3)), hand_pose=np.zeros((2, 44)),
+                 betas=np.zeros((2, 10)), transl=np.zeros((2, 3)), vertices=np.zeros((2, 5, 3)),
+                 faces=np.zeros((1, 3), int), sealed_faces=np.zeros((1, 3), int), vertex_sets={})
