@@ -1,0 +1,136 @@
+"""The full per-grasp metric set, from one grasp's hand mesh and one object.
+
+`evaluate_grasp` computes the hand vertices' signed distance to the object once and derives
+every contact metric from it, then IV on the 1 mm grid and, when asked, the simulations.
+Per-part wall times (seconds) come back in `timings` for the benchmark.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from regiongrasp_cli.metrics.contact import (
+    CONTACT_THRESHOLD_M,
+    condition_ratio,
+    contact_area,
+    finger_contact,
+    region_contact,
+    vertex_areas,
+)
+from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
+from regiongrasp_cli.metrics.penetration import interpenetration_volume, penetration_depth
+
+FINGERS = ("thumb", "index", "middle", "ring", "little")
+
+
+@dataclass(frozen=True)
+class GraspMetrics:
+    """Every per-grasp value. Units in the names; None where not computed (e.g. no simulation).
+
+    cr: fraction in [0, 1]; region_contact, in_contact: bools; finger_contact: finger ->
+    bool (and "palm"); num_fingers_in_contact: 0-5; gd_cm: ObMan displacement; strict_*: the
+    six-direction test; joint_limit_violation: radians beyond the hand's limits (given by the
+    hand layer, not computed here).
+    """
+
+    cr: float
+    region_contact: bool | None
+    in_contact: bool | None
+    contact_area_cm2: float | None
+    finger_contact: dict | None
+    num_fingers_in_contact: int | None
+    iv_cm3: float | None
+    depth_cm: float | None
+    gd_cm: float | None = None
+    sim_failed: bool | None = None
+    strict_gd_cm: float | None = None
+    strict_stable: bool | None = None
+    joint_limit_violation: float | None = None
+    timings: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def finger_groups(vertex_sets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The finger_* groups (and palm) of a hand's vertex sets, keyed by short name."""
+    groups = {f: vertex_sets[f"finger_{f}"] for f in FINGERS if f"finger_{f}" in vertex_sets}
+    if "palm" in vertex_sets:
+        groups["palm"] = vertex_sets["palm"]
+    return groups
+
+
+def evaluate_grasp(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    sealed_faces: np.ndarray,
+    vertex_sets: dict[str, np.ndarray],
+    obj: ObjectGeometry | None,
+    *,
+    tree=None,
+    region_mask: np.ndarray | None = None,
+    areas: np.ndarray | None = None,
+    simulator=None,
+    parts: Sequence | None = None,
+    object_key: str = "object",
+    strict: bool = False,
+    joint_limit_violation: float | None = None,
+    threshold: float = CONTACT_THRESHOLD_M,
+) -> GraspMetrics:
+    """All metrics of one grasp.
+
+    vertices : (V, 3) metres; faces : (F, 3) the open hand surface; sealed_faces : (F', 3)
+    watertight; vertex_sets must hold "thumb_pulp" and may hold finger_* and palm; obj: the
+    object (mesh, cloud, region). With `obj` None only CR is computed (from `tree` and
+    `region_mask` over a point cloud). `simulator` (a physics.Simulator) and `parts` (convex
+    parts) enable GD; `strict` adds the six-direction test. `areas` : (V,) vertex areas in m^2
+    when the caller caches them for a fixed topology (vertex areas do change with the pose, so
+    pass them only for the same vertices).
+    """
+    t = {}
+    t0 = time.perf_counter()
+    verts = np.asarray(vertices, dtype=np.float64)
+    pulp_ids = np.asarray(vertex_sets["thumb_pulp"], dtype=np.int64)
+    if obj is not None:
+        tree, region_mask = obj.tree, obj.region_mask()
+    cr = condition_ratio(verts[pulp_ids], tree, region_mask)
+    t["cr"] = time.perf_counter() - t0
+    if obj is None:
+        return GraspMetrics(cr, None, None, None, None, None, None, None,
+                            joint_limit_violation=joint_limit_violation, timings=t)
+
+    t0 = time.perf_counter()
+    sd = signed_distance(verts, obj.vertices, obj.faces)
+    if areas is None:
+        areas = vertex_areas(verts, faces)
+    groups = finger_groups(vertex_sets)
+    fingers = finger_contact(sd, groups, threshold)
+    metrics = dict(
+        region_contact=region_contact(verts[pulp_ids], sd[pulp_ids], tree, region_mask, threshold),
+        in_contact=bool((sd <= threshold).any()),
+        contact_area_cm2=contact_area(sd, areas, threshold),
+        finger_contact=fingers,
+        num_fingers_in_contact=int(sum(fingers.get(f, False) for f in FINGERS)),
+        depth_cm=penetration_depth(sd),
+    )
+    t["contact"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    metrics["iv_cm3"] = interpenetration_volume(verts, sealed_faces, obj.vertices, obj.faces)
+    t["iv"] = time.perf_counter() - t0
+
+    if simulator is not None and parts is not None:
+        t0 = time.perf_counter()
+        sim = simulator.displacement(verts, faces, object_key, parts)
+        metrics.update(gd_cm=sim.displacement_cm, sim_failed=sim.failed)
+        t["sim"] = time.perf_counter() - t0
+        if strict:
+            t0 = time.perf_counter()
+            res = simulator.strict_displacement(verts, faces, object_key, parts)
+            metrics.update(strict_gd_cm=res.max_displacement_cm, strict_stable=res.stable)
+            t["strict_sim"] = time.perf_counter() - t0
+    return GraspMetrics(cr=cr, joint_limit_violation=joint_limit_violation, timings=t, **metrics)
