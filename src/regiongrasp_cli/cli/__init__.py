@@ -12,6 +12,7 @@ import typer
 
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
+from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
 
 
@@ -44,6 +45,7 @@ def _root(
 
 
 app.command()(info)
+app.command()(hand)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:
