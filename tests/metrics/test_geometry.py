@@ -23,7 +23,7 @@ from regiongrasp_cli.metrics import (
     vertex_areas,
 )
 
-from _metrics_shapes import box, slab, table as make_table
+from tests.metrics.shapes import box, slab, table as make_table
 
 
 def lens_volume(radius: float, d: float) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from _metrics_shapes import box
+from tests.metrics.shapes import box
 
 from regiongrasp_cli.physics import SimSettings, free_fall_distance, get_simulator
 

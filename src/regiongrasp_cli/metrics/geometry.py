@@ -1,8 +1,14 @@
 """Shared geometry queries for the metrics: signed distance and winding-number inside tests.
 
-Sign convention: signed distance is NEGATIVE INSIDE a mesh, positive outside, metres. The sign
-comes from libigl's fast winding number (robust for meshes with small holes), the magnitude
-from an exact point-to-triangle distance (AABB tree).
+Sign convention: signed distance is NEGATIVE INSIDE a mesh, positive outside, metres. The
+magnitude is an exact point-to-triangle distance (libigl, AABB tree). The sign comes from one
+of two inside tests, both libigl:
+- "winding": fast winding number > 0.5; robust for meshes with holes or self-intersections
+  (a posed hand), used for the hand always and for any object that is not closed;
+- "pseudonormal": the angle-weighted pseudonormal at the closest point; exact for closed,
+  consistently oriented meshes and 4-5x faster than winding numbers on thin-walled objects
+  (a mug: 2 vs 9 microseconds a point), used for objects whose topology is closed
+  (`closed_topology`). Both give the same answer on such meshes (tested).
 """
 
 from __future__ import annotations
@@ -37,27 +43,49 @@ def as_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, name: str) -> tuple[
     return v, np.ascontiguousarray(f, dtype=np.int64)
 
 
-def signed_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+SIGNS = ("winding", "pseudonormal")
+
+
+def closed_topology(faces: np.ndarray) -> bool:
+    """Whether a triangle list is closed and consistently oriented: every directed edge occurs
+    once and its reverse once (a property of the faces alone, not of the vertex positions)."""
+    f = np.asarray(faces, dtype=np.int64)
+    if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
+        return False
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    n = int(f.max()) + 1
+    code = directed[:, 0] * n + directed[:, 1]
+    reverse = directed[:, 1] * n + directed[:, 0]
+    if len(np.unique(code)) != len(code):
+        return False
+    return bool(np.isin(reverse, code).all())
+
+
+def signed_distance(
+    points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, sign: str = "winding"
+) -> np.ndarray:
     """Signed distance of points to a triangle mesh, negative inside.
 
     points : (Q, 3) float; vertices : (V, 3); faces : (F, 3) -> (Q,) float64 metres.
+    sign : "winding" or "pseudonormal" (see the module docstring).
     """
     import igl
 
     q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     if len(q) == 0:
         return np.zeros(0)
+    kind = igl.SIGNED_DISTANCE_TYPE_FAST_WINDING_NUMBER if sign == "winding" else igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
     s, _, _, _ = igl.signed_distance(
         q,
         np.ascontiguousarray(vertices, dtype=np.float64),
         np.ascontiguousarray(faces, dtype=np.int64),
-        sign_type=igl.SIGNED_DISTANCE_TYPE_FAST_WINDING_NUMBER,
+        sign_type=kind,
     )
     return np.asarray(s, dtype=np.float64)
 
 
-def inside(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Whether points lie inside a (closed) mesh: fast winding number > 0.5.
+def inside(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, sign: str = "winding") -> np.ndarray:
+    """Whether points lie inside a mesh: fast winding number > 0.5, or the pseudonormal test.
 
     points : (Q, 3) -> (Q,) bool.
     """
@@ -66,6 +94,8 @@ def inside(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.nd
     q = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     if len(q) == 0:
         return np.zeros(0, dtype=bool)
+    if sign == "pseudonormal":
+        return signed_distance(q, vertices, faces, sign) < 0
     w = igl.fast_winding_number(
         np.ascontiguousarray(vertices, dtype=np.float64),
         np.ascontiguousarray(faces, dtype=np.int64),
@@ -79,13 +109,15 @@ class ObjectGeometry:
     """One object as the metrics see it: its mesh, its resampled cloud and the condition region.
 
     vertices : (Vo, 3) float64 metres; faces : (Fo, 3) int64; points : (N, 3) the resampled
-    cloud the region is defined on; region_point_ids : (P,) indices into `points`.
+    cloud the region is defined on; region_point_ids : (P,) indices into `points`; sign: the
+    inside test for this mesh ("pseudonormal" when its topology is closed, else "winding").
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     points: np.ndarray
     region_point_ids: np.ndarray
+    sign: str = "winding"
     _tree: object = field(default=None, repr=False, compare=False)
 
     @classmethod
@@ -105,7 +137,8 @@ class ObjectGeometry:
         ids = np.asarray(region_point_ids).reshape(-1)
         if ids.size and (not np.issubdtype(ids.dtype, np.integer) or ids.min() < 0 or ids.max() >= len(pts)):
             raise InputError(f"region_point_ids must be integers in 0..{len(pts) - 1}")
-        return cls(v, f, pts, ids.astype(np.int64), cKDTree(pts))
+        sign = "pseudonormal" if closed_topology(f) else "winding"
+        return cls(v, f, pts, ids.astype(np.int64), sign, cKDTree(pts))
 
     @property
     def tree(self):

@@ -2,12 +2,13 @@
 
 IV counts the cell centres of a regular grid (pitch 1 mm by default) laid over the
 intersection of the two bounding boxes, starting at its minimum corner, that are inside both
-the sealed hand and the object (fast winding number > 0.5); IV = count x pitch^3, in cm^3.
+the sealed hand (fast winding number > 0.5) and the object (winding number, or the exact
+pseudonormal test for a closed object mesh); IV = count x pitch^3, in cm^3.
 
 `interpenetration_volume` gives the same count as the plain grid (`..._naive`) but classifies
-whole blocks of B^3 cells at once where the block lies farther than its half-diagonal from a
-surface (a block entirely outside either mesh is skipped, one entirely inside both counts in
-full); only blocks near a surface are tested cell by cell.
+whole blocks of cells at once where a block lies farther than its radius from a surface (a
+block entirely outside either mesh is dropped, one entirely inside both counts in full) and
+refines the rest octree-fashion, so only cells next to a surface are tested one by one.
 """
 
 from __future__ import annotations
@@ -42,11 +43,14 @@ def interpenetration_volume_naive(
     object_vertices: np.ndarray,
     object_faces: np.ndarray,
     pitch: float = 1e-3,
+    object_sign: str = "winding",
+    hand_sign: str = "winding",
 ) -> float:
     """Reference IV in cm^3: test every grid cell centre against both meshes.
 
     hand_vertices : (V, 3); hand_sealed_faces : (F', 3) watertight; object_vertices : (Vo, 3);
-    object_faces : (Fo, 3). Metres in, cm^3 out.
+    object_faces : (Fo, 3). Metres in, cm^3 out. The inside tests are `hand_sign` and
+    `object_sign` ("winding" or "pseudonormal", see metrics.geometry).
     """
     hv = np.asarray(hand_vertices, dtype=np.float64)
     ov = np.asarray(object_vertices, dtype=np.float64)
@@ -57,9 +61,9 @@ def interpenetration_volume_naive(
     shape = _grid_shape(lo, hi, pitch)
     index = np.stack(np.meshgrid(*[np.arange(n) for n in shape], indexing="ij"), -1).reshape(-1, 3)
     pts = _cell_centres(lo, index, pitch)
-    in_hand = inside(pts, hv, hand_sealed_faces)
+    in_hand = inside(pts, hv, hand_sealed_faces, hand_sign)
     in_both = np.zeros(len(pts), dtype=bool)
-    in_both[in_hand] = inside(pts[in_hand], ov, object_faces)
+    in_both[in_hand] = inside(pts[in_hand], ov, object_faces, object_sign)
     return float(np.count_nonzero(in_both) * pitch**3 * _M3_TO_CM3)
 
 
@@ -69,14 +73,20 @@ def interpenetration_volume(
     object_vertices: np.ndarray,
     object_faces: np.ndarray,
     pitch: float = 1e-3,
-    block: int = 4,
+    block: int = 8,
+    object_sign: str = "winding",
+    hand_sign: str = "winding",
 ) -> float:
-    """IV in cm^3 on the same grid as `interpenetration_volume_naive`, by blocks of block^3 cells.
+    """IV in cm^3 on the same grid as `interpenetration_volume_naive`, by octree refinement.
 
-    A block whose centre is farther than the block's cell-centre radius from a surface is on
-    one side of it as a whole: skipped when outside either mesh, counted in full when inside
-    both. The rest are tested cell by cell (hand first, then the object on the hand's hits).
+    The grid is covered by blocks of block^3 cells (block a power of 2). A block whose centre
+    is farther than the block's cell-centre radius from a surface is on one side of it as a
+    whole: dropped when outside either mesh, counted in full when inside both; the others
+    split into 8 and are looked at again, down to single cells, which are classified by the
+    sign of their signed distance (the same inside tests as the naive version).
     """
+    if block < 1 or block & (block - 1):
+        raise ValueError(f"block must be a power of 2, got {block}")
     hv = np.asarray(hand_vertices, dtype=np.float64)
     ov = np.asarray(object_vertices, dtype=np.float64)
     box = _overlap_box(hv, ov)
@@ -85,30 +95,29 @@ def interpenetration_volume(
     lo, hi = box
     shape = _grid_shape(lo, hi, pitch)
     nblocks = -(-shape // block)  # ceil
-    bindex = np.stack(np.meshgrid(*[np.arange(n) for n in nblocks], indexing="ij"), -1).reshape(-1, 3)
-    bcentre = lo + (bindex * block + block / 2.0) * pitch
-    # Farthest cell centre of a block from the block centre.
-    radius = np.sqrt(3.0) * (block - 1) / 2.0 * pitch
-    sd_hand = signed_distance(bcentre, hv, hand_sealed_faces)
-    keep = sd_hand <= radius
-    sd_obj = np.full(len(bcentre), np.inf)
-    sd_obj[keep] = signed_distance(bcentre[keep], ov, object_faces)
-    keep &= sd_obj <= radius
-    full = keep & (sd_hand < -radius) & (sd_obj < -radius)
-    # Cells of full blocks that fall outside the grid (ceil padding) are outside a bounding box.
+    starts = np.stack(np.meshgrid(*[np.arange(n) for n in nblocks], indexing="ij"), -1).reshape(-1, 3) * block
+    children = np.stack(np.meshgrid(*[np.arange(2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    size = block
     count = 0
-    local = np.stack(np.meshgrid(*[np.arange(block)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    for sel, exact in ((full, False), (keep & ~full, True)):
-        if not sel.any():
-            continue
-        cells = (bindex[sel][:, None, :] * block + local[None]).reshape(-1, 3)
-        cells = cells[(cells < shape).all(1)]
-        if not exact:
-            count += len(cells)
-            continue
-        pts = _cell_centres(lo, cells, pitch)
-        in_hand = inside(pts, hv, hand_sealed_faces)
-        count += int(np.count_nonzero(inside(pts[in_hand], ov, object_faces)))
+    while len(starts):
+        centre = lo + (starts + size / 2.0) * pitch
+        radius = np.sqrt(3.0) * (size - 1) / 2.0 * pitch
+        sd_hand = signed_distance(centre, hv, hand_sealed_faces, hand_sign)
+        alive = np.flatnonzero(sd_hand <= radius)
+        sd_obj = signed_distance(centre[alive], ov, object_faces, object_sign)
+        keep = sd_obj <= radius
+        alive, sd_obj = alive[keep], sd_obj[keep]
+        if size == 1:
+            count += int(np.count_nonzero((sd_hand[alive] < 0) & (sd_obj < 0)))
+            break
+        full = (sd_hand[alive] < -radius) & (sd_obj < -radius)
+        if full.any():
+            # Cells of the block that lie on the grid (a full block is inside both boxes anyway).
+            extent = np.clip(shape - starts[alive[full]], 0, size)
+            count += int(extent.prod(axis=1).sum())
+        size //= 2
+        starts = (starts[alive[~full]][:, None, :] + children[None] * size).reshape(-1, 3)
+        starts = starts[(starts < shape).all(1)]
     return float(count * pitch**3 * _M3_TO_CM3)
 
 
