@@ -14,6 +14,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.region import region
 
 
@@ -48,6 +49,7 @@ def _root(
 app.command()(region)
 app.command()(info)
 app.command()(hand)
+app.command()(metrics)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

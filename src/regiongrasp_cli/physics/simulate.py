@@ -113,6 +113,29 @@ def parts_centre_of_mass(parts: Sequence) -> np.ndarray:
     return (centres * vols[:, None]).sum(0) / vols.sum()
 
 
+def import_pybullet():
+    """pybullet, imported without its build-time banner (printed by C code on stderr)."""
+    import sys
+
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no real stderr (e.g. captured): import as is
+        import pybullet
+
+        return pybullet
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return pybullet
+
+
 class Simulator:
     """A pybullet DIRECT client, reused for every grasp of this process."""
 
@@ -120,9 +143,7 @@ class Simulator:
     """Grasps between world resets (each grasp leaves its hand collision shape behind)."""
 
     def __init__(self, settings: SimSettings = SimSettings()) -> None:
-        import pybullet
-
-        self.p = pybullet
+        self.p = import_pybullet()
         self.settings = settings
         self.client = pybullet.connect(pybullet.DIRECT)
         self._objects: dict[str, tuple[int, np.ndarray]] = {}
