@@ -145,7 +145,7 @@ class Simulator:
     def __init__(self, settings: SimSettings = SimSettings()) -> None:
         self.p = import_pybullet()
         self.settings = settings
-        self.client = pybullet.connect(pybullet.DIRECT)
+        self.client = self.p.connect(self.p.DIRECT)
         self._objects: dict[str, tuple[int, np.ndarray]] = {}
         self._files: dict[str, tuple[str, np.ndarray]] = {}
         self._since_reset = 0
