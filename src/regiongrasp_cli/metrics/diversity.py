@@ -13,7 +13,8 @@ order. For one pair (a, b) of hands with V vertices, d2(a, b) = mean over the V 
 Groups are averaged with equal weight; a group with n samples gives n // 2 pairs (one sample
 left out when n is odd); groups with fewer than 2 samples are skipped.
 
-Cluster diversity (the peers' measure): k-means (k = 20, scipy kmeans2, k-means++ seeded) on
+Cluster diversity (the peers' measure): k-means (k = 20, scipy kmeans2, best of 10 seeded
+k-means++ starts) on
 per-grasp feature vectors (21 hand keypoints, or hand vertices, in the object's frame, cm),
 then the entropy (nats) of the cluster-size histogram, its value divided by log(k), and the
 mean distance of samples to their cluster centre (cm).
@@ -83,10 +84,12 @@ def div_dist(vertices: np.ndarray, groups: np.ndarray | None = None, seed: int =
     return DivDist(float(np.mean(rms)), mse_mm2, mse_mm2 / 3000.0, len(rms), pairs)
 
 
-def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0) -> ClusterDiversity:
+def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts: int = 10) -> ClusterDiversity:
     """Cluster entropy of K grasps. features : (K, D) in cm (e.g. 21 keypoints flattened).
 
-    k is capped at K. Entropy in nats of the histogram of cluster sizes.
+    k is capped at K. k-means runs `restarts` times from k-means++ starts drawn from
+    default_rng(seed); the clustering with the least squared distance to the centres is kept.
+    Entropy in nats of the histogram of cluster sizes.
     """
     from scipy.cluster.vq import kmeans2
 
@@ -97,9 +100,16 @@ def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0) -> Clust
     k = int(min(k, n))
     if k < 2:
         return ClusterDiversity(0.0, 0.0, 0.0, k, n)
+    rng = np.random.default_rng(seed)
+    best = None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # kmeans2 warns about empty clusters; they count as 0
-        centroids, label = kmeans2(x, k, minit="++", seed=np.random.default_rng(seed))
+        for _ in range(max(1, restarts)):
+            c, lab = kmeans2(x, k, minit="++", seed=rng)
+            inertia = float(((x - c[lab]) ** 2).sum())
+            if best is None or inertia < best[0]:
+                best = (inertia, c, lab)
+    _, centroids, label = best
     counts = np.bincount(label, minlength=k).astype(np.float64)
     prob = counts[counts > 0] / n
     entropy = float(-(prob * np.log(prob)).sum())

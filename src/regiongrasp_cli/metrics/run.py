@@ -345,7 +345,7 @@ DEFINITIONS = {
                "(the DivDist reported) = mean over pairs of sqrt(d2) in mm; mse_mm2 = mean d2 in mm^2; "
                "paper_scale = mean per-coordinate MSE in m^2 x 1000 (the magnitude of the paper's numbers); "
                "folders averaged with equal weight.",
-    "cluster": "k-means (k = 20, capped at the number of grasps; scipy kmeans2, k-means++, seeded) on hand "
+    "cluster": "k-means (k = 20, capped at the number of grasps; scipy kmeans2, best of 10 seeded k-means++ starts) on hand "
                "vertices in the object frame relative to the object cloud's mean, flattened, in cm; entropy "
                "(nats) of the cluster-size histogram, normalised by log k, and the mean distance to the centre.",
 }
