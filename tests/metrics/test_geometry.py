@@ -12,6 +12,7 @@ from scipy.spatial import cKDTree
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.metrics import (
     ObjectGeometry,
+    ObjectOccupancy,
     condition_ratio,
     contact_area,
     finger_contact,
@@ -46,6 +47,16 @@ def test_iv_two_spheres_matches_lens_volume_within_5_percent():
     expected = lens_volume(r, d) * 1e6
     assert iv == pytest.approx(expected, rel=0.05)
     assert iv == pytest.approx(interpenetration_volume_naive(a.vertices, a.faces, b.vertices, b.faces), abs=2e-3)
+
+
+def test_occupancy_counts_the_object_volume():
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.02)
+    occ = ObjectOccupancy.build(ball.vertices, ball.faces)
+    assert occ.volume_cm3() == pytest.approx(ball.volume * 1e6, rel=0.01)
+    # A hand that swallows the whole object: IV is the object's volume on the lattice.
+    big = trimesh.creation.box((0.06, 0.06, 0.06))
+    assert interpenetration_volume(big.vertices, big.faces, ball.vertices, ball.faces, occupancy=occ) == pytest.approx(
+        occ.volume_cm3(), abs=1e-9)
 
 
 def test_iv_boxes_exact_and_disjoint_zero():

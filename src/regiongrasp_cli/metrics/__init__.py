@@ -15,9 +15,10 @@ Definitions (the same text is written into every report):
   hand mesh (`faces`, not the wrist cap) giving one third of its area to each of its three
   vertices; CA = sum of the vertex areas of the vertices in contact.
 - Per-finger contact: any vertex of that finger's vertex group is in contact.
-- IV (interpenetration volume, cm^3): cell centres of a 1 mm grid over the intersection of
-  the two bounding boxes, counted when inside both the sealed hand and the object (fast
-  winding number > 0.5); volume = count x 1 mm^3.
+- IV (interpenetration volume, cm^3): cell centres of a 1 mm grid (anchored at the object's
+  bounding-box corner) inside the intersection of the two bounding boxes, counted when
+  inside both the sealed hand and the object (fast winding number > 0.5); volume = count x
+  1 mm^3.
 - Penetration depth (cm): the deepest hand vertex inside the object, max(0, -min signed
   distance).
 """
@@ -33,6 +34,7 @@ from regiongrasp_cli.metrics.contact import (
 from regiongrasp_cli.metrics.diversity import ClusterDiversity, DivDist, cluster_diversity, div_dist
 from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
 from regiongrasp_cli.metrics.penetration import (
+    ObjectOccupancy,
     interpenetration_volume,
     interpenetration_volume_naive,
     penetration_depth,
@@ -43,6 +45,7 @@ __all__ = [
     "ClusterDiversity",
     "DivDist",
     "ObjectGeometry",
+    "ObjectOccupancy",
     "cluster_diversity",
     "condition_ratio",
     "contact_area",

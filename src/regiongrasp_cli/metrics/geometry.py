@@ -3,12 +3,12 @@
 Sign convention: signed distance is NEGATIVE INSIDE a mesh, positive outside, metres. The
 magnitude is an exact point-to-triangle distance (libigl, AABB tree). The sign comes from one
 of two inside tests, both libigl:
-- "winding": fast winding number > 0.5; robust for meshes with holes or self-intersections
-  (a posed hand), used for the hand always and for any object that is not closed;
-- "pseudonormal": the angle-weighted pseudonormal at the closest point; exact for closed,
-  consistently oriented meshes and 4-5x faster than winding numbers on thin-walled objects
-  (a mug: 2 vs 9 microseconds a point), used for objects whose topology is closed
-  (`closed_topology`). Both give the same answer on such meshes (tested).
+- "winding" (used by every metric): fast winding number > 0.5; robust for meshes with holes
+  or self-intersections (a posed hand whose fingers cross, a CAD object made of overlapping
+  closed parts);
+- "pseudonormal": the angle-weighted pseudonormal at the closest point; exact only for
+  closed meshes without self-intersections; 4-5x faster near thin walls (a mug: 2 vs 9
+  microseconds a point) but measured wrong by 40 % of the IV on a fist, so not used.
 """
 
 from __future__ import annotations
@@ -44,21 +44,6 @@ def as_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, name: str) -> tuple[
 
 
 SIGNS = ("winding", "pseudonormal")
-
-
-def closed_topology(faces: np.ndarray) -> bool:
-    """Whether a triangle list is closed and consistently oriented: every directed edge occurs
-    once and its reverse once (a property of the faces alone, not of the vertex positions)."""
-    f = np.asarray(faces, dtype=np.int64)
-    if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
-        return False
-    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    n = int(f.max()) + 1
-    code = directed[:, 0] * n + directed[:, 1]
-    reverse = directed[:, 1] * n + directed[:, 0]
-    if len(np.unique(code)) != len(code):
-        return False
-    return bool(np.isin(reverse, code).all())
 
 
 def signed_distance(
@@ -110,7 +95,7 @@ class ObjectGeometry:
 
     vertices : (Vo, 3) float64 metres; faces : (Fo, 3) int64; points : (N, 3) the resampled
     cloud the region is defined on; region_point_ids : (P,) indices into `points`; sign: the
-    inside test for this mesh ("pseudonormal" when its topology is closed, else "winding").
+    inside test for this mesh (see the module docstring).
     """
 
     vertices: np.ndarray
@@ -119,6 +104,7 @@ class ObjectGeometry:
     region_point_ids: np.ndarray
     sign: str = "winding"
     _tree: object = field(default=None, repr=False, compare=False)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def build(
@@ -137,13 +123,21 @@ class ObjectGeometry:
         ids = np.asarray(region_point_ids).reshape(-1)
         if ids.size and (not np.issubdtype(ids.dtype, np.integer) or ids.min() < 0 or ids.max() >= len(pts)):
             raise InputError(f"region_point_ids must be integers in 0..{len(pts) - 1}")
-        sign = "pseudonormal" if closed_topology(f) else "winding"
-        return cls(v, f, pts, ids.astype(np.int64), sign, cKDTree(pts))
+        return cls(v, f, pts, ids.astype(np.int64), "winding", cKDTree(pts))
 
     @property
     def tree(self):
         """scipy cKDTree over `points` (built once)."""
         return self._tree
+
+    def occupancy(self, pitch: float = 1e-3):
+        """The object's lattice occupancy for IV (metrics.penetration.ObjectOccupancy), built once."""
+        from regiongrasp_cli.metrics.penetration import ObjectOccupancy
+
+        key = ("occupancy", pitch)
+        if key not in self._cache:
+            self._cache[key] = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign)
+        return self._cache[key]
 
     def region_mask(self) -> np.ndarray:
         """(N,) bool: which cloud points are in the region."""

@@ -21,7 +21,7 @@ from regiongrasp_cli.metrics.contact import (
     region_contact,
     vertex_areas,
 )
-from regiongrasp_cli.metrics.geometry import ObjectGeometry, closed_topology, signed_distance
+from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
 from regiongrasp_cli.metrics.penetration import interpenetration_volume, penetration_depth
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
@@ -54,24 +54,6 @@ class GraspMetrics:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-_HAND_SIGNS: dict = {}
-
-
-def hand_sign(sealed_faces: np.ndarray) -> str:
-    """Inside test for a sealed hand topology: "pseudonormal" when closed, else "winding".
-
-    The pseudonormal test is exact for a closed mesh without self-intersections; where a posed
-    hand's fingers interpenetrate it can misjudge points right at the crossing, a volume far
-    below a 1 mm cell in practice (tests compare it with winding numbers on posed hands), at
-    a third of the cost near the surface (11 vs 4 microseconds a point on the open hand).
-    """
-    f = np.ascontiguousarray(sealed_faces, dtype=np.int64)
-    key = (f.shape, hash(f.tobytes()))
-    if key not in _HAND_SIGNS:
-        _HAND_SIGNS[key] = "pseudonormal" if closed_topology(f) else "winding"
-    return _HAND_SIGNS[key]
 
 
 def finger_groups(vertex_sets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -138,9 +120,8 @@ def evaluate_grasp(
     t["contact"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    metrics["iv_cm3"] = interpenetration_volume(
-        verts, sealed_faces, obj.vertices, obj.faces, object_sign=obj.sign, hand_sign=hand_sign(sealed_faces)
-    )
+    metrics["iv_cm3"] = interpenetration_volume(verts, sealed_faces, obj.vertices, obj.faces,
+                                                occupancy=obj.occupancy())
     t["iv"] = time.perf_counter() - t0
 
     if simulator is not None and parts is not None:

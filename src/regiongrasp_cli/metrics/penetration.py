@@ -1,23 +1,31 @@
 """Interpenetration volume (1 mm grid, winding numbers) and penetration depth.
 
-IV counts the cell centres of a regular grid (pitch 1 mm by default) laid over the
-intersection of the two bounding boxes, starting at its minimum corner, that are inside both
-the sealed hand (fast winding number > 0.5) and the object (winding number, or the exact
-pseudonormal test for a closed object mesh); IV = count x pitch^3, in cm^3.
+The grid: cells of side `pitch` (1 mm) on a lattice anchored at the object's bounding-box
+minimum corner. IV counts the cells whose centres lie in the intersection of the hand's and
+the object's bounding boxes and inside both the sealed hand and the object, each by fast
+winding number > 0.5 (robust to a posed hand's self-intersections, where the cheaper
+pseudonormal sign test measurably fails: a fist around a ball lost 40 % of the volume);
+IV = count x pitch^3, in cm^3.
 
-`interpenetration_volume` gives the same count as the plain grid (`..._naive`) but classifies
-whole blocks of cells at once where a block lies farther than its radius from a surface (a
-block entirely outside either mesh is dropped, one entirely inside both counts in full) and
-refines the rest octree-fashion, so only cells next to a surface are tested one by one.
+`interpenetration_volume_naive` tests every such cell against both meshes. The fast path
+gives the same count with two savings:
+- the object's occupancy of the lattice is computed once per object (`ObjectOccupancy`) and
+  kept as a pyramid of "any cell inside" / "all cells inside" flags per block of 2^L cells;
+- the hand is then tested octree-fashion: a block whose centre is farther than the block's
+  radius from the hand surface is on one side of it as a whole (dropped if outside, counted
+  in full where the object fills it); the rest split into 8 down to single cells.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from regiongrasp_cli.metrics.geometry import inside, signed_distance
 
 _M3_TO_CM3 = 1e6
+_CHILDREN = np.stack(np.meshgrid(*[np.arange(2)] * 3, indexing="ij"), -1).reshape(-1, 3)
 
 
 def _overlap_box(a_vertices: np.ndarray, b_vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -28,13 +36,21 @@ def _overlap_box(a_vertices: np.ndarray, b_vertices: np.ndarray) -> tuple[np.nda
     return lo, hi
 
 
-def _grid_shape(lo: np.ndarray, hi: np.ndarray, pitch: float) -> np.ndarray:
-    return np.maximum(np.ceil((hi - lo) / pitch - 1e-9).astype(np.int64), 1)
+def _cell_range(origin: np.ndarray, lo: np.ndarray, hi: np.ndarray, pitch: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index range [i0, i1) of the cells whose centres origin + (i + 0.5) pitch lie in [lo, hi]."""
+    i0 = np.ceil((lo - origin) / pitch - 0.5).astype(np.int64)
+    i1 = np.floor((hi - origin) / pitch - 0.5).astype(np.int64) + 1
+    return np.maximum(i0, 0), i1
 
 
-def _cell_centres(lo: np.ndarray, index: np.ndarray, pitch: float) -> np.ndarray:
-    """(Q, 3) integer cell indices -> (Q, 3) cell centres."""
-    return lo + (index + 0.5) * pitch
+def _centres(origin: np.ndarray, index: np.ndarray, pitch: float, size: int = 1) -> np.ndarray:
+    """Centres of blocks of size^3 cells starting at integer cell indices (Q, 3)."""
+    return origin + (index + size / 2.0) * pitch
+
+
+def _radius(size: int, pitch: float) -> float:
+    """Largest distance from a block's centre to one of its cell centres."""
+    return float(np.sqrt(3.0) * (size - 1) / 2.0 * pitch)
 
 
 def interpenetration_volume_naive(
@@ -43,28 +59,89 @@ def interpenetration_volume_naive(
     object_vertices: np.ndarray,
     object_faces: np.ndarray,
     pitch: float = 1e-3,
-    object_sign: str = "winding",
-    hand_sign: str = "winding",
 ) -> float:
-    """Reference IV in cm^3: test every grid cell centre against both meshes.
+    """Reference IV in cm^3: every cell of the overlap tested against both meshes.
 
     hand_vertices : (V, 3); hand_sealed_faces : (F', 3) watertight; object_vertices : (Vo, 3);
-    object_faces : (Fo, 3). Metres in, cm^3 out. The inside tests are `hand_sign` and
-    `object_sign` ("winding" or "pseudonormal", see metrics.geometry).
+    object_faces : (Fo, 3). Metres in, cm^3 out.
     """
     hv = np.asarray(hand_vertices, dtype=np.float64)
     ov = np.asarray(object_vertices, dtype=np.float64)
     box = _overlap_box(hv, ov)
     if box is None:
         return 0.0
-    lo, hi = box
-    shape = _grid_shape(lo, hi, pitch)
-    index = np.stack(np.meshgrid(*[np.arange(n) for n in shape], indexing="ij"), -1).reshape(-1, 3)
-    pts = _cell_centres(lo, index, pitch)
-    in_hand = inside(pts, hv, hand_sealed_faces, hand_sign)
-    in_both = np.zeros(len(pts), dtype=bool)
-    in_both[in_hand] = inside(pts[in_hand], ov, object_faces, object_sign)
-    return float(np.count_nonzero(in_both) * pitch**3 * _M3_TO_CM3)
+    origin = ov.min(0)
+    i0, i1 = _cell_range(origin, *box, pitch)
+    if np.any(i1 <= i0):
+        return 0.0
+    index = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(i0, i1)], indexing="ij"), -1).reshape(-1, 3)
+    pts = _centres(origin, index, pitch)
+    in_hand = inside(pts, hv, hand_sealed_faces)
+    count = np.count_nonzero(inside(pts[in_hand], ov, object_faces))
+    return float(count * pitch**3 * _M3_TO_CM3)
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectOccupancy:
+    """Which lattice cells of an object's bounding box are inside it, as a block pyramid.
+
+    origin : (3,) the object's bounding-box minimum; pitch : cell side (m); shape : (3,) cells,
+    padded to a multiple of 2^top_level; any_inside[L], all_inside[L] : bool grids of blocks of
+    2^L cells (L = 0 is the cells themselves).
+    """
+
+    origin: np.ndarray
+    pitch: float
+    shape: np.ndarray
+    any_inside: tuple
+    all_inside: tuple
+
+    @property
+    def top_level(self) -> int:
+        return len(self.any_inside) - 1
+
+    @classmethod
+    def build(cls, vertices: np.ndarray, faces: np.ndarray, pitch: float = 1e-3, top_level: int = 3,
+              sign: str = "winding") -> "ObjectOccupancy":
+        """Occupancy by octree refinement of signed distances (winding-number sign).
+
+        vertices : (Vo, 3) metres; faces : (Fo, 3). Costs about a second for a mug-sized
+        object; done once per object.
+        """
+        v = np.asarray(vertices, dtype=np.float64)
+        origin = v.min(0)
+        top = 2**top_level
+        cells = np.maximum(np.ceil((v.max(0) - origin) / pitch).astype(np.int64), 1)
+        shape = -(-cells // top) * top
+        occ = np.zeros(tuple(shape), dtype=bool)
+        nblocks = shape // top
+        starts = np.stack(np.meshgrid(*[np.arange(n) for n in nblocks], indexing="ij"), -1).reshape(-1, 3) * top
+        size = top
+        while len(starts):
+            sd = signed_distance(_centres(origin, starts, pitch, size), v, faces, sign)
+            r = _radius(size, pitch)
+            if size == 1:
+                hit = starts[sd < 0]
+                occ[hit[:, 0], hit[:, 1], hit[:, 2]] = True
+                break
+            full = starts[sd < -r]
+            for s in full:
+                occ[s[0]:s[0] + size, s[1]:s[1] + size, s[2]:s[2] + size] = True
+            size //= 2
+            near = starts[np.abs(sd) <= r]
+            starts = (near[:, None, :] + _CHILDREN[None] * size).reshape(-1, 3)
+        any_l, all_l = [occ], [occ]
+        for level in range(1, top_level + 1):
+            s = 2**level
+            n = shape // s
+            blocks = occ.reshape(n[0], s, n[1], s, n[2], s)
+            any_l.append(blocks.any(axis=(1, 3, 5)))
+            all_l.append(blocks.all(axis=(1, 3, 5)))
+        return cls(origin, float(pitch), shape, tuple(any_l), tuple(all_l))
+
+    def volume_cm3(self) -> float:
+        """The object's volume as counted on the lattice (a check), cm^3."""
+        return float(self.any_inside[0].sum() * self.pitch**3 * _M3_TO_CM3)
 
 
 def interpenetration_volume(
@@ -73,51 +150,49 @@ def interpenetration_volume(
     object_vertices: np.ndarray,
     object_faces: np.ndarray,
     pitch: float = 1e-3,
-    block: int = 8,
-    object_sign: str = "winding",
-    hand_sign: str = "winding",
+    occupancy: ObjectOccupancy | None = None,
 ) -> float:
-    """IV in cm^3 on the same grid as `interpenetration_volume_naive`, by octree refinement.
+    """IV in cm^3, the same count as `interpenetration_volume_naive`, fast (see module doc).
 
-    The grid is covered by blocks of block^3 cells (block a power of 2). A block whose centre
-    is farther than the block's cell-centre radius from a surface is on one side of it as a
-    whole: dropped when outside either mesh, counted in full when inside both; the others
-    split into 8 and are looked at again, down to single cells, which are classified by the
-    sign of their signed distance (the same inside tests as the naive version).
+    Pass the object's `occupancy` (ObjectOccupancy.build, same pitch) to reuse it across
+    grasps; without it, it is built here.
     """
-    if block < 1 or block & (block - 1):
-        raise ValueError(f"block must be a power of 2, got {block}")
     hv = np.asarray(hand_vertices, dtype=np.float64)
     ov = np.asarray(object_vertices, dtype=np.float64)
     box = _overlap_box(hv, ov)
     if box is None:
         return 0.0
-    lo, hi = box
-    shape = _grid_shape(lo, hi, pitch)
-    nblocks = -(-shape // block)  # ceil
-    starts = np.stack(np.meshgrid(*[np.arange(n) for n in nblocks], indexing="ij"), -1).reshape(-1, 3) * block
-    children = np.stack(np.meshgrid(*[np.arange(2)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    size = block
+    occ = occupancy if occupancy is not None else ObjectOccupancy.build(ov, object_faces, pitch)
+    if occ.pitch != pitch:
+        raise ValueError(f"occupancy pitch {occ.pitch} differs from pitch {pitch}")
+    i0, i1 = _cell_range(occ.origin, *box, pitch)
+    i1 = np.minimum(i1, occ.shape)
+    if np.any(i1 <= i0):
+        return 0.0
+    size = 2**occ.top_level
+    b0, b1 = i0 // size, -(-i1 // size)
+    starts = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(b0, b1)], indexing="ij"), -1).reshape(-1, 3) * size
     count = 0
+    level = occ.top_level
     while len(starts):
-        centre = lo + (starts + size / 2.0) * pitch
-        radius = np.sqrt(3.0) * (size - 1) / 2.0 * pitch
-        sd_hand = signed_distance(centre, hv, hand_sealed_faces, hand_sign)
-        alive = np.flatnonzero(sd_hand <= radius)
-        sd_obj = signed_distance(centre[alive], ov, object_faces, object_sign)
-        keep = sd_obj <= radius
-        alive, sd_obj = alive[keep], sd_obj[keep]
-        if size == 1:
-            count += int(np.count_nonzero((sd_hand[alive] < 0) & (sd_obj < 0)))
+        blocks = starts // size
+        any_in = occ.any_inside[level][blocks[:, 0], blocks[:, 1], blocks[:, 2]]
+        starts, blocks = starts[any_in], blocks[any_in]
+        if not len(starts):
             break
-        full = (sd_hand[alive] < -radius) & (sd_obj < -radius)
-        if full.any():
-            # Cells of the block that lie on the grid (a full block is inside both boxes anyway).
-            extent = np.clip(shape - starts[alive[full]], 0, size)
-            count += int(extent.prod(axis=1).sum())
+        # Cells outside [i0, i1) are outside the overlap box, hence outside one of the meshes'
+        # boxes; a block is only counted in full if the hand surely contains it, so they add 0.
+        sd = signed_distance(_centres(occ.origin, starts, pitch, size), hv, hand_sealed_faces)
+        r = _radius(size, pitch)
+        if size == 1:
+            count += int(np.count_nonzero(sd < 0))  # any_inside at level 0 is the occupancy
+            break
+        full = (sd < -r) & occ.all_inside[level][blocks[:, 0], blocks[:, 1], blocks[:, 2]]
+        count += int(full.sum()) * size**3
         size //= 2
-        starts = (starts[alive[~full]][:, None, :] + children[None] * size).reshape(-1, 3)
-        starts = starts[(starts < shape).all(1)]
+        level -= 1
+        rest = starts[(sd <= r) & ~full]
+        starts = (rest[:, None, :] + _CHILDREN[None] * size).reshape(-1, 3)
     return float(count * pitch**3 * _M3_TO_CM3)
 
 

@@ -327,8 +327,9 @@ DEFINITIONS = {
     "contact_area_cm2": "CA: hand surface in contact, cm^2: each triangle of the open hand mesh gives a third of "
                         "its area to each vertex; sum over vertices with signed distance <= 5 mm.",
     "finger_contact": "Per finger (finger_* vertex groups) and palm: some vertex of the group in contact (5 mm).",
-    "iv_cm3": "IV: 1 mm grid (cell centres) over the intersection of the hand's and object's bounding boxes; "
-              "cells inside both the sealed hand and the object; count x 1 mm^3, in cm^3.",
+    "iv_cm3": "IV: 1 mm grid (cell centres, lattice anchored at the object's bounding-box corner) over the "
+              "intersection of the hand's and object's bounding boxes; cells inside both the sealed hand and the "
+              "object by fast winding number > 0.5; count x 1 mm^3, in cm^3.",
     "depth_cm": "Penetration depth: deepest hand vertex inside the object, max(0, -min signed distance), cm.",
     "gd_cm": "Grasp displacement, ObMan recipe in pybullet: hand static concave mesh, object convex parts 1 kg, "
              "1/240 s x 35 steps, 150 solver iterations, gravity 9.8 m/s^2 along gravity_axis, friction 3, "
