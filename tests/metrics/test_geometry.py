@@ -119,3 +119,18 @@ def test_region_contact_needs_both_distance_and_region():
 def test_object_geometry_refuses_point_cloud():
     with pytest.raises(InputError, match="point cloud"):
         ObjectGeometry.build(np.zeros((5, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((5, 3)), np.arange(2))
+
+
+def test_occupancy_cache_file_round_trip(tmp_path):
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.02)
+    pts = np.asarray(ball.vertices)
+    path = tmp_path / "occ.npz"
+    first = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
+    assert path.is_file()
+    again = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
+    assert again.volume_cm3() == first.volume_cm3()
+    for a, b in zip(first.all_inside, again.all_inside):
+        assert np.array_equal(a, b)
+    path.write_bytes(b"not an npz")  # a damaged cache is rebuilt, not trusted
+    rebuilt = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
+    assert rebuilt.volume_cm3() == first.volume_cm3()

@@ -13,6 +13,8 @@ of two inside tests, both libigl:
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,6 +91,22 @@ def inside(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, sign: st
     return np.asarray(w) > 0.5
 
 
+def _save_npz_atomic(path, arrays: dict) -> None:
+    """Write an npz via a temporary file and a rename; a cache that cannot be written is skipped."""
+    folder = os.path.dirname(os.path.abspath(path))
+    try:
+        os.makedirs(folder, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".occupancy.", suffix=".npz", dir=folder)
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            os.unlink(tmp)
+        except (OSError, UnboundLocalError):
+            pass
+
+
 @dataclass(frozen=True)
 class ObjectGeometry:
     """One object as the metrics see it: its mesh, its resampled cloud and the condition region.
@@ -130,14 +148,32 @@ class ObjectGeometry:
         """scipy cKDTree over `points` (built once)."""
         return self._tree
 
-    def occupancy(self, pitch: float = 1e-3):
-        """The object's lattice occupancy for IV (metrics.penetration.ObjectOccupancy), built once."""
+    def occupancy(self, pitch: float = 1e-3, cache_file=None):
+        """The object's lattice occupancy for IV (metrics.penetration.ObjectOccupancy), built once.
+
+        cache_file: an npz path to reuse between processes and runs (read if present, else
+        written atomically after building); the caller keys it by the object's content.
+        """
         from regiongrasp_cli.metrics.penetration import ObjectOccupancy
 
         key = ("occupancy", pitch)
-        if key not in self._cache:
-            self._cache[key] = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign)
-        return self._cache[key]
+        if key in self._cache:
+            return self._cache[key]
+        occ = None
+        if cache_file is not None and os.path.isfile(cache_file):
+            try:
+                with np.load(cache_file, allow_pickle=False) as z:
+                    occ = ObjectOccupancy.from_arrays({k: z[k] for k in z.files})
+                if occ.pitch != pitch:
+                    occ = None
+            except (OSError, ValueError, KeyError):
+                occ = None  # a damaged cache file is rebuilt
+        if occ is None:
+            occ = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign)
+            if cache_file is not None:
+                _save_npz_atomic(cache_file, occ.to_arrays())
+        self._cache[key] = occ
+        return occ
 
     def region_mask(self) -> np.ndarray:
         """(N,) bool: which cloud points are in the region."""

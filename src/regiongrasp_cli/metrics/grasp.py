@@ -80,6 +80,7 @@ def evaluate_grasp(
     strict: bool = False,
     joint_limit_violation: float | None = None,
     threshold: float = CONTACT_THRESHOLD_M,
+    occupancy_cache: str | None = None,
 ) -> GraspMetrics:
     """All metrics of one grasp.
 
@@ -89,7 +90,8 @@ def evaluate_grasp(
     `region_mask` over a point cloud). `simulator` (a physics.Simulator) and `parts` (convex
     parts) enable GD; `strict` adds the six-direction test. `areas` : (V,) vertex areas in m^2
     when the caller caches them for a fixed topology (vertex areas do change with the pose, so
-    pass them only for the same vertices).
+    pass them only for the same vertices). `occupancy_cache`: npz path for the object's IV
+    occupancy grid (see ObjectGeometry.occupancy).
     """
     t = {}
     t0 = time.perf_counter()
@@ -121,7 +123,7 @@ def evaluate_grasp(
 
     t0 = time.perf_counter()
     metrics["iv_cm3"] = interpenetration_volume(verts, sealed_faces, obj.vertices, obj.faces,
-                                                occupancy=obj.occupancy())
+                                                occupancy=obj.occupancy(cache_file=occupancy_cache))
     t["iv"] = time.perf_counter() - t0
 
     if simulator is not None and parts is not None:

@@ -130,6 +130,23 @@ class ObjectOccupancy:
             size //= 2
             near = starts[np.abs(sd) <= r]
             starts = (near[:, None, :] + _CHILDREN[None] * size).reshape(-1, 3)
+        return cls._from_cells(origin, pitch, occ, top_level)
+
+    def to_arrays(self) -> dict:
+        """Plain arrays for an npz file (cell occupancy bit-packed; the pyramid is rebuilt)."""
+        return {"origin": self.origin, "pitch": np.float64(self.pitch), "shape": self.shape,
+                "top_level": np.int64(self.top_level), "bits": np.packbits(self.any_inside[0].reshape(-1))}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> "ObjectOccupancy":
+        shape = np.asarray(arrays["shape"], dtype=np.int64)
+        occ = np.unpackbits(arrays["bits"], count=int(shape.prod())).astype(bool).reshape(tuple(shape))
+        return cls._from_cells(np.asarray(arrays["origin"], np.float64), float(arrays["pitch"]), occ,
+                               int(arrays["top_level"]))
+
+    @classmethod
+    def _from_cells(cls, origin: np.ndarray, pitch: float, occ: np.ndarray, top_level: int) -> "ObjectOccupancy":
+        shape = np.asarray(occ.shape, dtype=np.int64)
         any_l, all_l = [occ], [occ]
         for level in range(1, top_level + 1):
             s = 2**level

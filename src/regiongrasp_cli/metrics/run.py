@@ -55,7 +55,7 @@ class RunInput:
     vertices : (K, V, 3); faces : (F, 3); sealed_faces : (F', 3); vertex_sets : name -> ids;
     points : (N, 3); region_point_ids : (P,); object_vertices : (Vo, 3) or None (point cloud);
     object_faces : (Fo, 3) or None; hand_pose : (K, 45) or None; joint_limit_violation : (K,)
-    or None; object_key : sha256 of the object file (or of the cloud).
+    or None; object_key : sha256 of the object file and its unit scale (or of the cloud).
     """
 
     folder: Path
@@ -146,7 +146,7 @@ def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
     if obj_path.is_file() and not is_cloud:
         ov, of = _read_obj(obj_path)
         ov = ov * scale
-        key = hashlib.sha256(obj_path.read_bytes()).hexdigest()
+        key = hashlib.sha256(obj_path.read_bytes() + f"|scale={scale!r}".encode()).hexdigest()
         if len(of) == 0:
             is_cloud = True
     else:
@@ -268,13 +268,18 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
         tree = cKDTree(run.points)
         mask = np.zeros(len(run.points), bool)
         mask[run.region_point_ids] = True
+    cache = None
+    if geom is not None:
+        from regiongrasp_cli.resources import cache_dir
+
+        cache = str(cache_dir() / "metrics" / f"occupancy-{run.object_key[:32]}-1mm.npz")
     rows = []
     for n, i in enumerate(indices):
         g = evaluate_grasp(
             run.vertices[i], run.faces, run.sealed_faces, run.vertex_sets, geom,
             tree=tree, region_mask=mask, simulator=simulator, parts=parts,
             object_key=run.object_key, strict=options.strict,
-            joint_limit_violation=None if jlv is None else jlv[n],
+            joint_limit_violation=None if jlv is None else jlv[n], occupancy_cache=cache,
         )
         rows.append({"run": run.name, "index": int(i), **g.to_dict()})
     return rows
