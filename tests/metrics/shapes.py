@@ -39,7 +39,7 @@ def clamp_hand(overlap: float = 0.001, shift=(0.0, 0.0, 0.0)):
 
 
 def write_run(folder, hand_vertices, faces, vertex_sets, obj=None, points=None, region_ids=None,
-              unit_scale: float = 1.0, point_cloud: bool = False):
+              unit_scale: float = 1.0, point_cloud: bool = False, sealed_faces=None):
     """Write a minimal folder in the agreed `generate` output format (grasps.npz, object.obj,
     grasps.json). hand_vertices : (K, V, 3) in file units; obj : trimesh in file units."""
     import json
@@ -59,7 +59,7 @@ def write_run(folder, hand_vertices, faces, vertex_sets, obj=None, points=None, 
     arrays = {
         "vertices": np.asarray(hand_vertices, np.float32),
         "faces": np.asarray(faces, np.int64),
-        "sealed_faces": np.asarray(faces, np.int64),
+        "sealed_faces": np.asarray(faces if sealed_faces is None else sealed_faces, np.int64),
         "object_points": np.asarray(points, np.float32),
         "object_normals": np.zeros_like(points, dtype=np.float32),
         "region_point_ids": np.asarray(region_ids, np.int64),

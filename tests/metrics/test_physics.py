@@ -78,3 +78,12 @@ def test_many_grasps_survive_world_resets(cube):
         sim.reset_every = old
     assert max(values) < 0.5
     assert sim.p.getNumBodies(physicsClientId=sim.client) == 0
+
+
+def test_capped_hull_keeps_the_extremes():
+    from regiongrasp_cli.metrics.run import capped_hull
+
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
+    hull = capped_hull(ball.vertices, 64)
+    assert len(hull.vertices) <= 64 and hull.is_watertight
+    assert hull.volume == pytest.approx(ball.volume, rel=0.15)

@@ -227,8 +227,25 @@ def _convex_parts(run: RunInput, hull_only: bool) -> list:
                 convex_parts = None
             if convex_parts is not None:
                 parts = convex_parts(mesh, max_hull_vertices=64)
-        _PARTS[run.object_key] = parts if parts else [mesh.convex_hull]
+        _PARTS[run.object_key] = parts if parts else [capped_hull(mesh.vertices, 64)]
     return _PARTS[run.object_key]
+
+
+def capped_hull(points: np.ndarray, max_vertices: int = 64):
+    """Convex hull of at most `max_vertices` of the hull's vertices, spread by farthest-point
+    sampling (pybullet's cost grows with hull size: 564 vertices cost 10x 64)."""
+    import trimesh
+
+    hull = trimesh.convex.convex_hull(np.asarray(points, dtype=np.float64))
+    v = np.asarray(hull.vertices)
+    if len(v) <= max_vertices:
+        return hull
+    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(0), axis=1)))]
+    dist = np.linalg.norm(v - v[chosen[0]], axis=1)
+    for _ in range(max_vertices - 1):
+        chosen.append(int(np.argmax(dist)))
+        dist = np.minimum(dist, np.linalg.norm(v - v[chosen[-1]], axis=1))
+    return trimesh.convex.convex_hull(v[chosen])
 
 
 def convex_decomposition_available() -> bool:
@@ -251,6 +268,13 @@ def _state(folder: str, cloud_only: bool) -> tuple[RunInput, ObjectGeometry | No
     return _RUNS[key]
 
 
+def occupancy_cache_file(run: RunInput) -> str:
+    """Where the IV occupancy grid of a run's object is cached (user cache folder)."""
+    from regiongrasp_cli.resources import cache_dir
+
+    return str(cache_dir() / "metrics" / f"occupancy-{run.object_key[:32]}-1mm.npz")
+
+
 def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOptions,
                      jlv: Sequence[float | None] | None = None) -> list[dict]:
     """Metrics of some grasps of one run folder, as dicts (runs in a worker or in-process)."""
@@ -268,11 +292,7 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
         tree = cKDTree(run.points)
         mask = np.zeros(len(run.points), bool)
         mask[run.region_point_ids] = True
-    cache = None
-    if geom is not None:
-        from regiongrasp_cli.resources import cache_dir
-
-        cache = str(cache_dir() / "metrics" / f"occupancy-{run.object_key[:32]}-1mm.npz")
+    cache = occupancy_cache_file(run) if geom is not None else None
     rows = []
     for n, i in enumerate(indices):
         g = evaluate_grasp(
@@ -311,6 +331,12 @@ def evaluate_runs(
                 progress(len(idx))
     else:
         import multiprocessing
+
+        # Build each object's occupancy grid once, here, so the workers read it from the cache.
+        for run in runs:
+            _, geom = _state(str(run.folder), options.cloud_only)
+            if geom is not None:
+                geom.occupancy(cache_file=occupancy_cache_file(run))
 
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=TASKS_PER_WORKER) as pool:
@@ -390,7 +416,7 @@ def build_report(
                     "object_sha256": r.object_key, "point_cloud": r.is_point_cloud} for r in runs],
         "settings": {"simulate": options.simulate, "strict": options.strict, "seed": options.seed,
                      "kmeans_k": options.kmeans_k, "cloud_only": options.cloud_only,
-                     "convex_parts": "convex hull" if options.convex_hull_only or not convex_decomposition_available()
+                     "convex_parts": "convex hull, 64 vertices" if options.convex_hull_only or not convex_decomposition_available()
                      else "objects.convex.convex_parts(max_hull_vertices=64)",
                      "sim": asdict(options.sim), "contact_threshold_mm": 5.0, "grid_pitch_mm": 1.0},
         "notes": list(notes),
@@ -430,7 +456,7 @@ def warn_once_about_parts(options: MetricsOptions) -> str | None:
     if not options.simulate or options.convex_hull_only or convex_decomposition_available():
         return None
     msg = ("convex decomposition (regiongrasp_cli.objects.convex) is not installed: simulating each "
-           "object as its convex hull, which holds concave objects too well")
+           "object as its convex hull (capped at 64 vertices), which holds concave objects too well")
     warnings.warn(msg, RegionGraspWarning)
     return msg
 
