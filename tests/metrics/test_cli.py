@@ -110,3 +110,16 @@ def test_ground_truth_gives_gdr(run_dir, tmp_path):
     s = json.loads(result.stdout)["summary"]
     assert s["gdr"] == pytest.approx(s["numbers"]["gd_cm"]["mean"] / s["gd_ground_truth_mean_cm"])
     assert s["gdr"] > 5  # one of four grasps drops the cube; the ground truth holds it
+
+
+def test_strict_simulation_in_the_report(tmp_path):
+    held, faces, sets = clamp_hand(0.001)
+    folder = write_run(tmp_path / "strict", held[None], faces, sets)
+    result = CliRunner().invoke(app, ["metrics", str(folder), "--strict", "--gravity-axis", "+y", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads((folder / "report.json").read_text())
+    row = report["grasps"][0]
+    assert row["strict_stable"] is True and row["strict_gd_cm"] < 3.0
+    assert report["settings"]["sim"]["gravity_axis"] == "+y"
+    bad = CliRunner().invoke(app, ["metrics", str(folder), "--gravity-axis", "down"])
+    assert bad.exit_code == 2 and "--gravity-axis" in bad.output

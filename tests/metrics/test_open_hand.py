@@ -93,3 +93,23 @@ def test_open_hand_far_from_a_box_lets_it_fall(open_hand):
     sim = get_simulator()
     held = sim.displacement(poses["rest"] + [0.0, 0.0, 0.5], faces, "cube5", [cube])
     assert held.displacement_cm == pytest.approx(free_fall_distance(), rel=0.01)
+
+
+def test_joint_limit_violation_comes_from_the_hand_layer(open_hand, tmp_path):
+    import json
+
+    from regiongrasp_cli.metrics.run import joint_limit_violations, load_run
+    from tests.metrics.shapes import write_run
+
+    poses, faces, sealed, sets = open_hand
+    folder = write_run(tmp_path / "jl", np.stack([poses["rest"], poses["rest"]]), faces, sets, sealed_faces=sealed)
+    meta = json.loads((folder / "grasps.json").read_text())
+    meta["hand"]["id"] = "open-hand-v1"
+    (folder / "grasps.json").write_text(json.dumps(meta))
+    data = dict(np.load(folder / "grasps.npz"))
+    data["hand_pose"] = np.zeros((2, 45), np.float32)
+    data["hand_pose"][1, 3:6] = 3.0  # index PIP bent 3 rad about some axis: far out of range
+    np.savez(folder / "grasps.npz", **data)
+    values, source = joint_limit_violations(load_run(folder))
+    assert "hand layer" in source
+    assert values[0] == pytest.approx(0.0, abs=1e-9) and values[1] > 0.5
