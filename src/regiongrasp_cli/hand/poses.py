@@ -8,7 +8,7 @@ asset is built or converted (`build_named_poses`) and stored in it as `pose__<na
   gentle curl).
 - fist: fingers flexed at every joint (angles below), thumb folded over the index and middle.
 - pinch: index and thumb curled so that the thumb pulp meets the index fingertip pad: the
-  thumb's angles are solved by a short deterministic gradient descent on the LBS.
+  thumb's and index's angles are solved by a short deterministic gradient descent on the LBS.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ POSE_NAMES = ("flat", "rest", "fist", "pinch")
 _FIST_FINGER = ((85.0, 0.0, 0.0), (100.0, 0.0, 0.0), (60.0, 0.0, 0.0))
 _FIST_THUMB = ((35.0, 25.0, 20.0), (45.0, 0.0, 0.0), (55.0, 0.0, 0.0))
 _CURL = ((20.0, 0.0, 0.0), (25.0, 0.0, 0.0), (15.0, 0.0, 0.0))
-_PINCH_INDEX = ((40.0, 0.0, 0.0), (45.0, 0.0, 0.0), (20.0, 0.0, 0.0))
+_PINCH_INDEX = ((30.0, 0.0, 0.0), (35.0, 0.0, 0.0), (15.0, 0.0, 0.0))
 _PINCH_OTHERS = ((35.0, 0.0, 0.0), (50.0, 0.0, 0.0), (30.0, 0.0, 0.0))
 
 
@@ -42,9 +42,9 @@ def _pose(angles: np.ndarray, axes: np.ndarray) -> np.ndarray:
     return np.einsum("jk,jkc->jc", angles, axes).reshape(45)
 
 
-def _solve_thumb(arrays: dict, start: np.ndarray, target: str, steps: int = 150) -> np.ndarray:
-    """Adjust the thumb's (flex, abd, twist) angles from `start` (15, 3) radians so that the
-    thumb pulp's centroid reaches a target, staying within the joint limits and (weighted
+def _solve_thumb(arrays: dict, start: np.ndarray, target: str, steps: int = 300) -> np.ndarray:
+    """Adjust the thumb's (flex, abd, twist) angles (and for a pinch the index finger's) from
+    `start` (15, 3) radians so that the thumb pulp's centroid reaches a target, staying within the joint limits and (weighted
     heavily) out of the other fingers' capsules.
 
     target: "index_pad" (the index fingertip pad's centroid: a pinch) or "index_middle"
@@ -67,12 +67,16 @@ def _solve_thumb(arrays: dict, start: np.ndarray, target: str, steps: int = 150)
     pulp = torch.as_tensor(arrays["vs__thumb_pulp"])
     pad = torch.as_tensor(arrays["vs__tip_index"])
     base = torch.as_tensor(start, dtype=f64).reshape(1, 15, 3)
-    thumb = torch.zeros(3, 3, dtype=f64, requires_grad=True)  # angles added to joints 13-15
-    opt = torch.optim.Adam([thumb], lr=0.02)
+    # Free joints: the thumb's (13-15); for a pinch also the index finger's (1-3).
+    free = torch.zeros(15, 3, dtype=f64)
+    free[12:] = 1.0
+    if target == "index_pad":
+        free[:3] = 1.0
+    delta = torch.zeros(15, 3, dtype=f64, requires_grad=True)
+    opt = torch.optim.Adam([delta], lr=0.03)
 
     def pose() -> torch.Tensor:
-        ang = torch.cat([base[:, :12], base[:, 12:] + thumb[None]], dim=1)
-        return limits.pose_from_angles(ang, axes)
+        return limits.pose_from_angles(base + (delta * free)[None], axes)
 
     for _ in range(steps):
         hp = pose()
@@ -104,9 +108,16 @@ def build_named_poses(arrays: dict, rest_pose: np.ndarray | None = None) -> dict
         rest_pose = _pose(_angles({n: _CURL for n in FINGER_JOINTS}), axes)
     start = _angles({"index": _PINCH_INDEX, "middle": _PINCH_OTHERS, "ring": _PINCH_OTHERS,
                      "little": _PINCH_OTHERS, "thumb": ((20.0, 10.0, 10.0), (20.0, 0.0, 0.0), (20.0, 0.0, 0.0))})
-    pinch = _solve_thumb(arrays, start, "index_pad")
     fist_angles = _angles({n: (_FIST_THUMB if n == "thumb" else _FIST_FINGER) for n in FINGER_JOINTS})
-    fist = _solve_thumb(arrays, fist_angles, "index_middle")
+    # Hundreds of tiny ops: one thread is much faster than a contended pool (and the
+    # result does not depend on the thread count in float64 for ops this small).
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        pinch = _solve_thumb(arrays, start, "index_pad")
+        fist = _solve_thumb(arrays, fist_angles, "index_middle")
+    finally:
+        torch.set_num_threads(threads)
     return {
         "flat": np.zeros(48),
         "rest": np.concatenate([zero3, np.asarray(rest_pose, dtype=np.float64).reshape(45)]),
