@@ -134,3 +134,25 @@ def test_pose_correctives_apply_when_present(open_asset):
     _, hp = _random_pose(1)
     assert (with_pd(hand_pose=hp).vertices - plain(hand_pose=hp).vertices).abs().max() > 1e-4
     torch.testing.assert_close(with_pd().vertices, plain().vertices)  # zero pose: no correction
+
+
+def test_shared_betas_match_per_hand_betas(open_model):
+    go, hp = _random_pose(40)  # more than one chunk of rotate_offsets
+    betas = torch.randn(1, 10, generator=torch.Generator().manual_seed(5))
+    shared = open_model(global_orient=go, hand_pose=hp, betas=betas)
+    each = open_model(global_orient=go, hand_pose=hp, betas=betas.expand(40, -1))
+    torch.testing.assert_close(shared.vertices, each.vertices, atol=1e-5, rtol=0)
+    torch.testing.assert_close(shared.joints, each.joints, atol=1e-5, rtol=0)
+
+
+def test_skinning_matches_a_naive_per_vertex_loop(open_model):
+    go, hp = _random_pose(2, seed=7)
+    betas = torch.randn(2, 10, generator=torch.Generator().manual_seed(8))
+    out = open_model(global_orient=go, hand_pose=hp, betas=betas)
+    shaped = open_model.v_template + lbs.blend_shapes(betas, open_model.shapedirs)
+    joints = lbs.vertices_to_joints(open_model.j_regressor, shaped)
+    rot = axis_angle_to_matrix(torch.cat([go[:, None], hp.reshape(2, 15, 3)], 1))
+    a = lbs.skinning_transforms(lbs.forward_kinematics(rot, joints, PARENTS), joints)  # (B, J, 3, 4)
+    per_vertex = torch.einsum("vj,bjik->bvik", open_model.weights, a)
+    naive = (per_vertex[..., :3] @ shaped[..., None])[..., 0] + per_vertex[..., 3]
+    torch.testing.assert_close(out.vertices, naive, atol=1e-5, rtol=0)

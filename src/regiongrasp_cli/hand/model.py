@@ -22,7 +22,7 @@ from regiongrasp_cli.ops.rotations import axis_angle_to_matrix
 class HandOutput:
     """A batch of posed hands.
 
-    vertices: (B, V, 3) metres.
+    vertices: (B, V, 3) metres (may be a strided view: use .reshape, not .view).
     joints: (B, 21, 3): the 16 skeleton joints, then fingertips thumb, index, middle, ring, little.
     transforms: (B, 16, 4, 4) world transforms of the joints: rotation accumulated along the
         chain (template axes at rest), translation the posed joint position (transl included).
@@ -90,7 +90,7 @@ class HandModel(nn.Module):
         Args:
             global_orient: (B, 3) axis-angle of the wrist, about the wrist joint; None = 0.
             hand_pose: (B, 45) axis-angle of joints 1-15 in MANO order; None = 0.
-            betas: (B, K) with K <= num_betas; None = the template shape.
+            betas: (B, K) with K <= num_betas, or (1, K) shared by the batch; None = the template.
             transl: (B, 3) metres added to every vertex and joint; None = 0.
             rotmats: (B, 16, 3, 3) local rotations, global orientation first; replaces
                 global_orient and hand_pose (give one or the other).
@@ -99,7 +99,7 @@ class HandModel(nn.Module):
         """
         rotmats = self._rotmats(global_orient, hand_pose, betas, transl, rotmats)
         bsz = rotmats.shape[0]
-        _check("betas", betas, None, bsz)
+        _check("betas", betas, None, None if betas is not None and betas.shape[0] == 1 else bsz)
         if betas is not None and betas.shape[1] > self.num_betas:
             raise InputError(f"betas has {betas.shape[1]} coefficients, this hand has {self.num_betas}")
         _check("transl", transl, 3, bsz)
