@@ -11,8 +11,11 @@ from pathlib import Path
 import numpy as np
 
 
-def render(vertices, faces, path, title="", highlight=None, views=((20, -60), (80, -90), (0, 0)), extra_points=None):
-    """Save a PNG with one panel per (elev, azim) view; highlight: {vertex ids: colour}."""
+def render(vertices, faces, path, title="", highlight=None, views=((0, 90), (0, -90), (90, -90), (25, -50)), extra_points=None):
+    """Save a PNG with one panel per (elev, azim) view; highlight: {vertex ids: colour}.
+
+    Default views of the open hand: palmar (from +y), dorsal (from -y), radial (from +z),
+    and an oblique one."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -239,12 +239,13 @@ def shape_space(flats: np.ndarray, num_betas: int = NUM_BETAS):
 
 
 def fit_regressor(flats: np.ndarray, joints: np.ndarray, template: np.ndarray, support: int = REGRESSOR_SUPPORT):
-    """(16, V) convex vertex weights reproducing the joints over all shapes; and the max error (m)."""
+    """(16, V) convex vertex weights reproducing the joints over all shapes, and each joint's
+    worst error over the shapes (16,) in metres."""
     from scipy.optimize import nnls
 
     n, v, _ = flats.shape
     reg = np.zeros((joints.shape[1], v))
-    max_err = 0.0
+    max_err = np.zeros(joints.shape[1])
     for j in range(joints.shape[1]):
         ref = joints.mean(0)[j]
         near = np.argsort(np.linalg.norm(template - ref, axis=1))[:support]
@@ -257,7 +258,7 @@ def fit_regressor(flats: np.ndarray, joints: np.ndarray, template: np.ndarray, s
         w = w / w.sum()
         reg[j, near] = w
         pred = np.einsum("s,nsc->nc", w, flats[:, near, :])
-        max_err = max(max_err, float(np.abs(pred - joints[:, j]).max()))
+        max_err[j] = float(np.linalg.norm(pred - joints[:, j], axis=-1).max())
     return reg, max_err
 
 
@@ -293,7 +294,8 @@ def build(n_shapes: int = N_SHAPES) -> tuple[dict, dict]:
         anny_version=data["version"],
         n_shapes=n_shapes,
         explained_variance=explained,
-        regressor_max_error_m=reg_err,
+        regressor_max_error_mm_wrist=round(float(reg_err[0]) * 1000, 2),
+        regressor_max_error_mm_fingers=round(float(reg_err[1:].max()) * 1000, 2),
     )
     return arrays, report
 
