@@ -14,6 +14,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.region import region
 
 
 app = typer.Typer(
@@ -44,6 +45,7 @@ def _root(
 
 
 
+app.command()(region)
 app.command()(info)
 app.command()(hand)
 
