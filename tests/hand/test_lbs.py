@@ -156,3 +156,29 @@ def test_skinning_matches_a_naive_per_vertex_loop(open_model):
     per_vertex = torch.einsum("vj,bjik->bvik", open_model.weights, a)
     naive = (per_vertex[..., :3] @ shaped[..., None])[..., 0] + per_vertex[..., 3]
     torch.testing.assert_close(out.vertices, naive, atol=1e-5, rtol=0)
+
+
+def test_transforms_carry_rigidly_skinned_vertices(open_model):
+    go, hp = _random_pose(2, seed=11)
+    t = torch.tensor([[0.1, 0.2, 0.3], [-0.1, 0.0, 0.05]])
+    out = open_model(global_orient=go, hand_pose=hp, transl=t)
+    rest_joints = open_model.j_regressor @ open_model.v_template
+    w = open_model.weights
+    for j in (0, 3, 15):
+        ids = torch.nonzero(w[:, j] > 0.999).flatten()[:5]
+        assert len(ids) > 0
+        p = open_model.v_template[ids] - rest_joints[j]
+        ph = torch.cat([p, torch.ones(len(ids), 1)], 1)  # (n, 4)
+        moved = (out.transforms[:, j] @ ph.T).transpose(1, 2)[..., :3]
+        torch.testing.assert_close(moved, out.vertices[:, ids], atol=1e-5, rtol=0)
+    torch.testing.assert_close(out.transforms[:, :, :3, 3], out.joints[:, :16])
+
+
+def test_model_wraps_limits_and_penetration(open_model, open_asset):
+    from regiongrasp_cli.hand import limits, self_contact
+
+    _, hp = _random_pose(3, scale=1.0)
+    expected = limits.joint_limit_violation(hp, torch.as_tensor(open_asset.joint_axes), torch.as_tensor(open_asset.joint_limits))
+    torch.testing.assert_close(open_model.limit_violation(hp), expected)
+    j = open_model(hand_pose=hp).joints
+    torch.testing.assert_close(open_model.finger_penetration(j), self_contact.finger_penetration(j, torch.as_tensor(open_asset.capsule_radii)))

@@ -51,6 +51,11 @@ def test_rules_give_every_set_on_the_mano_layout(mano_file, cache):
     assert len(asset.vertex_sets["wrist_loop"]) == 16
     mesh = trimesh.Trimesh(asset.v_template, asset.sealed_faces, process=False)
     assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+    tri = asset.v_template[asset.sealed_faces[len(asset.faces):]]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    assert (normals @ normals.sum(0) > 0).all()  # the wrist fan does not fold
+    pulp, dom = asset.vertex_sets["thumb_pulp"], asset.weights.argmax(1)
+    assert (dom[pulp] == 15).all() and (dom[asset.tip_vertex_ids] == [15, 3, 6, 12, 9]).all()
     model = HandModel(asset)
     out = model(hand_pose=torch.zeros(1, 45))
     torch.testing.assert_close(out.vertices[0], model.v_template)

@@ -119,3 +119,13 @@ def test_unknown_hand_and_missing_file(tmp_path):
     bad.write_bytes(b"not a zip")
     with pytest.raises(InputError, match="cannot read"):
         asset_mod.read_asset(bad)
+
+
+def test_wrist_cap_does_not_fold(open_asset):
+    n_open = len(open_asset.faces)
+    cap = open_asset.sealed_faces[n_open:]
+    tri = open_asset.v_template[cap]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    mean = normals.sum(0)
+    assert (normals @ mean > 0).all()  # every fan triangle faces the same way
+    assert mean[0] < 0  # outwards: away from the fingers (-x)

@@ -53,7 +53,8 @@ class HandModel(nn.Module):
 
     Buffers: v_template (V, 3), shapedirs (V, 3, K), j_regressor (16, V), weights (V, 16),
     posedirs (V, 3, 135) when the asset has pose correctives, faces (F, 3) and sealed_faces
-    (F', 3) long, tip_vertex_ids (5,) long.
+    (F', 3) long, tip_vertex_ids (5,) long, joint_axes (15, 3, 3), joint_limits (15, 3, 2),
+    capsule_radii (15,).
     """
 
     def __init__(self, asset) -> None:
@@ -71,10 +72,26 @@ class HandModel(nn.Module):
         self.register_buffer("faces", torch.as_tensor(asset.faces, dtype=torch.long))
         self.register_buffer("sealed_faces", torch.as_tensor(asset.sealed_faces, dtype=torch.long))
         self.register_buffer("tip_vertex_ids", torch.as_tensor(asset.tip_vertex_ids, dtype=torch.long))
+        self.register_buffer("joint_axes", torch.as_tensor(asset.joint_axes, dtype=f32))
+        self.register_buffer("joint_limits", torch.as_tensor(asset.joint_limits, dtype=f32))
+        self.register_buffer("capsule_radii", torch.as_tensor(asset.capsule_radii, dtype=f32))
 
     @property
     def num_vertices(self) -> int:
         return int(self.v_template.shape[0])
+
+    def limit_violation(self, hand_pose: torch.Tensor) -> torch.Tensor:
+        """(B, 45) -> (B,) radians outside this hand's joint limits (`limits.joint_limit_violation`)."""
+        from regiongrasp_cli.hand.limits import joint_limit_violation
+
+        return joint_limit_violation(hand_pose, self.joint_axes, self.joint_limits)
+
+    def finger_penetration(self, joints: torch.Tensor) -> torch.Tensor:
+        """(B, 21, 3) posed joints -> (B,) metres of capsule overlap between fingers
+        (`self_contact.finger_penetration`)."""
+        from regiongrasp_cli.hand.self_contact import finger_penetration
+
+        return finger_penetration(joints, self.capsule_radii)
 
     def forward(
         self,
