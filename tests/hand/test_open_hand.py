@@ -129,3 +129,18 @@ def test_wrist_cap_does_not_fold(open_asset):
     mean = normals.sum(0)
     assert (normals @ mean > 0).all()  # every fan triangle faces the same way
     assert mean[0] < 0  # outwards: away from the fingers (-x)
+
+
+def test_boundary_loops_of_known_meshes():
+    from regiongrasp_cli.errors import InputError
+
+    box = trimesh.creation.box()
+    assert derive.boundary_loops(np.asarray(box.faces)) == []
+    opened = np.asarray(box.faces)[2:]  # drop one side's two triangles: a 4-edge hole
+    loops = derive.boundary_loops(opened)
+    assert len(loops) == 1 and len(loops[0]) == 4
+    sealed = derive.seal_faces(opened, loops[0])
+    assert trimesh.Trimesh(box.vertices, sealed, process=False).is_watertight
+    bowtie = np.array([[0, 1, 2], [0, 3, 4]])  # two triangles sharing one vertex
+    with pytest.raises(InputError, match="simple loops"):
+        derive.boundary_loops(bowtie)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.hand.skeleton import FINGER_JOINTS, TIP_ORDER
 
 PAD_NORMAL_COS = 0.5  # fingertip pads face within 60 degrees of the pad direction
@@ -144,7 +145,7 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     nxt = {}
     for a, b in boundary:
         if a in nxt:
-            raise ValueError("the mesh boundary is not a set of simple loops")
+            raise InputError("the hand mesh's boundary is not a set of simple loops (non-manifold)")
         nxt[a] = b
     loops, seen = [], set()
     for start in sorted(nxt):
