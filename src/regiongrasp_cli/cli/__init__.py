@@ -15,6 +15,7 @@ from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
 from regiongrasp_cli.cli.metrics import metrics
+from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.region import region
 
 
@@ -50,6 +51,7 @@ app.command()(region)
 app.command()(info)
 app.command()(hand)
 app.command()(metrics)
+app.add_typer(objects_app, name="objects")
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

@@ -22,7 +22,7 @@ from regiongrasp_cli.ops.rotations import axis_angle_to_matrix
 class HandOutput:
     """A batch of posed hands.
 
-    vertices: (B, V, 3) metres.
+    vertices: (B, V, 3) metres (may be a strided view: use .reshape, not .view).
     joints: (B, 21, 3): the 16 skeleton joints, then fingertips thumb, index, middle, ring, little.
     transforms: (B, 16, 4, 4) world transforms of the joints: rotation accumulated along the
         chain (template axes at rest), translation the posed joint position (transl included).
@@ -53,7 +53,8 @@ class HandModel(nn.Module):
 
     Buffers: v_template (V, 3), shapedirs (V, 3, K), j_regressor (16, V), weights (V, 16),
     posedirs (V, 3, 135) when the asset has pose correctives, faces (F, 3) and sealed_faces
-    (F', 3) long, tip_vertex_ids (5,) long.
+    (F', 3) long, tip_vertex_ids (5,) long, joint_axes (15, 3, 3), joint_limits (15, 3, 2),
+    capsule_radii (15,).
     """
 
     def __init__(self, asset) -> None:
@@ -71,10 +72,26 @@ class HandModel(nn.Module):
         self.register_buffer("faces", torch.as_tensor(asset.faces, dtype=torch.long))
         self.register_buffer("sealed_faces", torch.as_tensor(asset.sealed_faces, dtype=torch.long))
         self.register_buffer("tip_vertex_ids", torch.as_tensor(asset.tip_vertex_ids, dtype=torch.long))
+        self.register_buffer("joint_axes", torch.as_tensor(asset.joint_axes, dtype=f32))
+        self.register_buffer("joint_limits", torch.as_tensor(asset.joint_limits, dtype=f32))
+        self.register_buffer("capsule_radii", torch.as_tensor(asset.capsule_radii, dtype=f32))
 
     @property
     def num_vertices(self) -> int:
         return int(self.v_template.shape[0])
+
+    def limit_violation(self, hand_pose: torch.Tensor) -> torch.Tensor:
+        """(B, 45) -> (B,) radians outside this hand's joint limits (`limits.joint_limit_violation`)."""
+        from regiongrasp_cli.hand.limits import joint_limit_violation
+
+        return joint_limit_violation(hand_pose, self.joint_axes, self.joint_limits)
+
+    def finger_penetration(self, joints: torch.Tensor) -> torch.Tensor:
+        """(B, 21, 3) posed joints -> (B,) metres of capsule overlap between fingers
+        (`self_contact.finger_penetration`)."""
+        from regiongrasp_cli.hand.self_contact import finger_penetration
+
+        return finger_penetration(joints, self.capsule_radii)
 
     def forward(
         self,
@@ -90,7 +107,7 @@ class HandModel(nn.Module):
         Args:
             global_orient: (B, 3) axis-angle of the wrist, about the wrist joint; None = 0.
             hand_pose: (B, 45) axis-angle of joints 1-15 in MANO order; None = 0.
-            betas: (B, K) with K <= num_betas; None = the template shape.
+            betas: (B, K) with K <= num_betas, or (1, K) shared by the batch; None = the template.
             transl: (B, 3) metres added to every vertex and joint; None = 0.
             rotmats: (B, 16, 3, 3) local rotations, global orientation first; replaces
                 global_orient and hand_pose (give one or the other).
@@ -99,7 +116,7 @@ class HandModel(nn.Module):
         """
         rotmats = self._rotmats(global_orient, hand_pose, betas, transl, rotmats)
         bsz = rotmats.shape[0]
-        _check("betas", betas, None, bsz)
+        _check("betas", betas, None, None if betas is not None and betas.shape[0] == 1 else bsz)
         if betas is not None and betas.shape[1] > self.num_betas:
             raise InputError(f"betas has {betas.shape[1]} coefficients, this hand has {self.num_betas}")
         _check("transl", transl, 3, bsz)
