@@ -7,8 +7,8 @@ sets: "touching" (of 16 seeded random rotations, the one with the fewest hand ve
 inside the object: grasp-like, little penetration) and "random" (one random rotation: often
 the palm deep inside the object, the slow worst case).
 Per-object set-up (convex parts, the IV occupancy grid) is timed separately: it is paid once
-per object. Convex parts come from `regiongrasp_cli.objects.convex` when installed, else
-from pybullet's own V-HACD (`p.vhacd`, at most 64 vertices a part) run here.
+per object. Convex parts come from `regiongrasp_cli.objects.convex` (V-HACD, at most 64
+vertices a part; the metrics command reads them from the objects package's disk cache).
 
 Prints, per object and over all grasps: the median seconds of the whole set (CR, contact,
 IV, ObMan simulation), of each part, and of the strict six-direction simulation.
@@ -45,7 +45,7 @@ def convex_parts(mesh: trimesh.Trimesh) -> tuple[list, str]:
         from regiongrasp_cli.objects.convex import convex_parts as parts_of
 
         return parts_of(mesh, max_hull_vertices=64), "objects.convex"
-    except ImportError:
+    except ImportError:  # an install without the objects package: pybullet's own V-HACD
         pass
     p = import_pybullet()
     with tempfile.TemporaryDirectory() as tmp:

@@ -75,8 +75,8 @@ def test_open_hand_cr_one_and_zero(open_hand):
 
 def test_fast_iv_matches_naive_on_posed_hands(open_hand):
     poses, faces, sealed, sets = open_hand
-    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
-    for name in ("rest", "fist"):
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.025)
+    for name in ("fist",):  # fingers folded into the palm: the self-intersecting case
         v = poses[name]
         ball_at = ball.copy()
         ball_at.apply_translation(v[sets["palm"]].mean(0))

@@ -214,19 +214,29 @@ _PARTS: dict[str, list] = {}
 
 
 def _convex_parts(run: RunInput, hull_only: bool) -> list:
-    """Convex parts of the run's object for pybullet, cached per process by object hash."""
+    """Convex parts of the run's object for pybullet, cached per process by object hash.
+
+    From the objects package's on-disk geometry cache (`objects.cache.ensure_geometry`: V-HACD
+    parts of at most 64 vertices, built once per mesh, shared between processes and runs),
+    read with safetensors' numpy loader so that worker processes need not import torch;
+    without that package, the convex hull capped at 64 vertices.
+    """
     import trimesh
 
     if run.object_key not in _PARTS:
         mesh = trimesh.Trimesh(run.object_vertices, run.object_faces, process=False)
         parts = None
-        if not hull_only:
-            try:
-                from regiongrasp_cli.objects.convex import convex_parts
-            except ImportError:
-                convex_parts = None
-            if convex_parts is not None:
-                parts = convex_parts(mesh, max_hull_vertices=64)
+        if not hull_only and convex_decomposition_available():
+            from safetensors.numpy import load_file
+
+            from regiongrasp_cli.objects.cache import ensure_geometry
+
+            t = load_file(str(ensure_geometry(mesh) / "geometry.safetensors"))
+            parts, v0, f0 = [], 0, 0
+            for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
+                parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf],
+                                             process=False))
+                v0, f0 = v0 + nv, f0 + nf
         _PARTS[run.object_key] = parts if parts else [capped_hull(mesh.vertices, 64)]
     return _PARTS[run.object_key]
 
@@ -250,7 +260,7 @@ def capped_hull(points: np.ndarray, max_vertices: int = 64):
 
 def convex_decomposition_available() -> bool:
     try:
-        from regiongrasp_cli.objects.convex import convex_parts  # noqa: F401
+        from regiongrasp_cli.objects.cache import ensure_geometry  # noqa: F401
     except ImportError:
         return False
     return True
@@ -332,11 +342,14 @@ def evaluate_runs(
     else:
         import multiprocessing
 
-        # Build each object's occupancy grid once, here, so the workers read it from the cache.
+        # Build each object's occupancy grid and convex parts once, here, so that the workers
+        # read them from the disk caches instead of building them side by side.
         for run in runs:
             _, geom = _state(str(run.folder), options.cloud_only)
             if geom is not None:
                 geom.occupancy(cache_file=occupancy_cache_file(run))
+                if options.simulate:
+                    _convex_parts(run, options.convex_hull_only)
 
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=TASKS_PER_WORKER) as pool:
@@ -417,7 +430,7 @@ def build_report(
         "settings": {"simulate": options.simulate, "strict": options.strict, "seed": options.seed,
                      "kmeans_k": options.kmeans_k, "cloud_only": options.cloud_only,
                      "convex_parts": "convex hull, 64 vertices" if options.convex_hull_only or not convex_decomposition_available()
-                     else "objects.convex.convex_parts(max_hull_vertices=64)",
+                     else "objects.cache (V-HACD, <= 64 vertices a part)",
                      "sim": asdict(options.sim), "contact_threshold_mm": 5.0, "grid_pitch_mm": 1.0},
         "notes": list(notes),
         "definitions": DEFINITIONS,
@@ -455,7 +468,7 @@ def warn_once_about_parts(options: MetricsOptions) -> str | None:
     """A note (and a warning) when pybullet will get the convex hull instead of convex parts."""
     if not options.simulate or options.convex_hull_only or convex_decomposition_available():
         return None
-    msg = ("convex decomposition (regiongrasp_cli.objects.convex) is not installed: simulating each "
+    msg = ("convex decomposition (regiongrasp_cli.objects) is not installed: simulating each "
            "object as its convex hull (capped at 64 vertices), which holds concave objects too well")
     warnings.warn(msg, RegionGraspWarning)
     return msg
