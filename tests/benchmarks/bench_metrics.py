@@ -97,7 +97,7 @@ def main() -> None:
     sets = {k: np.asarray(v, dtype=np.int64) for k, v in asset.vertex_sets.items()}
     pulp = sets["thumb_pulp"]
     sim = get_simulator()
-    totals, parts_all, strict_all = [], {}, []
+    totals, parts_all, strict_all, cpu = [], {}, [], []
     print(f"grasp set: {args.set}")
     templates = posed(model, asset)
     print(f"{'object':8} {'faces':>6} {'setup s':>8} {'parts':>5}  median s/grasp: {'total':>6} "
@@ -123,8 +123,14 @@ def main() -> None:
             offset = (0.003, 0.0, -0.003)[i % 3]
             v = place(templates[(i // 3) % 3], pulp, pts[k], normals[k], offset, mesh, rng,
                       16 if args.set == "touching" else 1)
+            c0 = time.process_time()
             g = evaluate_grasp(v, faces, sealed, sets, obj, simulator=sim, parts=parts, object_key=name,
-                               strict=i < args.strict)
+                               strict=False)
+            cpu.append(time.process_time() - c0)
+            if i < args.strict:  # the strict test on its own, timed apart
+                g_strict = evaluate_grasp(v, faces, sealed, sets, obj, simulator=sim, parts=parts,
+                                          object_key=name, strict=True)
+                g.timings["strict_sim"] = g_strict.timings["strict_sim"]
             rows.append(g)
         full = [sum(t for key, t in g.timings.items() if key != "strict_sim") for g in rows]
         totals += full
@@ -141,6 +147,8 @@ def main() -> None:
     print(f"all      median s/grasp: full set {statistics.median(totals):.3f} "
           + " ".join(f"{k} {statistics.median(v):.4f}" for k, v in parts_all.items())
           + f" | strict {statistics.median(strict_all):.3f}  ({len(totals)} grasps, target <= 0.25 s)")
+    print(f"all      median CPU seconds of the full set (process time, less sensitive to a shared "
+          f"machine's load): {statistics.median(cpu):.3f}; load average now {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
