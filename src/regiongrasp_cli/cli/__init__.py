@@ -12,7 +12,9 @@ import typer
 
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
+from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.region import region
 
@@ -47,6 +49,8 @@ def _root(
 
 app.command()(region)
 app.command()(info)
+app.command()(hand)
+app.command()(metrics)
 app.add_typer(objects_app, name="objects")
 
 
