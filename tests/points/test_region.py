@@ -76,3 +76,17 @@ def test_bad_region_arguments(box_obj, kwargs, message):
     obj = prepare_object(box_obj)
     with pytest.raises(InputError, match=message):
         select_region(obj, **kwargs)
+
+
+def test_region_points_partition_the_cloud_and_contain_the_centre(tube_obj):
+    from regiongrasp_cli.points.region import nearest_centers
+
+    obj = prepare_object(tube_obj)
+    points = obj.sample.points.astype(float)
+    owner = nearest_centers(points, obj.sample.normals, obj.center_idx)
+    assert owner.shape == (2048,) and owner.min() >= 0 and owner.max() < 128
+    assert (owner[obj.center_idx] == np.arange(128)).all()  # each centre owns itself
+    for centre in ((0.04, 0.0, 0.0), (0.0, 0.03, 0.02), (0.035, 0.0, 0.05)):
+        region = select_region(obj, center=centre)
+        assert region.anchor_index in set(region.point_ids)
+        assert set(np.flatnonzero(np.isin(owner, region.patch_ids))) == set(region.point_ids)

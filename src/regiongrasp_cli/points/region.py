@@ -33,9 +33,10 @@ class Region:
     off_surface  : distance from `requested` to the surface, metres
     patch_ids    : (R,) patch indices, nearest first
     mask         : (G,) bool, True for region patches (the paper's b_c)
-    point_ids    : (P,) sorted indices (into N) of the region's points: the members of the
-                   region patches, less those whose normal opposes their patch centre's (kNN
-                   grouping reaches through thin walls; those points are on the far side)
+    point_ids    : (P,) sorted indices (into N) of the region's points: those whose nearest
+                   patch centre over the surface is a region patch (a partition of the cloud,
+                   so a region has no holes and never reaches through a thin wall, as the
+                   members of kNN patches can)
     """
 
     anchor_index: int
@@ -47,14 +48,13 @@ class Region:
     point_ids: np.ndarray
 
 
-def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K) -> np.ndarray:
-    """(N,) shortest-path distances from point `source` over the kNN graph of (N, 3) points.
+def surface_graph(points: np.ndarray, normals: np.ndarray | None, k: int = GRAPH_K):
+    """The (N, N) sparse kNN graph of (N, 3) points, edge weights their distances.
 
     Edges join each point to its k nearest; with normals given, edges between points whose
-    normals have a dot product below MIN_NORMAL_DOT are removed. Unreachable points get inf.
+    normals have a dot product below MIN_NORMAL_DOT are removed (opposite walls).
     """
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
     from scipy.spatial import cKDTree
 
     n = len(points)
@@ -66,8 +66,14 @@ def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, sour
     keep = weights > 0
     if normals is not None:
         keep &= (normals[rows] * normals[cols]).sum(axis=1) >= MIN_NORMAL_DOT
-    graph = coo_matrix((weights[keep], (rows[keep], cols[keep])), shape=(n, n)).tocsr()
-    return dijkstra(graph, directed=False, indices=source)
+    return coo_matrix((weights[keep], (rows[keep], cols[keep])), shape=(n, n)).tocsr()
+
+
+def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K) -> np.ndarray:
+    """(N,) shortest-path distances from point `source` over `surface_graph`; inf if unreachable."""
+    from scipy.sparse.csgraph import dijkstra
+
+    return dijkstra(surface_graph(points, normals, k), directed=False, indices=source)
 
 
 def region_patch_ids(
@@ -160,14 +166,28 @@ def select_region(
         off_surface=off,
         patch_ids=patch_ids,
         mask=mask,
-        point_ids=region_point_ids(obj.patch_idx[patch_ids], obj.center_idx[patch_ids], normals),
+        point_ids=region_point_ids(points, normals, obj.center_idx, patch_ids),
     )
 
 
-def region_point_ids(members: np.ndarray, centers: np.ndarray, normals: np.ndarray | None) -> np.ndarray:
-    """Sorted unique ids of (R, S) patch `members`, dropping those whose normal is opposite to
-    their (R,) patch centre's; all members when normals are None."""
-    keep = np.ones(members.shape, dtype=bool)
-    if normals is not None:
-        keep = (normals[members] * normals[centers][:, None, :]).sum(-1) >= MIN_NORMAL_DOT
-    return np.unique(members[keep])
+def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray) -> np.ndarray:
+    """(N,) for each point, the patch (index into G) whose centre is nearest over the surface
+    graph; points no centre reaches take the straight-line nearest centre."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph = surface_graph(points, normals)
+    dist, _, sources = dijkstra(graph, directed=False, indices=center_idx, min_only=True, return_predecessors=True)
+    slot = np.full(len(points), -1, dtype=np.int64)
+    slot_of_source = {int(c): g for g, c in enumerate(center_idx)}
+    reached = np.isfinite(dist) & (sources >= 0)
+    slot[reached] = [slot_of_source[int(c)] for c in sources[reached]]
+    if (~reached).any():
+        d = np.linalg.norm(points[~reached, None, :] - points[center_idx][None], axis=-1)
+        slot[~reached] = d.argmin(axis=1)
+    return slot
+
+
+def region_point_ids(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray,
+                     patch_ids: np.ndarray) -> np.ndarray:
+    """Sorted ids of the (N, 3) points whose surface-nearest patch centre is one of `patch_ids`."""
+    return np.flatnonzero(np.isin(nearest_centers(points, normals, center_idx), patch_ids))
