@@ -16,6 +16,8 @@ from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
 from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.region import region
+from regiongrasp_cli.cli.render import render
+from regiongrasp_cli.cli.view import view
 
 
 app = typer.Typer(
@@ -50,6 +52,8 @@ app.command()(region)
 app.command()(info)
 app.command()(hand)
 app.add_typer(objects_app, name="objects")
+app.command()(view)
+app.command()(render)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

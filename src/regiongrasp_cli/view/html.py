@@ -58,12 +58,13 @@ def _info_rows(scene: ViewScene) -> list[list]:
     doc = scene.doc
     mesh = doc.get("mesh", {})
     region = doc.get("region", {})
+    decimals = max(0, math.ceil(-math.log10(1e-4 / scene.unit_scale)))  # 0.1 mm steps
     rows = [
         ["mesh", Path(str(mesh.get("path", "?"))).name],
         ["units", scene.units],
         ["hand", doc.get("hand", {}).get("id", "?")],
         ["region", f"{region.get('size', '?')} patches, {len(scene.region_ids)} of {len(scene.points)} points"],
-        ["centre", ", ".join(f"{c:.4g}" for c in scene.anchor)],
+        ["centre", ", ".join(f"{c:.{decimals}f}" for c in scene.anchor)],
     ]
     for key in ("version", "seed", "command"):
         if key in doc:

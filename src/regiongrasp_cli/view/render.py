@@ -23,6 +23,7 @@ from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 VIEW_TILT_DEG = 55.0
 TILE_PX = 320
 ANCHOR_RADIUS_M = 0.0025
+CONTEXT_M = 0.08
 MAX_COLS = 8
 
 
@@ -57,7 +58,8 @@ def _perpendicular(n: np.ndarray, hint: np.ndarray) -> np.ndarray:
 
 def region_camera(scene: ViewScene, tilt_deg: float = VIEW_TILT_DEG, margin: float = 1.12) -> Camera:
     """The fixed camera of a sheet: looks at the region centre from VIEW_TILT_DEG off the region
-    normal (towards world +z), framing every hand and the object around the region."""
+    normal (towards world +z), framing every hand and the object within CONTEXT_M of the
+    region centre."""
     n = scene.region_normal
     w = _perpendicular(n, np.array([0.0, 0.0, 1.0]))
     t = math.radians(tilt_deg)
@@ -70,7 +72,9 @@ def region_camera(scene: ViewScene, tilt_deg: float = VIEW_TILT_DEG, margin: flo
     # Aim between the region centre and the hands' box centre, then fit every hand.
     target = 0.5 * (scene.anchor + centre)
     probe = Camera(target, right, up, back, 1.0)
-    xy, _ = probe.project(np.concatenate([hands, scene.anchor[None]]))
+    pts = scene.points.astype(np.float64)
+    context = pts[np.linalg.norm(pts - scene.anchor, axis=1) <= CONTEXT_M / scene.unit_scale]
+    xy, _ = probe.project(np.concatenate([hands, scene.anchor[None], context]))
     half = float(np.abs(xy).max()) * margin
     return Camera(target, right, up, back, max(half, 1e-9))
 
@@ -89,7 +93,7 @@ def shade(rgb: np.ndarray, normals: np.ndarray, cam: Camera, two_sided: bool) ->
     light = light / np.linalg.norm(light)
     lam = normals @ light
     lam = np.abs(lam) if two_sided else np.clip(lam, 0.0, None)
-    return np.clip(rgb * (0.38 + 0.62 * lam)[:, None], 0.0, 1.0)
+    return np.clip(rgb * (0.45 + 0.55 * lam)[:, None], 0.0, 1.0)
 
 
 def tile_triangles(scene: ViewScene, grasp: int, cam: Camera) -> tuple[np.ndarray, np.ndarray]:

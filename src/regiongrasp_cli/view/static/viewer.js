@@ -196,7 +196,21 @@
       gl = null;
     }
     buildPanel(data);
-    if (!gl) { markReady(); return; }
+    if (!gl) {  // no 3D view, but the grasp list and the metrics still work
+      state.select = function (i) {
+        var n = data.grasps.length;
+        if (!n) return;
+        state.selected = ((i % n) + n) % n;
+        showGrasp(data, state.selected);
+      };
+      document.getElementById("rg-list").addEventListener("click", function (e) {
+        var t = e.target.closest("[data-grasp]");
+        if (t) state.select(Number(t.getAttribute("data-grasp")));
+      });
+      state.select(0);
+      markReady();
+      return;
+    }
 
     var meshProg = compile(gl, MESH_VS, MESH_FS), pointProg = compile(gl, POINT_VS, POINT_FS);
     var box = data.box, C = data.colors;
@@ -226,7 +240,7 @@
     // ---------- camera ----------
     var cam = data.camera, ext = cam.radius;
     var view = { target: cam.target.slice(), yaw: Math.atan2(cam.back[1], cam.back[0]),
-      pitch: Math.asin(Math.max(-1, Math.min(1, cam.back[2]))), dist: ext / Math.tan(0.5 * FOV) * 1.05 };
+      pitch: Math.asin(Math.max(-1, Math.min(1, cam.back[2]))), dist: ext / Math.tan(0.5 * FOV) * 1.4 };
     var home = JSON.parse(JSON.stringify(view));
     var opts = { points: false, xray: false };
     var dirty = true;
@@ -244,14 +258,14 @@
       }
     }
 
-    function drawMesh(node, viewM, mvp, alpha, useWeight) {
+    function drawMesh(node, viewM, mvp, alpha, useWeight, color) {
       var u = meshProg.uniform, a = meshProg.attrib;
       bindAttrib(gl, a.aPos, node.pos, 3);
       bindAttrib(gl, a.aNormal, node.normal, 3);
       bindAttrib(gl, a.aWeight, node.weight || null, 1);
       gl.uniformMatrix4fv(u.uMvp, false, mvp);
       gl.uniformMatrix4fv(u.uView, false, viewM);
-      gl.uniform3fv(u.uColor, node.color);
+      gl.uniform3fv(u.uColor, color || node.color);
       gl.uniform1f(u.uAlpha, alpha);
       gl.uniform1f(u.uUseWeight, useWeight ? 1 : 0);
       gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, node.idx);
@@ -296,14 +310,24 @@
       var pointsShown = opts.points || !scene.object;
       if (pointsShown) drawPoints(scene.points, mvp, 3.2 * dpr, C.object, C.region);
       drawPoints(scene.anchor, mvp, 9 * dpr, C.anchor, C.anchor);
-      // Transparent things last, without writing depth: the other hands, the x-ray object.
+      // Overlay: the other hands as tinted glass, each in its own muted colour, so the
+      // selected hand shows through. Each one gets a depth-only pass first, so only its
+      // nearest surface is blended (no inner faces washing it out).
       gl.useProgram(meshProg.program);
-      gl.enable(gl.BLEND); gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA); gl.depthMask(false);
+      gl.enable(gl.BLEND); gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+      gl.depthFunc(gl.LEQUAL);
       if (mode === "all") {
         scene.hands.forEach(function (h, i) {
-          if (i !== sel) drawMesh(h, viewM, mvp, 0.28, false);
+          if (i === sel) return;
+          gl.colorMask(false, false, false, false); gl.depthMask(true);
+          drawMesh(h, viewM, mvp, 1, false);
+          gl.colorMask(true, true, true, true); gl.depthMask(false);
+          drawMesh(h, viewM, mvp, 0.55, false, otherColor(i, scene.hands.length));
         });
       }
+      gl.depthFunc(gl.LESS);
+      // The x-ray object last, without writing depth.
+      gl.depthMask(false);
       if (opts.xray) {
         if (scene.patch) drawMesh(scene.patch, viewM, mvp, 0.55, true);
         if (scene.object) drawMesh(scene.object, viewM, mvp, 0.3, false);
@@ -382,6 +406,20 @@
   }
 
   var FOV = 40 * Math.PI / 180;
+
+  // Muted blue-to-violet tones for the hands that are not selected (none near skin or orange).
+  function otherColor(i, n) {
+    var h = (190 + 120 * (n > 1 ? i / (n - 1) : 0)) / 360, s = 0.45, l = 0.42;
+    function ch(t) {
+      t = (t + 1) % 1;
+      var q = l + s - l * s, p = 2 * l - q;
+      if (t < 1 / 6) return p + (q - p) * 6 * t;
+      if (t < 1 / 2) return q;
+      if (t < 2 / 3) return p + (q - p) * (2 / 3 - t) * 6;
+      return p;
+    }
+    return [ch(h + 1 / 3), ch(h), ch(h - 1 / 3)];
+  }
 
   function buildPanel(data) {
     var info = document.getElementById("rg-info");
