@@ -138,14 +138,15 @@ def anchor_marker(scene: ViewScene, radius_m: float = ANCHOR_RADIUS_M) -> tuple[
     return np.asarray(ball.vertices) + scene.anchor, np.asarray(ball.faces, dtype=np.int64)
 
 
-def _label(scene: ViewScene, grasp: int) -> str:
+def _metric_lines(scene: ViewScene, grasp: int, limit: int = 2) -> list[str]:
+    """Up to `limit` of a grasp's metrics as 'name value' lines (numbers to 3 digits)."""
     metrics = scene.grasps[grasp].get("metrics") or {}
-    parts = [f"grasp {grasp}"]
-    for key, value in list(metrics.items())[:2]:
+    lines = []
+    for key, value in list(metrics.items())[:limit]:
         if isinstance(value, float):
             value = f"{value:.3g}"
-        parts.append(f"{key}={value}")
-    return "  ".join(parts)
+        lines.append(f"{key} {value}")
+    return lines
 
 
 def sheet_layout(num: int, cols: int | None) -> tuple[int, int]:
@@ -190,7 +191,11 @@ def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, til
         # Edges in the face colour close the hairline seams between neighbouring faces.
         ax.add_collection(PolyCollection(tri, facecolors=rgb, edgecolors=rgb, linewidths=0.3, antialiased=True),
                           autolim=False)
-        ax.text(0.0, 0.97, _label(scene, g), transform=ax.transAxes, fontsize=7.5, va="top", ha="left")
+        font = max(5.0, tile_px / 42)
+        ax.text(0.02, 0.98, f"grasp {g}", transform=ax.transAxes, fontsize=font * 1.15, va="top", ha="left",
+                weight="bold", clip_on=True)
+        ax.text(0.02, 0.02, "\n".join(_metric_lines(scene, g)), transform=ax.transAxes, fontsize=font,
+                va="bottom", ha="left", color="0.25", clip_on=True)
     buf = _png_bytes(fig)
     atomic_write_bytes(out, buf)
     return out
