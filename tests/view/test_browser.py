@@ -66,6 +66,20 @@ def test_page_loads_in_headless_chromium(run_copy, run_scene, tmp_path):
         browser.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         overlay = browser.screenshot(shots / "viewer_all.png")
 
+        # A mouse drag orbits and the wheel zooms (each redraws); the arrow key steps the grasp.
+        frames = browser.evaluate("window.regiongraspViewer.frames")
+        for kind, x in (("mousePressed", 800), ("mouseMoved", 860), ("mouseMoved", 920), ("mouseReleased", 920)):
+            browser.call("Input.dispatchMouseEvent", type=kind, x=x, y=400, button="left",
+                         buttons=0 if kind == "mouseReleased" else 1, clickCount=1)
+        browser.call("Input.dispatchMouseEvent", type="mouseWheel", x=800, y=400, deltaX=0, deltaY=-200)
+        browser.call("Input.dispatchKeyEvent", type="keyDown", key="ArrowRight", code="ArrowRight",
+                     windowsVirtualKeyCode=39)
+        browser.wait_for(f"window.regiongraspViewer.frames > {frames} && window.regiongraspViewer.selected === 3",
+                         timeout=30)
+        browser.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        moved = browser.screenshot(shots / "viewer_orbit.png")
+        assert moved.read_bytes() != overlay.read_bytes()
+
         # The same page served by `view --serve`'s server, over http on the loopback.
         server = make_server(run_copy)
         thread = threading.Thread(target=server.serve_forever, daemon=True)

@@ -329,8 +329,9 @@
       // The x-ray object last, without writing depth.
       gl.depthMask(false);
       if (opts.xray) {
-        if (scene.patch) drawMesh(scene.patch, viewM, mvp, 0.55, true);
-        if (scene.object) drawMesh(scene.object, viewM, mvp, 0.3, false);
+        // Darker than when solid: a pale grey at partial opacity vanishes on the white page.
+        if (scene.patch) drawMesh(scene.patch, viewM, mvp, 0.7, true);
+        if (scene.object) drawMesh(scene.object, viewM, mvp, 0.5, false, [0.32, 0.34, 0.4]);
       }
       gl.depthMask(true); gl.disable(gl.BLEND);
       state.frames += 1;
