@@ -114,3 +114,23 @@ def test_a_page_without_webgl_says_so(run_copy, run_scene):
         # The metrics are still listed.
         assert browser.evaluate("document.querySelectorAll('#rg-metrics tr').length") == len(run_scene.grasps[0]["metrics"])
         assert browser.errors() == []
+
+
+def test_a_point_cloud_run_shows_its_points(run_copy, tmp_path):
+    from regiongrasp_cli.view.html import write_viewer
+
+    (run_copy / "object.obj").unlink()  # what a point-cloud input leaves: no object mesh
+    page = write_viewer(run_copy)
+    with Browser(width=900, height=600) as browser:
+        browser.goto(page.resolve().as_uri())
+        browser.wait_for(READY, timeout=30)
+        state = browser.evaluate("JSON.parse(JSON.stringify(window.regiongraspViewer))")
+        assert state["error"] is None and state["patchFaces"] == 0 and state["graspNodes"] == NUM_GRASPS
+        browser.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        shot = browser.screenshot(_shots_dir(tmp_path) / "viewer_points.png")
+        assert browser.errors() == []
+    import matplotlib.image
+
+    img = matplotlib.image.imread(shot)[:, 300:, :3]
+    orange = (img[..., 0] > 0.7) & (img[..., 1] < 0.45) & (img[..., 2] < 0.3)
+    assert orange.sum() > 50  # the region's points are drawn

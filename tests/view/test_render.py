@@ -87,3 +87,17 @@ def test_layout_and_bad_options(run_scene, tmp_path):
     with pytest.raises(InputError, match="--cols"):
         R.render_scene(run_scene, tmp_path / "x.png", cols=0)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_a_point_cloud_run_draws_its_points(run_scene, tmp_path):
+    import dataclasses
+
+    import matplotlib.image
+
+    cloud = dataclasses.replace(run_scene, object_vertices=None, object_faces=None,
+                                patch_vertices=np.zeros((0, 3)), patch_faces=np.zeros((0, 3), np.int64),
+                                patch_weight=np.zeros(0, np.float32), patch_source=np.zeros(0, bool))
+    out = R.render_scene(cloud, tmp_path / "cloud.png", grasps=[0], tile_px=240)
+    img = matplotlib.image.imread(out)[..., :3]
+    orange = (img[..., 0] > 0.7) & (img[..., 1] < 0.5) & (img[..., 2] < 0.35)
+    assert orange.sum() > 20

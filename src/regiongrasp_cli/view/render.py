@@ -160,9 +160,7 @@ def sheet_layout(num: int, cols: int | None) -> tuple[int, int]:
 def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, tile_px: int = TILE_PX,
                  grasps: list[int] | None = None) -> Path:
     """Draw a contact sheet of `scene` to the PNG file `out` (written atomically)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False) if matplotlib.get_backend().lower() != "agg" else None
+    # The Agg canvas directly: no pyplot, no global backend switch, no display needed.
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
@@ -187,10 +185,16 @@ def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, til
         ax.set_ylim(-1, 1)
         ax.set_aspect("equal")
         ax.set_axis_off()
+        if scene.object_vertices is None:  # a point-cloud input: its points, under the hand
+            xy, _ = cam.project(scene.points)
+            in_region = np.zeros(len(xy), dtype=bool)
+            in_region[scene.region_ids] = True
+            ax.scatter(*xy[~in_region].T, s=1.5, color=OBJECT_RGB, linewidths=0, zorder=1)
+            ax.scatter(*xy[in_region].T, s=2.0, color=REGION_RGB, linewidths=0, zorder=1)
         tri, rgb = tile_triangles(scene, g, cam)
         # Edges in the face colour close the hairline seams between neighbouring faces.
-        ax.add_collection(PolyCollection(tri, facecolors=rgb, edgecolors=rgb, linewidths=0.3, antialiased=True),
-                          autolim=False)
+        ax.add_collection(PolyCollection(tri, facecolors=rgb, edgecolors=rgb, linewidths=0.3, antialiased=True,
+                                         zorder=2), autolim=False)
         font = max(5.0, tile_px / 42)
         ax.text(0.02, 0.98, f"grasp {g}", transform=ax.transAxes, fontsize=font * 1.15, va="top", ha="left",
                 weight="bold", clip_on=True)
