@@ -1,0 +1,189 @@
+"""Acceptance filters for synthesised grasps, every measured value kept.
+
+Each grasp is re-measured from scratch with exact geometry (libigl signed distances on the
+object mesh, winding-number volumes, pybullet), independently of the optimiser's SDF grid,
+using the shared metric functions of `regiongrasp_cli.metrics` and `regiongrasp_cli.physics`.
+
+Filters, in the order they are applied (a grasp that fails a cheap one is not sent to the
+expensive ones; their values are then NaN and the grasp is rejected):
+
+1. thumb:   strict region contact (`metrics.region_contact`): some thumb-pulp vertex within
+            5 mm of the surface (or inside) whose nearest sample point is in the region.
+2. fingers: at least `min_fingers` (2) of index, middle, ring, little in contact
+            (`metrics.finger_contact`, 5 mm).
+3. joints:  joint-limit violation (sum over joints and axes of the angle outside the
+            anatomical ranges) at most `max_joint_violation_rad`.
+4. self:    finger self-penetration (capsule overlap) at most `max_self_pen_m`.
+5. depth:   penetration depth (deepest hand vertex inside the object) at most `max_depth_cm`.
+6. volume:  interpenetration volume (1 mm grid, sealed hand) at most `max_volume_cm3`.
+7. stable:  pybullet, hand static, object 1 kg, gravity along each of +-x, +-y, +-z in turn;
+            the largest object displacement at most `max_displacement_cm`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+FILTER_NAMES = ("thumb", "fingers", "joints", "self", "depth", "volume", "stable")
+OTHER_FINGERS = ("index", "middle", "ring", "little")
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Thresholds, with the reasons for their values.
+
+    max_depth_cm = 0.5: a fingertip pad is soft tissue that flattens by a few millimetres in
+        a firm grip, so a rigid-hand model of a real grasp overlaps the object by about that
+        much; 5 mm is also the contact tolerance every contact measure here uses, so a grasp
+        may be as far inside as it may be outside. Deeper overlap is visible as a finger
+        sunk into the object, and makes pybullet's penalty forces pin the object, which
+        would let the stability test pass grasps that do not hold.
+    max_volume_cm3 = 2.0: with five pads in contact each flattened by ~3 mm over ~1.5 x 1.5 cm
+        the overlap is roughly 5 x 0.35 cm^3 ~ 1.8 cm^3; a palm or a phalanx sunk into the
+        object adds several cm^3 at once, so 2 cm^3 separates the two.
+    max_joint_violation_rad = 0.1: the optimiser's hinge allows small overshoot; 0.1 rad
+        (6 degrees) in total over all joints is within the spread of measured ranges.
+    max_self_pen_m = 0.005: finger capsules are approximate (radius 0.8 x median); a few mm of
+        overlap is fingers touching side by side, more is fingers passing through each other.
+    max_displacement_cm = 2.0: ObMan counts grasps under 3 cm as stable for one gravity
+        direction over 0.15 s; as all six directions must hold, 2 cm keeps grasps whose object
+        only settles into the fingers and rejects those it slides out of.
+    sim_steps = 35: ObMan's 0.15 s per direction (the 1.7 s of DexGraspNet costs 11x more
+        on this machine and most failures show in the first 0.15 s).
+    """
+
+    contact_m: float = 0.005
+    min_fingers: int = 2
+    max_joint_violation_rad: float = 0.1
+    max_self_pen_m: float = 0.005
+    max_depth_cm: float = 0.5
+    max_volume_cm3: float = 2.0
+    max_displacement_cm: float = 2.0
+    sim_steps: int = 35
+
+
+@dataclass(frozen=True)
+class GraspQuality:
+    """Measured values of one grasp (NaN when the filter was not reached) and the verdict.
+
+    thumb_sd_mm: the closest thumb-pulp vertex's signed distance (mm, negative inside);
+    thumb_region: 1 when strict region contact holds; cr: the paper's condition ratio;
+    fingers: number of other fingers in contact; joint_violation_rad; self_pen_mm;
+    depth_cm; volume_cm3; displacement_cm: the largest over the six gravity directions;
+    passed: the first filter failed ("" when accepted).
+    """
+
+    thumb_sd_mm: float = math.nan
+    thumb_region: float = math.nan
+    cr: float = math.nan
+    fingers: float = math.nan
+    joint_violation_rad: float = math.nan
+    self_pen_mm: float = math.nan
+    depth_cm: float = math.nan
+    volume_cm3: float = math.nan
+    displacement_cm: float = math.nan
+    failed: str = ""
+
+    @property
+    def accepted(self) -> bool:
+        return self.failed == ""
+
+    def values(self) -> dict[str, float]:
+        """The numeric fields, by name (the `q_<name>` columns of the dataset)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "failed"}
+
+
+QUALITY_NAMES = tuple(f.name for f in fields(GraspQuality) if f.name != "failed")
+
+
+def check_grasp(
+    vertices: np.ndarray,
+    joint_violation_rad: float,
+    self_pen_m: float,
+    scene,
+    region_point_ids: np.ndarray,
+    vertex_sets: dict,
+    sealed_faces: np.ndarray,
+    parts,
+    config: FilterConfig = FilterConfig(),
+    simulate: bool = True,
+) -> GraspQuality:
+    """Run the filters on one posed hand.
+
+    vertices (V, 3) metres, object frame; joint_violation_rad, self_pen_m: from the hand
+    module's measures at this pose; scene: `synth.scene.Scene`; region_point_ids (P,) into
+    scene.sample_points; vertex_sets: the asset's sets; sealed_faces (F', 3); parts: the
+    object's convex parts (for pybullet); simulate False skips the stability filter (the
+    grasp is then not accepted: `failed` = "stable").
+    """
+    from scipy.spatial import cKDTree
+
+    from regiongrasp_cli import metrics
+
+    q: dict = {}
+    sd = metrics.signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
+    pulp = np.asarray(vertex_sets["thumb_pulp"])
+    tree = cKDTree(np.asarray(scene.sample_points, dtype=np.float64))
+    mask = np.zeros(len(scene.sample_points), dtype=bool)
+    mask[np.asarray(region_point_ids)] = True
+    q["thumb_sd_mm"] = float(sd[pulp].min() * 1000.0)
+    ok = metrics.region_contact(vertices[pulp], sd[pulp], tree, mask, config.contact_m)
+    q["thumb_region"] = float(ok)
+    q["cr"] = metrics.condition_ratio(vertices[pulp], tree, mask)
+    if not ok:
+        return GraspQuality(**q, failed="thumb")
+    groups = {f: vertex_sets[f"finger_{f}"] for f in OTHER_FINGERS}
+    n = sum(metrics.finger_contact(sd, groups, config.contact_m).values())
+    q["fingers"] = float(n)
+    if n < config.min_fingers:
+        return GraspQuality(**q, failed="fingers")
+    q["joint_violation_rad"] = float(joint_violation_rad)
+    if joint_violation_rad > config.max_joint_violation_rad:
+        return GraspQuality(**q, failed="joints")
+    q["self_pen_mm"] = float(self_pen_m * 1000.0)
+    if self_pen_m > config.max_self_pen_m:
+        return GraspQuality(**q, failed="self")
+    q["depth_cm"] = metrics.penetration_depth(sd)
+    if q["depth_cm"] > config.max_depth_cm:
+        return GraspQuality(**q, failed="depth")
+    q["volume_cm3"] = metrics.interpenetration_volume(vertices, sealed_faces, scene.vertices, scene.faces)
+    if q["volume_cm3"] > config.max_volume_cm3:
+        return GraspQuality(**q, failed="volume")
+    if not simulate:
+        return GraspQuality(**q, failed="stable")
+    q["displacement_cm"] = stability(vertices, sealed_faces, scene.object_id, parts, config)
+    if not q["displacement_cm"] <= config.max_displacement_cm:
+        return GraspQuality(**q, failed="stable")
+    return GraspQuality(**q)
+
+
+def stability(vertices: np.ndarray, faces: np.ndarray, object_key: str, parts, config: FilterConfig) -> float:
+    """Largest object displacement (cm) over gravity along +-x, +-y, +-z, hand static
+    (`physics.Simulator.strict_displacement` with `sim_steps` per direction)."""
+    from regiongrasp_cli.physics import SimSettings, get_simulator
+
+    sim = get_simulator(SimSettings(strict_steps=config.sim_steps))
+    res = sim.strict_displacement(vertices, faces, object_key, parts)
+    return float(res.max_displacement_cm)
+
+
+def acceptance_table(qualities: list[GraspQuality]) -> dict[str, dict[str, float]]:
+    """Per filter: how many grasps reached it, how many passed, and the pass rates among
+    those reaching it and among all candidates."""
+    total = len(qualities)
+    out = {}
+    remaining = total
+    for name in FILTER_NAMES:
+        failed_here = sum(1 for q in qualities if q.failed == name)
+        passed = remaining - failed_here
+        out[name] = {
+            "reached": remaining,
+            "passed": passed,
+            "rate_of_reached": passed / remaining if remaining else math.nan,
+            "rate_of_all": passed / total if total else math.nan,
+        }
+        remaining = passed
+    return out

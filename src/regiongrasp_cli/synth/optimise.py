@@ -1,0 +1,142 @@
+"""Batched grasp optimisation: B hands on one object, Adam on (rotation, translation, pose).
+
+Shape letters: B hands, V hand vertices, N object points.
+
+The global rotation is optimised as an axis-angle offset composed with the initial rotation
+(R = exp(w) R0, w starting at 0), so the parametrisation is well conditioned near the start
+whatever R0 is. Translation and the 45 joint angles are optimised directly. Adam's
+per-coordinate normalisation plays the role of DexGraspNet's RMSProp-normalised steps; the
+learning rate follows a cosine decay. Hands are independent: the batch loss is the sum of
+per-hand energies, so a hand's trajectory does not depend on its batch mates.
+
+The result keeps, for each hand, the parameters of the lowest total energy seen (a cheap
+stand-in for Metropolis acceptance: a late step that makes a hand worse is not kept).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import torch
+
+from regiongrasp_cli.ops.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from regiongrasp_cli.synth.energies import EnergyWeights, grasp_energy
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    """steps : Adam steps; lr_* : learning rates (radians, metres, radians per step)."""
+
+    steps: int = 250
+    lr_rot: float = 0.02
+    lr_transl: float = 0.003
+    lr_pose: float = 0.03
+    final_lr_fraction: float = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class OptimResult:
+    """global_orient (B, 3), hand_pose (B, 45), transl (B, 3): the best parameters seen;
+    energy (B,) their total; history (steps,) the mean total per step; terms: name -> (B,)
+    unweighted terms at the best parameters; seconds: wall time."""
+
+    global_orient: torch.Tensor
+    hand_pose: torch.Tensor
+    transl: torch.Tensor
+    energy: torch.Tensor
+    history: torch.Tensor
+    terms: dict
+    seconds: float
+
+
+def evaluate(hand, scene, rot, hand_pose, transl, target, target_normal, prior_mean, weights):
+    """Energy of hands given rotation matrices rot (B, 3, 3), hand_pose (B, 45), transl (B, 3)."""
+    rotmats = torch.cat([rot[:, None], axis_angle_to_matrix(hand_pose.reshape(-1, 15, 3))], dim=1)
+    out = hand.model(rotmats=rotmats, transl=transl)
+    return grasp_energy(
+        out.vertices,
+        out.joints,
+        hand_pose,
+        hand.faces,
+        hand.sets,
+        scene.sdf,
+        scene.points,
+        scene.centre,
+        scene.scale,
+        target,
+        target_normal,
+        hand.limit_fn,
+        hand.self_pen_fn,
+        prior_mean,
+        weights,
+    )
+
+
+def optimise_grasps(
+    hand,
+    scene,
+    global_orient: torch.Tensor,
+    hand_pose: torch.Tensor,
+    transl: torch.Tensor,
+    target: torch.Tensor,
+    target_normal: torch.Tensor,
+    prior_mean: torch.Tensor,
+    weights: EnergyWeights = EnergyWeights(),
+    config: OptimConfig = OptimConfig(),
+) -> OptimResult:
+    """Minimise `grasp_energy` for B hands from the given start.
+
+    hand: `synth.hand.SynthHand`; scene: `synth.scene.Scene` (sdf, points, centre, scale);
+    global_orient (B, 3), hand_pose (B, 45), transl (B, 3) start; target (B, 3),
+    target_normal (B, 3); prior_mean (B, 45).
+    """
+    t0 = time.perf_counter()
+    r0 = axis_angle_to_matrix(global_orient.detach())
+    w = torch.zeros_like(global_orient, requires_grad=True)
+    hp = hand_pose.detach().clone().requires_grad_(True)
+    tr = transl.detach().clone().requires_grad_(True)
+    opt = torch.optim.Adam(
+        [
+            {"params": [w], "lr": config.lr_rot},
+            {"params": [tr], "lr": config.lr_transl},
+            {"params": [hp], "lr": config.lr_pose},
+        ]
+    )
+    base_lrs = [g["lr"] for g in opt.param_groups]
+    bsz = global_orient.shape[0]
+    best_e = torch.full((bsz,), float("inf"), dtype=global_orient.dtype)
+    best_rot = r0.clone()
+    best_hp = hp.detach().clone()
+    best_tr = tr.detach().clone()
+    history = []
+    for step in range(config.steps + 1):
+        rot = axis_angle_to_matrix(w) @ r0
+        res = evaluate(hand, scene, rot, hp, tr, target, target_normal, prior_mean, weights)
+        e = res.total.detach()
+        better = e < best_e
+        best_e = torch.where(better, e, best_e)
+        best_rot = torch.where(better[:, None, None], rot.detach(), best_rot)
+        best_hp = torch.where(better[:, None], hp.detach(), best_hp)
+        best_tr = torch.where(better[:, None], tr.detach(), best_tr)
+        history.append(float(e.mean()))
+        if step == config.steps:
+            break
+        frac = step / max(config.steps - 1, 1)
+        scale = config.final_lr_fraction + (1 - config.final_lr_fraction) * 0.5 * (1 + torch.cos(torch.tensor(torch.pi * frac)).item())
+        for g, lr in zip(opt.param_groups, base_lrs):
+            g["lr"] = lr * scale
+        opt.zero_grad(set_to_none=True)
+        res.total.sum().backward()
+        opt.step()
+    with torch.no_grad():
+        final = evaluate(hand, scene, best_rot, best_hp, best_tr, target, target_normal, prior_mean, weights)
+    return OptimResult(
+        global_orient=matrix_to_axis_angle(best_rot),
+        hand_pose=best_hp,
+        transl=best_tr,
+        energy=final.total,
+        history=torch.tensor(history),
+        terms={k: v.detach() for k, v in final.terms.items()},
+        seconds=time.perf_counter() - t0,
+    )

@@ -1,0 +1,84 @@
+"""One object prepared for synthesis: mesh, SDF grid, 2048-point sample, patches, targets.
+
+Shape letters: N sample points (2048), G patches, P penetration points, T target points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from regiongrasp_cli.synth.sdf import SDFGrid, build_sdf_grid
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """object_id : str; vertices (Vo, 3) float64 and faces (Fo, 3) of the mesh (object frame,
+    metres); sdf : SDFGrid; sample_points (N, 3) / sample_normals (N, 3): the 2048-point
+    sample the condition region is defined on (`points.sample.sample_surface`, seed 0);
+    center_idx (G,), the patch centres (indices into N) the region code groups by;
+    points (P, 3) torch: the FPS subset used for object-into-hand penetration; centre (3,)
+    torch: the mesh's centre of mass; scale: half the largest bounding-box side (m)."""
+
+    object_id: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    sdf: SDFGrid
+    sample_points: np.ndarray
+    sample_normals: np.ndarray
+    center_idx: np.ndarray
+    points: torch.Tensor
+    centre: torch.Tensor
+    scale: float
+
+    prepared: object = None
+
+    @classmethod
+    def build(cls, object_id: str, mesh, num_points: int = 2048, penetration_points: int = 384) -> "Scene":
+        """mesh: a watertight trimesh in metres, in the object's own frame. The sample and
+        patches come from `points.prepare.prepare_object` (seed 0), the code path training
+        and `generate` use, so region point ids agree with theirs."""
+        from pathlib import Path
+
+        from regiongrasp_cli.mesh.load import LoadedMesh
+        from regiongrasp_cli.ops.fps import farthest_point_sample
+        from regiongrasp_cli.points.prepare import prepare_object
+
+        v = np.asarray(mesh.vertices, dtype=np.float64)
+        f = np.asarray(mesh.faces, dtype=np.int64)
+        loaded = LoadedMesh(path=Path(f"{object_id}.obj"), sha256="", vertices=v, faces=f, units="m", scale=1.0)
+        prepared = prepare_object(loaded, num_points=num_points, seed=0)
+        sample = prepared.sample
+        pts = torch.from_numpy(np.ascontiguousarray(sample.points))
+        sub = farthest_point_sample(pts[None], min(penetration_points, num_points))[0]
+        return cls(
+            object_id=object_id,
+            vertices=v,
+            faces=f,
+            sdf=build_sdf_grid(v, f),
+            sample_points=sample.points,
+            sample_normals=sample.normals,
+            center_idx=np.asarray(prepared.center_idx),
+            points=pts[sub].clone(),
+            centre=torch.tensor(np.asarray(mesh.center_mass), dtype=torch.float32),
+            scale=float((v.max(0) - v.min(0)).max() / 2),
+            prepared=prepared,
+        )
+
+    def target_ids(self, count: int) -> np.ndarray:
+        """`count` target points spread over the surface: FPS over the N-point sample,
+        deterministic (starts at index 0). (count,) indices into the sample."""
+        from regiongrasp_cli.ops.fps import farthest_point_sample
+
+        pts = torch.from_numpy(np.ascontiguousarray(self.sample_points))[None]
+        return farthest_point_sample(pts, min(count, len(self.sample_points)))[0].numpy().astype(np.int64)
+
+    def region(self, anchor: int, region_size: int):
+        """The condition region (`points.region.Region`) around sample point `anchor`, made by
+        `points.region.select_region` itself."""
+        from regiongrasp_cli.points.region import select_region
+
+        centre = tuple(float(x) for x in self.sample_points[anchor])
+        return select_region(self.prepared, center=centre, region_size=region_size)
