@@ -44,10 +44,10 @@ class EnergyWeights:
 
     thumb: float = 200.0
     thumb_facing: float = 0.5
-    contact: float = 100.0
+    contact: float = 150.0
     pen_hand: float = 300.0
     pen_object: float = 300.0
-    fc: float = 0.3
+    fc: float = 0.05
     joint: float = 10.0
     prior: float = 0.02
     self_pen: float = 100.0

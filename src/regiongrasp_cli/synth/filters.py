@@ -170,20 +170,3 @@ def stability(vertices: np.ndarray, faces: np.ndarray, object_key: str, parts, c
     return float(res.max_displacement_cm)
 
 
-def acceptance_table(qualities: list[GraspQuality]) -> dict[str, dict[str, float]]:
-    """Per filter: how many grasps reached it, how many passed, and the pass rates among
-    those reaching it and among all candidates."""
-    total = len(qualities)
-    out = {}
-    remaining = total
-    for name in FILTER_NAMES:
-        failed_here = sum(1 for q in qualities if q.failed == name)
-        passed = remaining - failed_here
-        out[name] = {
-            "reached": remaining,
-            "passed": passed,
-            "rate_of_reached": passed / remaining if remaining else math.nan,
-            "rate_of_all": passed / total if total else math.nan,
-        }
-        remaining = passed
-    return out

@@ -1,8 +1,7 @@
 """The hand as the synthesiser sees it: model, vertex index sets, limits and grasp pre-shapes.
 
-Built once per hand asset (`SynthHand.from_asset`). Grasp types are pre-shapes given as
-per-joint (flexion, abduction, twist) angles in degrees and turned into MANO-layout
-`hand_pose` vectors with the asset's joint axes (`hand.limits.pose_from_angles`):
+Built once per hand asset (`SynthHand.from_asset`). Grasp types are pre-shapes blended
+from the asset's named poses (rest, fist, pinch):
 
 - power:     all four fingers flexed well (they wrap), thumb opposed and abducted;
 - precision: fingers lightly flexed (pads forward), thumb opposed;
@@ -21,40 +20,21 @@ from regiongrasp_cli.synth.energies import HandSets
 
 GRASP_TYPES = ("power", "precision", "pinch")
 
-# (flexion, abduction, twist) degrees for the three joints of each finger, proximal first.
-_PRESHAPES: dict[str, dict[str, tuple]] = {
-    "power": {
-        "index": ((40, 0, 0), (45, 0, 0), (25, 0, 0)),
-        "middle": ((40, 0, 0), (45, 0, 0), (25, 0, 0)),
-        "ring": ((40, 0, 0), (45, 0, 0), (25, 0, 0)),
-        "little": ((40, 0, 0), (45, 0, 0), (25, 0, 0)),
-        "thumb": ((25, 30, 20), (15, 0, 0), (15, 0, 0)),
-    },
-    "precision": {
-        "index": ((30, 0, 0), (30, 0, 0), (15, 0, 0)),
-        "middle": ((30, 0, 0), (30, 0, 0), (15, 0, 0)),
-        "ring": ((35, 0, 0), (35, 0, 0), (15, 0, 0)),
-        "little": ((35, 0, 0), (35, 0, 0), (15, 0, 0)),
-        "thumb": ((25, 25, 25), (15, 0, 0), (10, 0, 0)),
-    },
-    "pinch": {
-        "index": ((35, 0, 0), (35, 0, 0), (15, 0, 0)),
-        "middle": ((45, 0, 0), (55, 0, 0), (30, 0, 0)),
-        "ring": ((55, 0, 0), (70, 0, 0), (40, 0, 0)),
-        "little": ((60, 0, 0), (75, 0, 0), (40, 0, 0)),
-        "thumb": ((30, 20, 25), (15, 0, 0), (15, 0, 0)),
-    },
+# Each pre-shape is a blend of the asset's named poses (`hand.poses`): weights on
+# (rest, fist, pinch) hand_pose vectors. Blending axis-angle vectors is approximate but the
+# joints turn mostly about one axis, and these only seed the optimiser.
+_BLENDS: dict[str, tuple[float, float, float]] = {
+    "power": (0.4, 0.45, 0.0),
+    "precision": (0.3, 0.0, 0.5),
+    "pinch": (0.0, 0.0, 0.8),
 }
-_FINGER_JOINTS = {"index": (1, 2, 3), "middle": (4, 5, 6), "little": (7, 8, 9), "ring": (10, 11, 12), "thumb": (13, 14, 15)}
 
 
-def preshape_angles(name: str) -> np.ndarray:
-    """(15, 3) radians, joints 1-15 in MANO order, for grasp type `name`."""
-    out = np.zeros((15, 3))
-    for finger, joints in _FINGER_JOINTS.items():
-        for j, ang in zip(joints, _PRESHAPES[name][finger]):
-            out[j - 1] = np.radians(ang)
-    return out
+def preshape_pose(asset, name: str) -> np.ndarray:
+    """(45,) hand_pose of grasp type `name` for a hand asset."""
+    w = _BLENDS[name]
+    poses = [np.asarray(asset.poses[k], dtype=np.float64)[3:] for k in ("rest", "fist", "pinch")]
+    return sum(wi * p for wi, p in zip(w, poses))
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,6 +53,7 @@ class SynthHand:
     type_poses: torch.Tensor
     hand_id: str
     vertex_sets: dict = field(repr=False)
+    capsule_radii: torch.Tensor = None
     grasp_types: tuple[str, ...] = GRASP_TYPES
 
     @classmethod
@@ -89,8 +70,7 @@ class SynthHand:
         sets = HandSets(thumb_pulp=vs["thumb_pulp"], tips=tips, sub=sub, self_pairs=torch.zeros(0, 2, dtype=torch.long))
         axes = torch.as_tensor(np.asarray(asset.joint_axes), dtype=torch.float32)
         limits = torch.as_tensor(np.asarray(asset.joint_limits), dtype=torch.float32)
-        angles = torch.as_tensor(np.stack([preshape_angles(t) for t in GRASP_TYPES]), dtype=torch.float32)
-        type_poses = pose_from_angles(angles, axes)
+        type_poses = torch.as_tensor(np.stack([preshape_pose(asset, t) for t in GRASP_TYPES]), dtype=torch.float32)
         return cls(
             model=model,
             faces=model.faces,
@@ -102,6 +82,7 @@ class SynthHand:
             type_poses=type_poses,
             hand_id=asset.hand_id,
             vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
+            capsule_radii=torch.as_tensor(np.asarray(asset.capsule_radii), dtype=torch.float32),
         )
 
     def limit_fn(self, hand_pose: torch.Tensor) -> torch.Tensor:
@@ -112,9 +93,9 @@ class SynthHand:
 
     def self_pen_fn(self, joints: torch.Tensor) -> torch.Tensor:
         """(B, 21, 3) -> (B,) metres of finger capsule overlap."""
-        from regiongrasp_cli.hand import self_contact
+        from regiongrasp_cli.hand.self_contact import finger_penetration
 
-        return self_contact.self_penetration(joints, self.model.capsule_radii if hasattr(self.model, "capsule_radii") else None)
+        return finger_penetration(joints, self.capsule_radii)
 
     def clamp_pose(self, hand_pose: torch.Tensor) -> torch.Tensor:
         """Project poses into the limits (per-axis angles clamped): (B, 45) -> (B, 45)."""

@@ -30,11 +30,11 @@ class InitConfig:
     pose_jitter : std of the per-joint pre-shape jitter (radians); facing_weight : weight of
     the palm-facing score against penetration depth sum (metres)."""
 
-    gap: float = 0.01
+    gap: float = 0.015
     max_tilt: float = 0.35
     candidates: int = 12
     pose_jitter: float = 0.08
-    facing_weight: float = 0.05
+    facing_weight: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)

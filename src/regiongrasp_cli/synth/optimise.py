@@ -4,7 +4,9 @@ Shape letters: B hands, V hand vertices, N object points.
 
 The global rotation is optimised as an axis-angle offset composed with the initial rotation
 (R = exp(w) R0, w starting at 0), so the parametrisation is well conditioned near the start
-whatever R0 is. Translation and the 45 joint angles are optimised directly. Adam's
+whatever R0 is. Translation is optimised directly; the finger pose as per-joint (flexion,
+abduction, twist) angles about the asset's joint axes (`hand.limits`), so that a step moves
+a finger along its anatomical axes and the limits are boxes in the optimised coordinates. Adam's
 per-coordinate normalisation plays the role of DexGraspNet's RMSProp-normalised steps; the
 learning rate follows a cosine decay. Hands are independent: the batch loss is the sum of
 per-hand energies, so a hand's trajectory does not depend on its batch mates.
@@ -31,7 +33,7 @@ class OptimConfig:
     steps: int = 250
     lr_rot: float = 0.02
     lr_transl: float = 0.003
-    lr_pose: float = 0.03
+    lr_pose: float = 0.05
     final_lr_fraction: float = 0.1
 
 
@@ -94,24 +96,27 @@ def optimise_grasps(
     t0 = time.perf_counter()
     r0 = axis_angle_to_matrix(global_orient.detach())
     w = torch.zeros_like(global_orient, requires_grad=True)
-    hp = hand_pose.detach().clone().requires_grad_(True)
+    from regiongrasp_cli.hand.limits import joint_angles, pose_from_angles
+
+    ang = joint_angles(hand_pose.detach(), hand.axes).clone().requires_grad_(True)  # (B, 15, 3)
     tr = transl.detach().clone().requires_grad_(True)
     opt = torch.optim.Adam(
         [
             {"params": [w], "lr": config.lr_rot},
             {"params": [tr], "lr": config.lr_transl},
-            {"params": [hp], "lr": config.lr_pose},
+            {"params": [ang], "lr": config.lr_pose},
         ]
     )
     base_lrs = [g["lr"] for g in opt.param_groups]
     bsz = global_orient.shape[0]
     best_e = torch.full((bsz,), float("inf"), dtype=global_orient.dtype)
     best_rot = r0.clone()
-    best_hp = hp.detach().clone()
+    best_hp = hand_pose.detach().clone()
     best_tr = tr.detach().clone()
     history = []
     for step in range(config.steps + 1):
         rot = axis_angle_to_matrix(w) @ r0
+        hp = pose_from_angles(ang, hand.axes)
         res = evaluate(hand, scene, rot, hp, tr, target, target_normal, prior_mean, weights)
         e = res.total.detach()
         better = e < best_e

@@ -1,0 +1,177 @@
+"""Synthesise grasps object by object: batches of candidates -> optimise -> filter -> keep.
+
+Shape letters: B candidates per batch, T target points per object, M accepted grasps.
+
+Per object, T target points are spread over the surface (FPS over its 2048-point sample);
+candidate k of the object aims at target k mod T with grasp type (k // T) mod 3, so every
+target gets tried before any is tried twice and the accepted set covers the surface. Batches
+run until `grasps_per_object` are accepted or `max_candidates_factor` x that many candidates
+have been tried. All randomness of an object comes from a generator seeded by (seed, object
+id, batch number): an object's result does not depend on sharding or on what ran before,
+which is what makes a resumed run give the same accepted set.
+
+Resumability: each finished object's result is written atomically to
+`objects/<object_id>.npz` under the output folder; a rerun skips objects with a result. A
+kill loses at most the object in flight. When all of a shard's objects are done its shard
+file `shard-<i>.npz` and the manifest are written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from regiongrasp_cli.synth.dataset import atomic_save_npz, concat, empty_arrays, read_npz
+from regiongrasp_cli.synth.energies import EnergyWeights
+from regiongrasp_cli.synth.filters import FILTER_NAMES, QUALITY_NAMES, FilterConfig, GraspQuality, check_grasp
+from regiongrasp_cli.synth.init import InitConfig, initial_grasps
+from regiongrasp_cli.synth.optimise import OptimConfig, optimise_grasps
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """grasps_per_object : M wanted per object; targets_per_object : T distinct thumb
+    targets; batch_size : B; max_candidates_factor : give up on an object after this many
+    candidates per wanted grasp; region_size : condition-region patches; seed; simulate :
+    run the pybullet stability filter (False only for tests of the other filters)."""
+
+    grasps_per_object: int = 40
+    targets_per_object: int = 32
+    batch_size: int = 32
+    max_candidates_factor: int = 4
+    region_size: int = 16
+    seed: int = 0
+    simulate: bool = True
+    weights: EnergyWeights = field(default_factory=EnergyWeights)
+    init: InitConfig = field(default_factory=InitConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    filters: FilterConfig = field(default_factory=FilterConfig)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectResult:
+    """accepted : dataset columns (see `synth.dataset`) of the accepted grasps; candidates :
+    `q_<name>` columns and `failed` (str) of every candidate tried; seconds: wall time;
+    optim_seconds: of which in the optimiser."""
+
+    accepted: dict
+    candidates: dict
+    seconds: float
+    optim_seconds: float
+
+
+def object_seed(seed: int, object_id: str, batch: int) -> int:
+    """A 63-bit seed from (run seed, object id, batch number), stable across machines."""
+    h = hashlib.sha256(f"{seed}:{object_id}:{batch}".encode()).digest()
+    return int.from_bytes(h[:8], "little") & ((1 << 63) - 1)
+
+
+def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), on_batch=None) -> ObjectResult:
+    """Synthesise up to `config.grasps_per_object` accepted grasps on one object.
+
+    scene: `synth.scene.Scene`; hand: `synth.hand.SynthHand`; parts: the object's convex
+    parts (pybullet); on_batch(accepted_so_far, tried_so_far) is called after each batch.
+    """
+    t0 = time.perf_counter()
+    optim_s = 0.0
+    m, bsz = config.grasps_per_object, config.batch_size
+    targets = scene.target_ids(config.targets_per_object)  # (T,)
+    ntypes = len(hand.grasp_types)
+    regions: dict[int, np.ndarray] = {}
+    accepted = [empty_arrays(QUALITY_NAMES)]
+    n_acc = 0
+    cand_q: list[GraspQuality] = []
+    max_cand = config.max_candidates_factor * m
+    batch = 0
+    while n_acc < m and batch * bsz < max_cand:
+        gen = torch.Generator().manual_seed(object_seed(config.seed, scene.object_id, batch))
+        k = torch.arange(batch * bsz, (batch + 1) * bsz)
+        tid = targets[(k % len(targets)).numpy()]
+        gtype = (k // len(targets)) % ntypes
+        target = torch.as_tensor(scene.sample_points[tid])
+        normal = torch.as_tensor(scene.sample_normals[tid])
+        ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, gen, config.init)
+        prior = hand.type_poses[gtype]
+        res = optimise_grasps(hand, scene, ini.global_orient, ini.hand_pose, ini.transl, target, normal, prior,
+                              config.weights, config.optim)
+        optim_s += res.seconds
+        with torch.no_grad():
+            out = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, transl=res.transl)
+            jv = hand.limit_fn(res.hand_pose).numpy()
+            sp = hand.self_pen_fn(out.joints).numpy()
+        verts = out.vertices.numpy().astype(np.float64)
+        sealed = hand.sealed_faces.numpy()
+        keep = []
+        for i in range(bsz):
+            if n_acc + len(keep) >= m:
+                break
+            a = int(tid[i])
+            if a not in regions:
+                regions[a] = scene.region(a, config.region_size).point_ids
+            q = check_grasp(verts[i], float(jv[i]), float(sp[i]), scene, regions[a], hand.vertex_sets, sealed,
+                            parts, config.filters, simulate=config.simulate)
+            cand_q.append(q)
+            if q.accepted:
+                keep.append((i, q))
+        if keep:
+            idx = [i for i, _ in keep]
+            cols = {
+                "object_id": np.array([scene.object_id] * len(idx), dtype="<U64"),
+                "global_orient": res.global_orient[idx].numpy().astype(np.float32),
+                "hand_pose": res.hand_pose[idx].numpy().astype(np.float32),
+                "betas": np.zeros((len(idx), 10), np.float32),
+                "transl": res.transl[idx].numpy().astype(np.float32),
+                "region_center": scene.sample_points[tid[idx]].astype(np.float32),
+                "region_anchor": tid[idx].astype(np.int64),
+                "region_size": np.full(len(idx), config.region_size, np.int64),
+                "grasp_type": gtype[idx].numpy().astype(np.int64),
+            }
+            for name in QUALITY_NAMES:
+                cols[f"q_{name}"] = np.array([q.values()[name] for _, q in keep], np.float32)
+            accepted.append(cols)
+            n_acc += len(idx)
+        batch += 1
+        if on_batch is not None:
+            on_batch(n_acc, len(cand_q))
+    candidates = {f"q_{n}": np.array([q.values()[n] for q in cand_q], np.float32) for n in QUALITY_NAMES}
+    candidates["failed"] = np.array([q.failed for q in cand_q], dtype="<U16")
+    return ObjectResult(concat(accepted), candidates, time.perf_counter() - t0, optim_s)
+
+
+def save_object_result(path: Path, result: ObjectResult) -> None:
+    """One object's result, atomically: accepted columns + `cand_*` candidate columns."""
+    arrays = dict(result.accepted)
+    arrays.update({f"cand_{k}": v for k, v in result.candidates.items()})
+    arrays["seconds"] = np.array(result.seconds)
+    arrays["optim_seconds"] = np.array(result.optim_seconds)
+    atomic_save_npz(path, arrays)
+
+
+def load_object_result(path: Path) -> ObjectResult:
+    arr = read_npz(path)
+    accepted = {k: v for k, v in arr.items() if not k.startswith("cand_") and k not in ("seconds", "optim_seconds")}
+    candidates = {k[5:]: v for k, v in arr.items() if k.startswith("cand_")}
+    return ObjectResult(accepted, candidates, float(arr["seconds"]), float(arr["optim_seconds"]))
+
+
+def acceptance_rates(failed: np.ndarray) -> dict[str, dict[str, float]]:
+    """Per filter, in order: candidates reaching it, passing it, and the pass rates (of
+    those reaching it, of all candidates). failed (K,) str: first failed filter or ""."""
+    total = len(failed)
+    remaining = total
+    out = {}
+    for name in FILTER_NAMES:
+        passed = remaining - int(np.count_nonzero(failed == name))
+        out[name] = {"reached": remaining, "passed": passed,
+                     "rate_of_reached": passed / remaining if remaining else float("nan"),
+                     "rate_of_all": passed / total if total else float("nan")}
+        remaining = passed
+    return out
