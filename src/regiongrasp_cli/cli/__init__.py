@@ -14,6 +14,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.info import info
 from regiongrasp_cli.cli.region import region
+from regiongrasp_cli.cli.synth import synth
 
 
 app = typer.Typer(
@@ -46,6 +47,7 @@ def _root(
 
 app.command()(region)
 app.command()(info)
+app.command()(synth)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

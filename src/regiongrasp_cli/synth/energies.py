@@ -124,11 +124,13 @@ def object_penetration(object_points: torch.Tensor, hand_vertices: torch.Tensor,
     """Object points inside the hand (nearest hand vertex + its outward normal).
 
     object_points (N, 3) or (B, N, 3); hand_vertices (B, V', 3); hand_normals (B, V', 3) -> (B,).
+    The nearest vertex is found without gradient (a piecewise-constant choice); the depth
+    is differentiable in the chosen vertex and its normal.
     """
     bsz = hand_vertices.shape[0]
     pts = object_points if object_points.dim() == 3 else object_points[None].expand(bsz, -1, -1)
-    d = torch.cdist(pts, hand_vertices)  # (B, N, V')
-    dmin, idx = d.min(dim=2)  # (B, N)
+    with torch.no_grad():
+        dmin, idx = torch.cdist(pts, hand_vertices).min(dim=2)  # (B, N)
     v = torch.gather(hand_vertices, 1, idx[..., None].expand(-1, -1, 3))
     n = torch.gather(hand_normals, 1, idx[..., None].expand(-1, -1, 3))
     depth = (-((pts - v) * n).sum(-1)).clamp(min=0.0)

@@ -57,7 +57,7 @@ class SynthHand:
     grasp_types: tuple[str, ...] = GRASP_TYPES
 
     @classmethod
-    def from_asset(cls, asset, penetration_stride: int = 2) -> "SynthHand":
+    def from_asset(cls, asset, penetration_stride: int = 3) -> "SynthHand":
         from regiongrasp_cli.hand import HandModel
         from regiongrasp_cli.hand.limits import pose_from_angles
 

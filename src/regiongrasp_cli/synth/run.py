@@ -175,3 +175,145 @@ def acceptance_rates(failed: np.ndarray) -> dict[str, dict[str, float]]:
                      "rate_of_all": passed / total if total else float("nan")}
         remaining = passed
     return out
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """out : the dataset folder; objects : objects in this shard; done_before : of which
+    skipped (finished by an earlier run); accepted : grasps in this shard; candidates : tried;
+    rates : per filter (see `acceptance_rates`); seconds : this run's wall time;
+    synth_seconds : summed per-object synthesis time of every object of the shard (earlier
+    runs included)."""
+
+    out: str
+    objects: int
+    done_before: int
+    accepted: int
+    candidates: int
+    rates: dict
+    seconds: float
+    synth_seconds: float
+
+    @property
+    def grasps_per_second(self) -> float:
+        return self.accepted / self.synth_seconds if self.synth_seconds > 0 else float("nan")
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """'i/n' -> (i, n) with 0 <= i < n; InputError otherwise."""
+    from regiongrasp_cli.errors import InputError
+
+    try:
+        i, n = (int(x) for x in text.split("/"))
+    except ValueError:
+        raise InputError(f"--shard must look like i/n (e.g. 0/4), got {text!r}") from None
+    if n < 1 or not 0 <= i < n:
+        raise InputError(f"--shard {text}: need 0 <= i < n")
+    return i, n
+
+
+def shard_objects(ids: list[str], shard: tuple[int, int]) -> list[str]:
+    """The ids shard (i, n) works on: every n-th, starting at i."""
+    i, n = shard
+    return ids[i::n]
+
+
+def run_synth(
+    out: Path,
+    object_ids: list[str],
+    geometry,
+    config: SynthConfig = SynthConfig(),
+    shard: tuple[int, int] = (0, 1),
+    hand_name: str = "open",
+    made: dict | None = None,
+    progress=None,
+) -> RunSummary:
+    """Synthesise the shard's objects into `out` (resumable), then write its shard file and
+    the manifest.
+
+    object_ids: the full object list (all shards); geometry(id) -> (mesh, convex parts);
+    progress(event, **info): optional callback ("object_start", "batch", "object_done").
+    """
+    import json
+
+    from regiongrasp_cli.hand import load_hand
+    from regiongrasp_cli.synth.dataset import FORMAT, write_manifest
+    from regiongrasp_cli.synth.filters import FilterConfig
+    from regiongrasp_cli.synth.hand import SynthHand
+    from regiongrasp_cli.synth.scene import Scene
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    state = out / "objects"
+    state.mkdir(parents=True, exist_ok=True)
+    ids = shard_objects(object_ids, shard)
+    hand = SynthHand.from_asset(load_hand(hand_name))
+    settings_path = out / "settings.json"
+    settings = {"format": FORMAT, "hand_id": hand.hand_id, "config": config.as_dict()}
+    if settings_path.exists():
+        before = json.loads(settings_path.read_text())
+        if before != json.loads(json.dumps(settings)):
+            from regiongrasp_cli.errors import InputError
+
+            raise InputError(f"{out} holds a run with other settings (see {settings_path}); use a new --out")
+    else:
+        from regiongrasp_cli.synth.dataset import atomic_write_bytes
+
+        atomic_write_bytes(settings_path, (json.dumps(settings, indent=2) + "\n").encode())
+    done_before = 0
+    results = []
+    for n, oid in enumerate(ids):
+        path = state / f"{oid}.npz"
+        if path.exists():
+            done_before += 1
+            results.append(load_object_result(path))
+            if progress:
+                progress("object_done", object_id=oid, index=n, total=len(ids), accepted=len(results[-1].accepted["object_id"]), skipped=True)
+            continue
+        if progress:
+            progress("object_start", object_id=oid, index=n, total=len(ids))
+        mesh, parts = geometry(oid)
+        scene = Scene.build(oid, mesh)
+        res = synthesise_object(
+            scene, hand, parts, config,
+            on_batch=(lambda a, c, oid=oid: progress("batch", object_id=oid, accepted=a, tried=c)) if progress else None,
+        )
+        save_object_result(path, res)
+        results.append(res)
+        if progress:
+            progress("object_done", object_id=oid, index=n, total=len(ids), accepted=len(res.accepted["object_id"]), skipped=False)
+    accepted = concat([r.accepted for r in results]) if results else empty_arrays(QUALITY_NAMES)
+    failed = np.concatenate([r.candidates["failed"] for r in results]) if results else np.zeros(0, "<U16")
+    atomic_save_npz(out / f"shard-{shard[0]:05d}.npz", accepted)
+    synth_seconds = float(sum(r.seconds for r in results))
+    rates = acceptance_rates(failed)
+    from regiongrasp_cli.synth.dataset import atomic_write_bytes
+
+    report = {"shard": list(shard), "objects": len(ids), "accepted": int(len(accepted["object_id"])),
+              "candidates": int(len(failed)), "synth_seconds": synth_seconds, "rates": rates}
+    atomic_write_bytes(out / f"shard-{shard[0]:05d}.json", (json.dumps(report, indent=2) + "\n").encode())
+    reports = [json.loads(p.read_text()) for p in sorted(out.glob("shard-*.json"))]
+    made = dict(made or {})
+    made.update({
+        "config": config.as_dict(),
+        "shards_total": shard[1],
+        "shards_done": [r["shard"][0] for r in reports],
+        "synth_seconds": float(sum(r["synth_seconds"] for r in reports)),
+        "candidates": int(sum(r["candidates"] for r in reports)),
+    })
+    write_manifest(out, hand.hand_id, made, dict(_QUALITY_DOCS))
+    return RunSummary(str(out), len(ids), done_before, int(len(accepted["object_id"])), int(len(failed)), rates,
+                      time.perf_counter() - t0, synth_seconds)
+
+
+_QUALITY_DOCS = {
+    "thumb_sd_mm": "signed distance of the closest thumb-pulp vertex to the object (mm, negative inside)",
+    "thumb_region": "1 when strict region contact holds (pulp vertex within 5 mm, nearest sample point in the region)",
+    "cr": "the paper's condition ratio of the thumb pulp (fraction)",
+    "fingers": "number of index/middle/ring/little fingers with a vertex within 5 mm",
+    "joint_violation_rad": "sum of joint angles outside the anatomical limits (radians)",
+    "self_pen_mm": "finger capsule overlap (mm)",
+    "depth_cm": "penetration depth: deepest hand vertex inside the object (cm)",
+    "volume_cm3": "interpenetration volume, 1 mm grid, sealed hand (cm^3)",
+    "displacement_cm": "largest object displacement over gravity along +-x, +-y, +-z, 35 steps each (cm)",
+}

@@ -36,7 +36,7 @@ class Scene:
     prepared: object = None
 
     @classmethod
-    def build(cls, object_id: str, mesh, num_points: int = 2048, penetration_points: int = 384) -> "Scene":
+    def build(cls, object_id: str, mesh, num_points: int = 2048, penetration_points: int = 256) -> "Scene":
         """mesh: a watertight trimesh in metres, in the object's own frame. The sample and
         patches come from `points.prepare.prepare_object` (seed 0), the code path training
         and `generate` use, so region point ids agree with theirs."""

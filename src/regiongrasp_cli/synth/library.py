@@ -1,0 +1,28 @@
+"""Where the synthesiser gets objects: the object library (`regiongrasp_cli.objects`).
+
+`object_ids(split)` lists a split's ids in the library's fixed order; `object_geometry(id)`
+gives the object's mesh (repaired, metres, its own frame) and its convex parts for
+pybullet, both from the objects package's per-object cache.
+"""
+
+from __future__ import annotations
+
+
+def object_ids(split: str) -> list[str]:
+    """Ids of the library objects in `split` (train, val, test, ood), library order."""
+    from regiongrasp_cli.objects.library import list_objects
+
+    return [r.id for r in list_objects(split)]
+
+
+def object_geometry(object_id: str):
+    """(mesh: trimesh.Trimesh, parts: list of convex trimesh parts) for a library id."""
+    from regiongrasp_cli.objects.cache import object_geometry as cached
+
+    geo = cached(object_id)
+    return geo.mesh, list(geo.convex)
+
+
+def object_mesh(object_id: str):
+    """The library object's mesh (for rendering)."""
+    return object_geometry(object_id)[0]
