@@ -16,8 +16,10 @@ expensive ones; their values are then NaN and the grasp is rejected):
 4. self:    finger self-penetration (capsule overlap) at most `max_self_pen_m`.
 5. depth:   penetration depth (deepest hand vertex inside the object) at most `max_depth_cm`.
 6. volume:  interpenetration volume (1 mm grid, sealed hand) at most `max_volume_cm3`.
-7. stable:  pybullet, hand static, object 1 kg, gravity along each of +-x, +-y, +-z in turn;
-            the largest object displacement at most `max_displacement_cm`.
+7. stable:  pybullet, hand static, object 1 kg, gravity along each of +-x, +-y, +-z in turn
+            (`physics.Simulator.strict_displacement`, `sim_steps` steps each); the object
+            counts as held along a direction when it moves less than `max_displacement_cm`;
+            the grasp is stable when it is held along at least `min_held_directions` of six.
 """
 
 from __future__ import annotations
@@ -48,11 +50,17 @@ class FilterConfig:
         (6 degrees) in total over all joints is within the spread of measured ranges.
     max_self_pen_m = 0.005: finger capsules are approximate (radius 0.8 x median); a few mm of
         overlap is fingers touching side by side, more is fingers passing through each other.
-    max_displacement_cm = 2.0: ObMan counts grasps under 3 cm as stable for one gravity
-        direction over 0.15 s; as all six directions must hold, 2 cm keeps grasps whose object
-        only settles into the fingers and rejects those it slides out of.
-    sim_steps = 35: ObMan's 0.15 s per direction (the 1.7 s of DexGraspNet costs 11x more
-        on this machine and most failures show in the first 0.15 s).
+    max_displacement_cm = 3.0: ObMan's "stable" bound for one direction over 0.15 s (free
+        fall covers 10.7 cm in that time).
+    min_held_directions = 4: the hand is static and rigid and applies no grip force, so
+        when gravity pulls the object out through the hand's opening nothing but friction
+        from resting contact holds it; DexGraspNet can require all six directions only
+        because it squeezes the fingers into the object first. Measured here on the mug
+        (16 optimised grasps): hands only touching one side hold 1-2 directions (gravity
+        pushing the object into the palm), grasps that wrap the object hold 4-6. Four of
+        six separates the two.
+    sim_steps = 35: ObMan's 0.15 s per direction; a direction stops early once the object
+        has moved `max_displacement_cm` (it has fallen). DexGraspNet's 1.7 s costs 11x more.
     """
 
     contact_m: float = 0.005
@@ -61,7 +69,8 @@ class FilterConfig:
     max_self_pen_m: float = 0.005
     max_depth_cm: float = 0.5
     max_volume_cm3: float = 2.0
-    max_displacement_cm: float = 2.0
+    max_displacement_cm: float = 3.0
+    min_held_directions: int = 4
     sim_steps: int = 35
 
 
@@ -72,7 +81,9 @@ class GraspQuality:
     thumb_sd_mm: the closest thumb-pulp vertex's signed distance (mm, negative inside);
     thumb_region: 1 when strict region contact holds; cr: the paper's condition ratio;
     fingers: number of other fingers in contact; joint_violation_rad; self_pen_mm;
-    depth_cm; volume_cm3; displacement_cm: the largest over the six gravity directions;
+    depth_cm; volume_cm3; sim_held: gravity directions (of six) the object is held along;
+    displacement_cm: the median over the six directions (a direction stopped early at
+    `max_displacement_cm` reports what it had moved by then);
     passed: the first filter failed ("" when accepted).
     """
 
@@ -84,6 +95,7 @@ class GraspQuality:
     self_pen_mm: float = math.nan
     depth_cm: float = math.nan
     volume_cm3: float = math.nan
+    sim_held: float = math.nan
     displacement_cm: float = math.nan
     failed: str = ""
 
@@ -116,8 +128,9 @@ def check_grasp(
     vertices (V, 3) metres, object frame; joint_violation_rad, self_pen_m: from the hand
     module's measures at this pose; scene: `synth.scene.Scene`; region_point_ids (P,) into
     scene.sample_points; vertex_sets: the asset's sets; sealed_faces (F', 3); parts: the
-    object's convex parts (for pybullet); simulate False skips the stability filter (the
-    grasp is then not accepted: `failed` = "stable").
+    object's convex parts (for pybullet); simulate False skips the stability filter (its
+    values stay NaN and it counts as passed: for tests and quick looks, never for a dataset
+    - `regiongrasp synth` always simulates).
     """
     from scipy.spatial import cKDTree
 
@@ -153,20 +166,29 @@ def check_grasp(
     if q["volume_cm3"] > config.max_volume_cm3:
         return GraspQuality(**q, failed="volume")
     if not simulate:
-        return GraspQuality(**q, failed="stable")
-    q["displacement_cm"] = stability(vertices, sealed_faces, scene.object_id, parts, config)
-    if not q["displacement_cm"] <= config.max_displacement_cm:
+        return GraspQuality(**q)
+    per = stability(vertices, sealed_faces, scene.object_id, parts, config)
+    q["sim_held"] = float(sum(d < config.max_displacement_cm for d in per))
+    q["displacement_cm"] = float(np.median(per)) if per else config_fail(config)
+    if q["sim_held"] < config.min_held_directions:
         return GraspQuality(**q, failed="stable")
     return GraspQuality(**q)
 
 
-def stability(vertices: np.ndarray, faces: np.ndarray, object_key: str, parts, config: FilterConfig) -> float:
-    """Largest object displacement (cm) over gravity along +-x, +-y, +-z, hand static
-    (`physics.Simulator.strict_displacement` with `sim_steps` per direction)."""
+def config_fail(config: FilterConfig) -> float:
+    from regiongrasp_cli.physics import SimSettings
+
+    return SimSettings().fail_displacement_cm
+
+
+def stability(vertices: np.ndarray, faces: np.ndarray, object_key: str, parts, config: FilterConfig) -> list[float]:
+    """Object displacement (cm) under gravity along each of +-x, +-y, +-z, hand static
+    (`physics.Simulator.strict_displacement`, `sim_steps` per direction, a direction stopped
+    once the object has moved `max_displacement_cm`). [] when the simulation failed."""
     from regiongrasp_cli.physics import SimSettings, get_simulator
 
-    sim = get_simulator(SimSettings(strict_steps=config.sim_steps))
+    sim = get_simulator(SimSettings(strict_steps=config.sim_steps, strict_stop_cm=config.max_displacement_cm))
     res = sim.strict_displacement(vertices, faces, object_key, parts)
-    return float(res.max_displacement_cm)
+    return [] if res.failed else [float(v) for v in res.per_direction_cm.values()]
 
 

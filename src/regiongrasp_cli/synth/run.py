@@ -38,7 +38,8 @@ class SynthConfig:
     """grasps_per_object : M wanted per object; targets_per_object : T distinct thumb
     targets; batch_size : B; max_candidates_factor : give up on an object after this many
     candidates per wanted grasp; region_size : condition-region patches; seed; simulate :
-    run the pybullet stability filter (False only for tests of the other filters)."""
+    run the pybullet stability filter (False skips it and counts it passed: only for tests
+    and quick looks; the CLI always simulates)."""
 
     grasps_per_object: int = 40
     targets_per_object: int = 32
@@ -315,5 +316,6 @@ _QUALITY_DOCS = {
     "self_pen_mm": "finger capsule overlap (mm)",
     "depth_cm": "penetration depth: deepest hand vertex inside the object (cm)",
     "volume_cm3": "interpenetration volume, 1 mm grid, sealed hand (cm^3)",
-    "displacement_cm": "largest object displacement over gravity along +-x, +-y, +-z, 35 steps each (cm)",
+    "sim_held": "gravity directions of +-x, +-y, +-z (35 steps each) along which the object moved < 3 cm",
+    "displacement_cm": "median object displacement over the six gravity directions (cm; a direction stops at 3 cm)",
 }

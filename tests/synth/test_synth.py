@@ -1,0 +1,220 @@
+"""Optimiser, filters, runner, resume and the CLI on small objects (sphere, box, mug)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from regiongrasp_cli.synth.filters import FILTER_NAMES, FilterConfig
+from regiongrasp_cli.synth.init import initial_grasps
+from regiongrasp_cli.synth.optimise import OptimConfig, optimise_grasps
+from regiongrasp_cli.synth.run import SynthConfig, run_synth, synthesise_object
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.fixture(scope="module")
+def hand():
+    from regiongrasp_cli.hand import load_hand
+    from regiongrasp_cli.synth.hand import SynthHand
+
+    return SynthHand.from_asset(load_hand("open"))
+
+
+def _sphere():
+    return trimesh.creation.icosphere(subdivisions=3, radius=0.035)
+
+
+def _box():
+    return trimesh.creation.box(extents=(0.05, 0.07, 0.09))
+
+
+def _mug():
+    return trimesh.load(EXAMPLES / "mug.obj", force="mesh")
+
+
+MESHES = {"sphere": _sphere, "box": _box, "mug": _mug}
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    from regiongrasp_cli.synth.scene import Scene
+
+    return {name: Scene.build(name, make()) for name, make in MESHES.items()}
+
+
+def geometry(object_id):
+    mesh = MESHES[object_id]()
+    return mesh, [mesh.convex_hull]
+
+
+@pytest.mark.parametrize("name", ["sphere", "box", "mug"])
+def test_energy_decreases_under_optimisation(hand, scenes, name):
+    scene = scenes[name]
+    bsz = 4
+    ids = scene.target_ids(bsz)
+    target = torch.as_tensor(scene.sample_points[ids])
+    normal = torch.as_tensor(scene.sample_normals[ids])
+    gtype = torch.arange(bsz) % 3
+    ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, torch.Generator().manual_seed(1))
+    res = optimise_grasps(hand, scene, ini.global_orient, ini.hand_pose, ini.transl, target, normal,
+                          hand.type_poses[gtype], config=OptimConfig(steps=40))
+    start, end = res.history[0].item(), res.energy.mean().item()
+    assert end < 0.6 * start
+    assert res.history[-1] <= res.history[0]
+    # the thumb ends near its target and the fingers near the surface
+    assert res.terms["thumb"].median() < 0.015
+    assert torch.isfinite(res.global_orient).all() and torch.isfinite(res.hand_pose).all()
+
+
+@pytest.fixture(scope="module")
+def sphere_result(hand, scenes):
+    mesh = _sphere()
+    cfg = SynthConfig(grasps_per_object=4, targets_per_object=8, batch_size=8, max_candidates_factor=2,
+                      optim=OptimConfig(steps=60))
+    return synthesise_object(scenes["sphere"], hand, [mesh.convex_hull], cfg), cfg
+
+
+def test_every_candidate_has_a_verdict_and_values(sphere_result):
+    res, _ = sphere_result
+    failed = res.candidates["failed"]
+    assert len(failed) >= 8
+    assert set(failed) <= set(FILTER_NAMES) | {""}
+    # values of filters a candidate reached are stored (not NaN)
+    reached_fingers = failed != "thumb"
+    assert np.isfinite(res.candidates["q_fingers"][reached_fingers]).all()
+    assert np.isfinite(res.candidates["q_thumb_sd_mm"]).all()
+
+
+def test_accepted_grasps_pass_each_filter_when_rechecked(hand, scenes, sphere_result):
+    """Re-measure accepted grasps with independent code paths (trimesh distances, the lead's
+    region selection, the hand's limits, pybullet again)."""
+    from regiongrasp_cli.hand.limits import joint_limit_violation
+    from regiongrasp_cli.metrics import interpenetration_volume_naive
+    from regiongrasp_cli.physics import SimSettings, get_simulator
+
+    res, cfg = sphere_result
+    acc = res.accepted
+    n = len(acc["object_id"])
+    assert n >= 1, f"no accepted grasp on the sphere: {res.candidates['failed']}"
+    f = cfg.filters
+    scene = scenes["sphere"]
+    mesh = _sphere()
+    with torch.no_grad():
+        out = hand.model(global_orient=torch.as_tensor(acc["global_orient"]), hand_pose=torch.as_tensor(acc["hand_pose"]),
+                         transl=torch.as_tensor(acc["transl"]))
+    jv = joint_limit_violation(torch.as_tensor(acc["hand_pose"]), hand.axes, hand.limits)
+    sim = get_simulator(SimSettings(strict_steps=f.sim_steps, strict_stop_cm=f.max_displacement_cm))
+    pulp = hand.vertex_sets["thumb_pulp"]
+    for i in range(n):
+        v = out.vertices[i].numpy().astype(np.float64)
+        sd = -trimesh.proximity.signed_distance(mesh, v)  # trimesh: positive inside
+        # thumb: a pulp vertex within 5 mm whose nearest sample point is in the region
+        region = scene.region(int(acc["region_anchor"][i]), int(acc["region_size"][i]))
+        near = sd[pulp] <= f.contact_m
+        assert near.any()
+        nearest = np.linalg.norm(v[pulp][near][:, None] - scene.sample_points[None], axis=-1).argmin(1)
+        assert np.isin(nearest, region.point_ids).any()
+        assert np.allclose(acc["region_center"][i], scene.sample_points[acc["region_anchor"][i]])
+        # fingers
+        count = sum(bool((sd[hand.vertex_sets[f"finger_{k}"]] <= f.contact_m).any())
+                    for k in ("index", "middle", "ring", "little"))
+        assert count >= f.min_fingers
+        assert jv[i] <= f.max_joint_violation_rad
+        assert max(0.0, -sd.min()) * 100 <= f.max_depth_cm + 0.02
+        iv = interpenetration_volume_naive(v, hand.sealed_faces.numpy(), mesh.vertices, mesh.faces)
+        assert iv <= f.max_volume_cm3 + 0.05
+        r = sim.strict_displacement(v, hand.sealed_faces.numpy(), "sphere-recheck", [mesh.convex_hull])
+        held = sum(d < f.max_displacement_cm for d in r.per_direction_cm.values())
+        assert held >= f.min_held_directions - 1  # pybullet is not bit-reproducible across worlds
+
+
+def _small_config():
+    return SynthConfig(grasps_per_object=2, targets_per_object=4, batch_size=4, max_candidates_factor=2,
+                       simulate=False, optim=OptimConfig(steps=25))
+
+
+def test_resume_after_interrupt_gives_same_accepted_set(tmp_path):
+    from regiongrasp_cli.synth.dataset import load_grasps
+
+    ids = ["sphere", "box"]
+    cfg = _small_config()
+    full = run_synth(tmp_path / "full", ids, geometry, cfg)
+
+    class Killed(Exception):
+        pass
+
+    def kill_in_second_object(event, **kw):
+        if event == "batch" and kw["object_id"] == "box":
+            raise Killed
+
+    with pytest.raises(Killed):
+        run_synth(tmp_path / "cut", ids, geometry, cfg, progress=kill_in_second_object)
+    assert (tmp_path / "cut" / "objects" / "sphere.npz").exists()
+    assert not (tmp_path / "cut" / "objects" / "box.npz").exists()
+    assert not list((tmp_path / "cut").glob("**/*.tmp"))
+    resumed = run_synth(tmp_path / "cut", ids, geometry, cfg)
+    assert resumed.done_before == 1
+    a, b = load_grasps(tmp_path / "full"), load_grasps(tmp_path / "cut")
+    assert full.accepted == resumed.accepted
+    for key in ("object_id", "global_orient", "hand_pose", "transl", "region_anchor"):
+        assert np.array_equal(a[key], b[key]), key
+    m = json.loads((tmp_path / "cut" / "manifest.json").read_text())
+    assert m["format"] == "regiongrasp-grasps/1" and m["num_grasps"] == resumed.accepted
+
+
+def test_shards_split_objects_and_merge_in_manifest(tmp_path):
+    from regiongrasp_cli.synth.dataset import load_grasps
+
+    ids = ["sphere", "box"]
+    cfg = _small_config()
+    s0 = run_synth(tmp_path, ids, geometry, cfg, shard=(0, 2))
+    s1 = run_synth(tmp_path, ids, geometry, cfg, shard=(1, 2))
+    assert s0.objects == 1 and s1.objects == 1
+    data = load_grasps(tmp_path)
+    assert data["manifest"]["num_grasps"] == s0.accepted + s1.accepted == len(data["object_id"])
+    assert set(data["object_id"]) <= {"sphere", "box"}
+
+
+def test_changed_settings_refuse_to_mix(tmp_path):
+    from regiongrasp_cli.errors import InputError
+
+    run_synth(tmp_path, ["sphere"], geometry, _small_config())
+    with pytest.raises(InputError):
+        run_synth(tmp_path, ["sphere"], geometry, replace(_small_config(), seed=5))
+
+
+def test_cli_synth_runs_and_reports(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from regiongrasp_cli.cli import app
+    from regiongrasp_cli.synth import library, run
+
+    monkeypatch.setattr(library, "object_ids", lambda split: ["sphere", "box"])
+    monkeypatch.setattr(library, "object_geometry", geometry)
+    out = tmp_path / "ds"
+    result = CliRunner().invoke(app, ["synth", "--out", str(out), "--objects", "1", "--grasps-per-object", "1",
+                                      "--batch-size", "4", "--steps", "20", "--targets", "4",
+                                      "--max-candidates-factor", "4", "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout[result.stdout.index("{"):])
+    assert summary["objects"] == 1 and set(summary["acceptance"]) == set(FILTER_NAMES)
+    assert (out / "manifest.json").exists() and (out / "shard-00000.npz").exists()
+
+
+@pytest.mark.parametrize("args", [["--shard", "3/2"], ["--shard", "x"], ["--grasps-per-object", "0"]])
+def test_cli_synth_bad_options_one_line(tmp_path, args):
+    from typer.testing import CliRunner
+
+    from regiongrasp_cli.cli import app
+
+    result = CliRunner().invoke(app, ["synth", "--out", str(tmp_path / "d"), *args])
+    assert result.exit_code == 2
+    assert result.output.strip().startswith("error:") and len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "d").exists()
