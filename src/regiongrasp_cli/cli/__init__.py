@@ -14,6 +14,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.region import region
 from regiongrasp_cli.cli.synth import synth
 
@@ -50,6 +51,7 @@ app.command()(region)
 app.command()(info)
 app.command()(hand)
 app.command()(synth)
+app.add_typer(objects_app, name="objects")
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

@@ -3,13 +3,17 @@
 Shape letters: B hands, T grasp types, K candidate placements per hand, V hand vertices.
 
 For each hand (target point p with outward normal n, grasp type t):
-1. the hand takes type t's pre-shape (`hand_pose`), with seeded jitter of every joint;
+1. the hand takes type t's pre-shape (`hand_pose`) opened by a factor drawn per candidate
+   (so the aperture can exceed the object and the fingers close onto it during
+   optimisation), with seeded jitter of every joint;
 2. the global rotation turns the pulp's outward normal (in that pre-shape) onto -n, so the
    pulp faces the surface; then a roll about n (uniform over the circle) and a tilt (about a
    random axis perpendicular to n, up to `max_tilt`) vary the approach direction;
 3. the translation puts the pulp centroid at p + gap * n;
-4. of K such candidates per hand, the one whose hand vertices penetrate the object least
-   (signed-distance grid), with the palm facing the object centre as a tie-breaker, is kept.
+4. of K such candidates per hand the one with the lowest score is kept: penetration of the
+   hand into the object (signed-distance grid, summed depth) + the palm facing away from the
+   object centre + how far the object centre is from the segment joining the thumb pulp to
+   the finger pads (the object should sit between thumb and fingers: opposition).
    Deep palm penetration at the start cannot be undone by the optimiser (DexGraspNet's
    observation), so this choice matters more than any energy weight.
 All randomness comes from the given torch.Generator.
@@ -35,6 +39,8 @@ class InitConfig:
     candidates: int = 12
     pose_jitter: float = 0.08
     facing_weight: float = 1.0
+    enclose_weight: float = 1.0
+    min_closure: float = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,40 +118,49 @@ def initial_grasps(
     """
     bsz, k = target.shape[0], config.candidates
     dtype = target.dtype
+    from regiongrasp_cli.synth.energies import vertex_normals
+
     base = hand.type_poses.to(dtype)[grasp_type]  # (B, 45)
-    pose = base + config.pose_jitter * torch.randn(base.shape, generator=generator, dtype=dtype)
-    pose = hand.clamp_pose(pose)
+    closure = config.min_closure + (1 - config.min_closure) * torch.rand((bsz, k, 1), generator=generator, dtype=dtype)
+    pose = base[:, None] * closure + config.pose_jitter * torch.randn((bsz, k, 45), generator=generator, dtype=dtype)
+    pose = hand.clamp_pose(pose.reshape(bsz * k, 45))  # (B K, 45)
     with torch.no_grad():
         rest = hand.model(hand_pose=pose)  # unrotated, untranslated pre-shapes
-        verts0 = rest.vertices  # (B, V, 3)
-        from regiongrasp_cli.synth.energies import vertex_normals
-
+        verts0 = rest.vertices  # (B K, V, 3)
         vn = vertex_normals(verts0, hand.faces)
-        pulp_c = verts0[:, hand.sets.thumb_pulp].mean(1)  # (B, 3)
+        pulp_c = verts0[:, hand.sets.thumb_pulp].mean(1)  # (B K, 3)
         pulp_n = torch.nn.functional.normalize(vn[:, hand.sets.thumb_pulp].mean(1), dim=-1)
+        pads_c = torch.stack([verts0[:, ids].mean(1) for ids in hand.sets.tips[1:]], 1).mean(1)  # (B K, 3)
         palm_c = verts0[:, hand.palm].mean(1)
         palm_n = torch.nn.functional.normalize(vn[:, hand.palm].mean(1), dim=-1)
-        root = rest.joints[:, 0]  # (B, 3)
+        root = rest.joints[:, 0]  # (B K, 3)
 
-        # K candidates per hand: (B, K, ...)
-        roll = 2 * torch.pi * torch.rand((bsz, k), generator=generator, dtype=dtype)
-        tilt = config.max_tilt * torch.rand((bsz, k), generator=generator, dtype=dtype)
-        n_bk = target_normal[:, None].expand(bsz, k, 3)
+        roll = 2 * torch.pi * torch.rand(bsz * k, generator=generator, dtype=dtype)
+        tilt = config.max_tilt * torch.rand(bsz * k, generator=generator, dtype=dtype)
+        n_bk = target_normal.repeat_interleave(k, 0)  # (B K, 3)
+        t_bk = target.repeat_interleave(k, 0)
         axis = perpendicular_unit(n_bk, generator)
-        rot = placement_rotations(pulp_n[:, None].expand(bsz, k, 3), n_bk, roll, axis, tilt)  # (B, K, 3, 3)
-        transl = place_hands(rot, pulp_c[:, None], root[:, None], target[:, None], n_bk, config.gap)
-        # posed vertices: R (v - root) + root + t
-        v = torch.einsum("bkij,bvj->bkvi", rot, verts0 - root[:, None]) + (root[:, None] + transl)[:, :, None]
+        rot = placement_rotations(pulp_n, n_bk, roll, axis, tilt)  # (B K, 3, 3)
+        transl = place_hands(rot, pulp_c, root, t_bk, n_bk, config.gap)
+
+        def world(p):  # (B K, ..., 3) hand-frame points -> object frame
+            return torch.einsum("nij,n...j->n...i", rot, p - root.reshape(-1, *([1] * (p.dim() - 2)), 3)) + (
+                root + transl).reshape(-1, *([1] * (p.dim() - 2)), 3)
+
         sub = hand.sets.sub
-        sd, _ = sdf.query(v[:, :, sub].reshape(bsz * k, len(sub), 3))
-        pen = (-sd).clamp(min=0.0).sum(1).reshape(bsz, k)
-        palm_w = torch.einsum("bkij,bj->bki", rot, palm_c - root) + root[:, None] + transl
-        palm_nw = torch.einsum("bkij,bj->bki", rot, palm_n)
-        to_obj = torch.nn.functional.normalize(object_centre.to(dtype) - palm_w, dim=-1)
-        facing = (palm_nw * to_obj).sum(-1)  # (B, K) in [-1, 1]
-        score = pen + config.facing_weight * (1.0 - facing)
-        best = score.argmin(dim=1)
-        ar = torch.arange(bsz)
-        go = matrix_to_axis_angle(rot[ar, best])
-        tr = transl[ar, best]
-    return InitialGrasps(global_orient=go, hand_pose=pose, transl=tr, grasp_type=grasp_type)
+        sd, _ = sdf.query(world(verts0[:, sub]))
+        pen = (-sd).clamp(min=0.0).sum(1)  # (B K,)
+        centre = object_centre.to(dtype)
+        palm_w = world(palm_c)
+        palm_nw = torch.einsum("nij,nj->ni", rot, palm_n)
+        facing = (palm_nw * torch.nn.functional.normalize(centre - palm_w, dim=-1)).sum(-1)
+        a, b = world(pulp_c), world(pads_c)
+        ab = b - a
+        s = ((centre - a) * ab).sum(-1) / (ab * ab).sum(-1).clamp(min=1e-9)
+        closest = a + s.clamp(0.0, 1.0)[:, None] * ab
+        enclose = (centre - closest).norm(dim=-1) / ab.norm(dim=-1).clamp(min=1e-3)
+        score = pen + config.facing_weight * (1.0 - facing) + config.enclose_weight * enclose
+        best = score.reshape(bsz, k).argmin(dim=1) + torch.arange(bsz) * k
+        go = matrix_to_axis_angle(rot[best])
+        tr = transl[best]
+    return InitialGrasps(global_orient=go, hand_pose=pose[best], transl=tr, grasp_type=grasp_type)
