@@ -59,6 +59,10 @@ class FilterConfig:
         (16 optimised grasps): hands only touching one side hold 1-2 directions (gravity
         pushing the object into the palm), grasps that wrap the object hold 4-6. Four of
         six separates the two.
+    sim_hand = "segments": pybullet gets the hand as one static concave mesh made of the
+        convex hulls of its 16 skinning segments (vertices grouped by dominant joint), about
+        900 triangles instead of 3196: measured 2-3x faster per grasp here, with the same
+        held / not held outcome on most grasps; "mesh" uses the sealed hand mesh itself.
     sim_steps = 35: ObMan's 0.15 s per direction; a direction stops early once the object
         has moved `max_displacement_cm` (it has fallen). DexGraspNet's 1.7 s costs 11x more.
     """
@@ -72,6 +76,7 @@ class FilterConfig:
     max_displacement_cm: float = 3.0
     min_held_directions: int = 4
     sim_steps: int = 35
+    sim_hand: str = "segments"
 
 
 @dataclass(frozen=True)
@@ -122,6 +127,7 @@ def check_grasp(
     parts,
     config: FilterConfig = FilterConfig(),
     simulate: bool = True,
+    segments: np.ndarray | None = None,
 ) -> GraspQuality:
     """Run the filters on one posed hand.
 
@@ -167,12 +173,52 @@ def check_grasp(
         return GraspQuality(**q, failed="volume")
     if not simulate:
         return GraspQuality(**q)
-    per = stability(vertices, sealed_faces, scene.object_id, parts, config)
+    if config.sim_hand == "segments":
+        sim_v, sim_f = segment_hulls(vertices, segments)
+    else:
+        sim_v, sim_f = vertices, sealed_faces
+    per = stability(sim_v, sim_f, scene.object_id, parts, config)
     q["sim_held"] = float(sum(d < config.max_displacement_cm for d in per))
     q["displacement_cm"] = float(np.median(per)) if per else config_fail(config)
     if q["sim_held"] < config.min_held_directions:
         return GraspQuality(**q, failed="stable")
     return GraspQuality(**q)
+
+
+def segment_hulls(vertices: np.ndarray, segments: np.ndarray, max_vertices: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """The hand as the union of its segments' convex hulls, as one triangle soup.
+
+    vertices (V, 3); segments (V,) int labels -> (vertices (V', 3), faces (F', 3)). A hull
+    with more than `max_vertices` vertices is rebuilt from its FPS subset of that size.
+    """
+    from scipy.spatial import ConvexHull
+
+    vs, fs, off = [], [], 0
+    for label in np.unique(segments):
+        pts = vertices[segments == label]
+        if len(pts) < 4:
+            continue
+        hull = ConvexHull(pts)
+        hv = pts[hull.vertices]
+        if len(hv) > max_vertices:
+            keep = [0]
+            d = np.linalg.norm(hv - hv[0], axis=1)
+            for _ in range(max_vertices - 1):
+                keep.append(int(d.argmax()))
+                d = np.minimum(d, np.linalg.norm(hv - hv[keep[-1]], axis=1))
+            hv = hv[keep]
+        hull = ConvexHull(hv)
+        faces = hull.simplices.copy()
+        # orient outward: normal away from the hull centroid
+        c = hv.mean(0)
+        tri = hv[faces]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        flip = (n * (tri.mean(1) - c)).sum(1) < 0
+        faces[flip] = faces[flip][:, ::-1]
+        vs.append(hv)
+        fs.append(faces + off)
+        off += len(hv)
+    return np.concatenate(vs), np.concatenate(fs)
 
 
 def config_fail(config: FilterConfig) -> float:

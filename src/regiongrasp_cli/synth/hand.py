@@ -41,7 +41,8 @@ def preshape_pose(asset, name: str) -> np.ndarray:
 class SynthHand:
     """model : HandModel; faces (F, 3) long; sealed_faces (F', 3); sets : HandSets;
     palm : (n,) long; axes (15, 3, 3) and limits (15, 3, 2) radians from the asset;
-    type_poses (T, 45) the grasp pre-shapes; hand_id; vertex_sets: the asset's sets."""
+    type_poses (T, 45) the grasp pre-shapes; hand_id; vertex_sets: the asset's sets;
+    capsule_radii (15,) for self-penetration; segments (V,) each vertex's dominant joint."""
 
     model: torch.nn.Module
     faces: torch.Tensor
@@ -54,6 +55,7 @@ class SynthHand:
     hand_id: str
     vertex_sets: dict = field(repr=False)
     capsule_radii: torch.Tensor = None
+    segments: np.ndarray = None
     grasp_types: tuple[str, ...] = GRASP_TYPES
 
     @classmethod
@@ -83,6 +85,7 @@ class SynthHand:
             hand_id=asset.hand_id,
             vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
             capsule_radii=torch.as_tensor(np.asarray(asset.capsule_radii), dtype=torch.float32),
+            segments=np.asarray(asset.weights).argmax(1),
         )
 
     def limit_fn(self, hand_pose: torch.Tensor) -> torch.Tensor:

@@ -9,10 +9,19 @@ from __future__ import annotations
 
 
 def object_ids(split: str) -> list[str]:
-    """Ids of the library objects in `split` (train, val, test, ood), library order."""
+    """Ids of the library objects in `split` (train, val, test, ood), families interleaved
+    round-robin (first object of each family, then the second of each, ...) so that the
+    first K ids span the families; within a family, library order. Deterministic."""
     from regiongrasp_cli.objects.library import list_objects
 
-    return [r.id for r in list_objects(split)]
+    by_family: dict[str, list[str]] = {}
+    for r in list_objects(split):
+        by_family.setdefault(r.family, []).append(r.id)
+    out: list[str] = []
+    lists = list(by_family.values())
+    for i in range(max((len(v) for v in lists), default=0)):
+        out.extend(v[i] for v in lists if i < len(v))
+    return out
 
 
 def object_geometry(object_id: str):

@@ -118,7 +118,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
             if a not in regions:
                 regions[a] = scene.region(a, config.region_size).point_ids
             q = check_grasp(verts[i], float(jv[i]), float(sp[i]), scene, regions[a], hand.vertex_sets, sealed,
-                            parts, config.filters, simulate=config.simulate)
+                            parts, config.filters, simulate=config.simulate, segments=hand.segments)
             cand_q.append(q)
             if q.accepted:
                 keep.append((i, q))
