@@ -116,8 +116,7 @@ def load_grasps(folder: str | os.PathLike) -> dict:
         raise InputError(f"{mpath}: format {manifest.get('format')!r}, expected {FORMAT!r}")
     parts = [read_npz(folder / s["file"]) for s in manifest["shards"]]
     parts = [p for p in parts if len(p["object_id"])]
-    if not parts:
-        return {}
-    out = concat(parts)
+    out = concat(parts) if parts else empty_arrays([n[2:] for n in read_npz(folder / manifest["shards"][0]["file"])
+                                                   if n.startswith("q_")] if manifest["shards"] else [])
     out["manifest"] = manifest
     return out

@@ -42,7 +42,7 @@ class EnergyWeights:
     Units: thumb and contact terms are in metres, so a weight of 100 makes 1 cm cost 1.
     """
 
-    thumb: float = 200.0
+    thumb: float = 500.0
     thumb_facing: float = 0.5
     contact: float = 150.0
     pen_hand: float = 300.0
