@@ -1,0 +1,12 @@
+"""Grasp synthesis: the optimisation-based data engine behind `regiongrasp synth`.
+
+Pipeline, one module each: `scene` (object -> SDF grid, 2048-point sample, targets) ->
+`init` (thumb pulp over a target point, palm towards the object, grasp-type pre-shapes) ->
+`optimise` (batched Adam over rotation, translation and joint angles on the `energies`) ->
+`filters` (exact re-measurement and acceptance, values kept) -> `run` (objects, shards,
+resume) -> `dataset` (the "regiongrasp-grasps/1" writer and loader).
+"""
+
+from regiongrasp_cli.synth.dataset import FORMAT, load_grasps
+
+__all__ = ["FORMAT", "load_grasps"]
