@@ -1,6 +1,6 @@
 """Benchmark the grasp synthesiser: accepted grasps per second and acceptance per filter.
 
-    PYTHONPATH=src nice python tests/benchmarks/bench_synth.py [--objects 6] [--grasps 8] [--steps 150]
+    PYTHONPATH=src nice python tests/benchmarks/bench_synth.py [--objects 6] [--grasps 8] [--steps 100]
         [--batch 32] [--threads 1] [--repeats 1]
 
 Runs `synth.run.synthesise_object` with the CLI's defaults (pybullet stability included) on
@@ -26,7 +26,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--objects", type=int, default=6)
     ap.add_argument("--grasps", type=int, default=8)
-    ap.add_argument("--steps", type=int, default=150)
+    ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=1, help="seeds per object")

@@ -22,7 +22,7 @@ def synth(
     shard: Annotated[str, typer.Option("--shard", help="Work on shard i of n ('i/n'): objects i, i+n, i+2n, ...")] = "0/1",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the whole run (each object's randomness derives from it).")] = 0,
     batch_size: Annotated[int, typer.Option("--batch-size", help="Hands optimised together.")] = 32,
-    steps: Annotated[int, typer.Option("--steps", help="Optimiser steps per batch.")] = 150,
+    steps: Annotated[int, typer.Option("--steps", help="Optimiser steps per batch.")] = 100,
     targets_per_object: Annotated[int, typer.Option("--targets", help="Distinct thumb target points per object.")] = 32,
     max_candidates_factor: Annotated[int, typer.Option("--max-candidates-factor", help="Give up on an object after this many candidates per wanted grasp.")] = 4,
     threads: Annotated[int, typer.Option("--threads", help="Torch threads.")] = 1,

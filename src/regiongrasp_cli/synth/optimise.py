@@ -30,7 +30,7 @@ from regiongrasp_cli.synth.energies import EnergyWeights, grasp_energy
 class OptimConfig:
     """steps : Adam steps; lr_* : learning rates (radians, metres, radians per step)."""
 
-    steps: int = 150
+    steps: int = 100
     lr_rot: float = 0.02
     lr_transl: float = 0.003
     lr_pose: float = 0.05
