@@ -13,7 +13,8 @@ the batch is what autograd sees; no hand's gradient depends on another hand). Th
 - contact:    soft distance of the four other fingers' tip pads to the surface; the two
               closest count in full, the other two at `minor_finger_weight` (a precision grasp
               need not use the little finger).
-- pen_hand:   hand vertices inside the object: sum of max(0, -sd), metres.
+- pen_hand:   hand vertices inside the object: sum of max(0, -sd), metres, over the
+              penetration subsample, the pulp and the pads (`HandSets.query`).
 - pen_object: object surface points inside the hand, DexGraspNet's approximation: the
               nearest hand vertex v with outward normal n_v; depth max(0, -(p - v).n_v) when
               the point is within `pen_object_radius` of v.
@@ -75,6 +76,16 @@ class HandSets:
     tips: tuple[torch.Tensor, ...]
     sub: torch.Tensor
     self_pairs: torch.Tensor
+
+    @property
+    def query(self) -> torch.Tensor:
+        """(Q,) sorted vertex ids whose signed distance the energies need: the penetration
+        subsample, the pulp and the finger pads (about a third of the hand)."""
+        return torch.unique(torch.cat([self.sub, self.thumb_pulp, *self.tips]))
+
+    def positions(self, ids: torch.Tensor) -> torch.Tensor:
+        """Where vertex ids sit in `query`: (n,) -> (n,) long."""
+        return torch.searchsorted(self.query, ids)
 
 
 def vertex_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
@@ -206,19 +217,20 @@ def grasp_energy(
     """
     w = weights
     normals = vertex_normals(vertices, faces)
-    sd, sdn = sdf.query(vertices)  # (B, V), (B, V, 3)
+    query = sets.query
+    sd, sdn = sdf.query(vertices[:, query])  # (B, Q), (B, Q, 3)
     pulp = sets.thumb_pulp
     thumb_dist, facing = thumb_energy(vertices[:, pulp], normals[:, pulp], target, target_normal)
-    tip_sd = [sd[:, ids] for ids in sets.tips]
+    tips_q = [sets.positions(ids) for ids in sets.tips]
+    tip_sd = [sd[:, q] for q in tips_q]
     pads = finger_pad_distances(tip_sd, w.contact_softmin_m)  # (B, 5)
     contact = contact_energy(pads[:, 1:], w.minor_finger_weight)
     # Force closure: each finger's closest pad vertex, force weight falling off with distance.
     cps, cns = [], []
-    for ids, s in zip(sets.tips, tip_sd):
+    for ids, q, s in zip(sets.tips, tips_q, tip_sd):
         j = s.argmin(dim=1)  # (B,)
-        gid = ids[j]
-        cps.append(vertices[torch.arange(len(j)), gid])
-        cns.append(sdn[torch.arange(len(j)), gid])
+        cps.append(vertices[torch.arange(len(j)), ids[j]])
+        cns.append(sdn[torch.arange(len(j)), q[j]])
     cp, cn = torch.stack(cps, 1), torch.stack(cns, 1)  # (B, 5, 3)
     fw = torch.exp(-pads.detach() / w.fc_contact_scale_m)  # (B, 5)
     fw = torch.cat([fw[:, 1:].sum(1, keepdim=True) * fw[:, :1], fw[:, 1:]], 1)
