@@ -83,7 +83,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
     """
     t0 = time.perf_counter()
     optim_s = 0.0
-    m, bsz = config.grasps_per_object, config.batch_size
+    m = config.grasps_per_object
     targets = scene.target_ids(config.targets_per_object)  # (T,)
     ntypes = len(hand.grasp_types)
     regions: dict[int, np.ndarray] = {}
@@ -92,9 +92,16 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
     cand_q: list[GraspQuality] = []
     max_cand = config.max_candidates_factor * m
     batch = 0
-    while n_acc < m and batch * bsz < max_cand:
+    start = 0  # candidates optimised so far
+    while n_acc < m and start < max_cand:
         gen = torch.Generator().manual_seed(object_seed(config.seed, scene.object_id, batch))
-        k = torch.arange(batch * bsz, (batch + 1) * bsz)
+        # Optimise no more hands than needed: at the acceptance seen so far (at least 25%),
+        # twice the expected need, within [4, batch_size]. Deterministic given the results,
+        # so a resumed run makes the same choices.
+        rate = max(n_acc / len(cand_q), 0.25) if cand_q else 0.25
+        bsz = int(min(config.batch_size, max(4, np.ceil(2.0 * (m - n_acc) / rate))))
+        k = torch.arange(start, start + bsz)
+        start += bsz
         tid = targets[(k % len(targets)).numpy()]
         gtype = (k // len(targets)) % ntypes
         target = torch.as_tensor(scene.sample_points[tid])
