@@ -228,3 +228,14 @@ def test_cli_synth_bad_options_one_line(tmp_path, args):
     assert result.exit_code == 2
     assert result.output.strip().startswith("error:") and len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "d").exists()
+
+
+def test_main_unknown_split_exits_2_with_one_line(tmp_path, capsys):
+    from regiongrasp_cli.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["synth", "--out", str(tmp_path / "d"), "--split", "nope", "--objects", "1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "split" in err[0]
+    assert not (tmp_path / "d").exists()
