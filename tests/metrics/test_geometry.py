@@ -12,6 +12,7 @@ from scipy.spatial import cKDTree
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.metrics import (
     ObjectGeometry,
+    ObjectOccupancy,
     condition_ratio,
     contact_area,
     finger_contact,
@@ -23,7 +24,7 @@ from regiongrasp_cli.metrics import (
     vertex_areas,
 )
 
-from _metrics_shapes import box, slab, table as make_table
+from tests.metrics.shapes import box, slab, table as make_table
 
 
 def lens_volume(radius: float, d: float) -> float:
@@ -46,6 +47,16 @@ def test_iv_two_spheres_matches_lens_volume_within_5_percent():
     expected = lens_volume(r, d) * 1e6
     assert iv == pytest.approx(expected, rel=0.05)
     assert iv == pytest.approx(interpenetration_volume_naive(a.vertices, a.faces, b.vertices, b.faces), abs=2e-3)
+
+
+def test_occupancy_counts_the_object_volume():
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.02)
+    occ = ObjectOccupancy.build(ball.vertices, ball.faces)
+    assert occ.volume_cm3() == pytest.approx(ball.volume * 1e6, rel=0.01)
+    # A hand that swallows the whole object: IV is the object's volume on the lattice.
+    big = trimesh.creation.box((0.06, 0.06, 0.06))
+    assert interpenetration_volume(big.vertices, big.faces, ball.vertices, ball.faces, occupancy=occ) == pytest.approx(
+        occ.volume_cm3(), abs=1e-9)
 
 
 def test_iv_boxes_exact_and_disjoint_zero():
@@ -108,3 +119,18 @@ def test_region_contact_needs_both_distance_and_region():
 def test_object_geometry_refuses_point_cloud():
     with pytest.raises(InputError, match="point cloud"):
         ObjectGeometry.build(np.zeros((5, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((5, 3)), np.arange(2))
+
+
+def test_occupancy_cache_file_round_trip(tmp_path):
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.02)
+    pts = np.asarray(ball.vertices)
+    path = tmp_path / "occ.npz"
+    first = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
+    assert path.is_file()
+    again = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
+    assert again.volume_cm3() == first.volume_cm3()
+    for a, b in zip(first.all_inside, again.all_inside):
+        assert np.array_equal(a, b)
+    path.write_bytes(b"not an npz")  # a damaged cache is rebuilt, not trusted
+    rebuilt = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
+    assert rebuilt.volume_cm3() == first.volume_cm3()
