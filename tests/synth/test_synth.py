@@ -139,7 +139,11 @@ def test_accepted_grasps_pass_each_filter_when_rechecked(hand, scenes, sphere_re
         assert max(0.0, -sd.min()) * 100 <= f.max_depth_cm + 0.02
         iv = interpenetration_volume_naive(v, hand.sealed_faces.numpy(), mesh.vertices, mesh.faces)
         assert iv <= f.max_volume_cm3 + 0.05
-        r = sim.strict_displacement(v, hand.sealed_faces.numpy(), "sphere-recheck", [mesh.convex_hull])
+        # the same physical test (hand as its segments' hulls), run again in its own world
+        from regiongrasp_cli.synth.filters import segment_hulls
+
+        hv, hf = segment_hulls(v, hand.segments)
+        r = sim.strict_displacement(hv, hf, "sphere-recheck", [mesh.convex_hull])
         held = sum(d < f.max_displacement_cm for d in r.per_direction_cm.values())
         assert held >= f.min_held_directions - 1  # pybullet is not bit-reproducible across worlds
 
