@@ -19,6 +19,7 @@ from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.region import region
 from regiongrasp_cli.cli.render import render
 from regiongrasp_cli.cli.view import view
+from regiongrasp_cli.cli.synth import synth
 
 
 app = typer.Typer(
@@ -53,6 +54,7 @@ app.command()(region)
 app.command()(info)
 app.command()(hand)
 app.command()(metrics)
+app.command()(synth)
 app.add_typer(objects_app, name="objects")
 app.command()(view)
 app.command()(render)

@@ -1,0 +1,328 @@
+"""Synthesise grasps object by object: batches of candidates -> optimise -> filter -> keep.
+
+Shape letters: B candidates per batch, T target points per object, M accepted grasps.
+
+Per object, T target points are spread over the surface (FPS over its 2048-point sample);
+candidate k of the object aims at target k mod T with grasp type (k // T) mod 3, so every
+target gets tried before any is tried twice and the accepted set covers the surface. Batches
+run until `grasps_per_object` are accepted or `max_candidates_factor` x that many candidates
+have been tried. All randomness of an object comes from a generator seeded by (seed, object
+id, batch number): an object's result does not depend on sharding or on what ran before,
+which is what makes a resumed run give the same accepted set.
+
+Resumability: each finished object's result is written atomically to
+`objects/<object_id>.npz` under the output folder; a rerun skips objects with a result. A
+kill loses at most the object in flight. When all of a shard's objects are done its shard
+file `shard-<i>.npz` and the manifest are written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from regiongrasp_cli.synth.dataset import atomic_save_npz, concat, empty_arrays, read_npz
+from regiongrasp_cli.synth.energies import EnergyWeights
+from regiongrasp_cli.synth.filters import FILTER_NAMES, QUALITY_NAMES, FilterConfig, GraspQuality, check_grasp
+from regiongrasp_cli.synth.init import InitConfig, initial_grasps
+from regiongrasp_cli.synth.optimise import OptimConfig, optimise_grasps
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """grasps_per_object : M wanted per object; targets_per_object : T distinct thumb
+    targets; batch_size : B; max_candidates_factor : give up on an object after this many
+    candidates per wanted grasp; region_size : condition-region patches; seed; simulate :
+    run the pybullet stability filter (False skips it and counts it passed: only for tests
+    and quick looks; the CLI always simulates)."""
+
+    grasps_per_object: int = 40
+    targets_per_object: int = 32
+    batch_size: int = 32
+    max_candidates_factor: int = 4
+    region_size: int = 16
+    seed: int = 0
+    simulate: bool = True
+    weights: EnergyWeights = field(default_factory=EnergyWeights)
+    init: InitConfig = field(default_factory=InitConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    filters: FilterConfig = field(default_factory=FilterConfig)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectResult:
+    """accepted : dataset columns (see `synth.dataset`) of the accepted grasps; candidates :
+    `q_<name>` columns and `failed` (str) of every candidate tried; seconds: wall time;
+    optim_seconds: of which in the optimiser."""
+
+    accepted: dict
+    candidates: dict
+    seconds: float
+    optim_seconds: float
+
+
+def object_seed(seed: int, object_id: str, batch: int) -> int:
+    """A 63-bit seed from (run seed, object id, batch number), stable across machines."""
+    h = hashlib.sha256(f"{seed}:{object_id}:{batch}".encode()).digest()
+    return int.from_bytes(h[:8], "little") & ((1 << 63) - 1)
+
+
+def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), on_batch=None) -> ObjectResult:
+    """Synthesise up to `config.grasps_per_object` accepted grasps on one object.
+
+    scene: `synth.scene.Scene`; hand: `synth.hand.SynthHand`; parts: the object's convex
+    parts (pybullet); on_batch(accepted_so_far, tried_so_far) is called after each batch.
+    """
+    t0 = time.perf_counter()
+    optim_s = 0.0
+    m = config.grasps_per_object
+    targets = scene.target_ids(config.targets_per_object)  # (T,)
+    ntypes = len(hand.grasp_types)
+    regions: dict[int, np.ndarray] = {}
+    accepted = [empty_arrays(QUALITY_NAMES)]
+    n_acc = 0
+    cand_q: list[GraspQuality] = []
+    max_cand = config.max_candidates_factor * m
+    batch = 0
+    start = 0  # candidates optimised so far
+    while n_acc < m and start < max_cand:
+        gen = torch.Generator().manual_seed(object_seed(config.seed, scene.object_id, batch))
+        # Optimise no more hands than needed: at the acceptance seen so far (at least 25%),
+        # twice the expected need, within [4, batch_size]. Deterministic given the results,
+        # so a resumed run makes the same choices.
+        rate = max(n_acc / len(cand_q), 0.25) if cand_q else 0.25
+        bsz = int(min(config.batch_size, max(4, np.ceil(2.0 * (m - n_acc) / rate))))
+        k = torch.arange(start, start + bsz)
+        start += bsz
+        tid = targets[(k % len(targets)).numpy()]
+        gtype = (k // len(targets)) % ntypes
+        target = torch.as_tensor(scene.sample_points[tid])
+        normal = torch.as_tensor(scene.sample_normals[tid])
+        ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, gen, config.init)
+        prior = hand.type_poses[gtype]
+        res = optimise_grasps(hand, scene, ini.global_orient, ini.hand_pose, ini.transl, target, normal, prior,
+                              config.weights, config.optim)
+        optim_s += res.seconds
+        with torch.no_grad():
+            out = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, transl=res.transl)
+            jv = hand.limit_fn(res.hand_pose).numpy()
+            sp = hand.self_pen_fn(out.joints).numpy()
+        verts = out.vertices.numpy().astype(np.float64)
+        sealed = hand.sealed_faces.numpy()
+        keep = []
+        for i in range(bsz):
+            if n_acc + len(keep) >= m:
+                break
+            a = int(tid[i])
+            if a not in regions:
+                regions[a] = scene.region(a, config.region_size).point_ids
+            q = check_grasp(verts[i], float(jv[i]), float(sp[i]), scene, regions[a], hand.vertex_sets, sealed,
+                            parts, config.filters, simulate=config.simulate, segments=hand.segments)
+            cand_q.append(q)
+            if q.accepted:
+                keep.append((i, q))
+        if keep:
+            idx = [i for i, _ in keep]
+            cols = {
+                "object_id": np.array([scene.object_id] * len(idx), dtype="<U64"),
+                "global_orient": res.global_orient[idx].numpy().astype(np.float32),
+                "hand_pose": res.hand_pose[idx].numpy().astype(np.float32),
+                "betas": np.zeros((len(idx), 10), np.float32),
+                "transl": res.transl[idx].numpy().astype(np.float32),
+                "region_center": scene.sample_points[tid[idx]].astype(np.float32),
+                "region_anchor": tid[idx].astype(np.int64),
+                "region_size": np.full(len(idx), config.region_size, np.int64),
+                "grasp_type": gtype[idx].numpy().astype(np.int64),
+            }
+            for name in QUALITY_NAMES:
+                cols[f"q_{name}"] = np.array([q.values()[name] for _, q in keep], np.float32)
+            accepted.append(cols)
+            n_acc += len(idx)
+        batch += 1
+        if on_batch is not None:
+            on_batch(n_acc, len(cand_q))
+    candidates = {f"q_{n}": np.array([q.values()[n] for q in cand_q], np.float32) for n in QUALITY_NAMES}
+    candidates["failed"] = np.array([q.failed for q in cand_q], dtype="<U16")
+    return ObjectResult(concat(accepted), candidates, time.perf_counter() - t0, optim_s)
+
+
+def save_object_result(path: Path, result: ObjectResult) -> None:
+    """One object's result, atomically: accepted columns + `cand_*` candidate columns."""
+    arrays = dict(result.accepted)
+    arrays.update({f"cand_{k}": v for k, v in result.candidates.items()})
+    arrays["seconds"] = np.array(result.seconds)
+    arrays["optim_seconds"] = np.array(result.optim_seconds)
+    atomic_save_npz(path, arrays)
+
+
+def load_object_result(path: Path) -> ObjectResult:
+    arr = read_npz(path)
+    accepted = {k: v for k, v in arr.items() if not k.startswith("cand_") and k not in ("seconds", "optim_seconds")}
+    candidates = {k[5:]: v for k, v in arr.items() if k.startswith("cand_")}
+    return ObjectResult(accepted, candidates, float(arr["seconds"]), float(arr["optim_seconds"]))
+
+
+def acceptance_rates(failed: np.ndarray) -> dict[str, dict[str, float]]:
+    """Per filter, in order: candidates reaching it, passing it, and the pass rates (of
+    those reaching it, of all candidates). failed (K,) str: first failed filter or ""."""
+    total = len(failed)
+    remaining = total
+    out = {}
+    for name in FILTER_NAMES:
+        passed = remaining - int(np.count_nonzero(failed == name))
+        out[name] = {"reached": remaining, "passed": passed,
+                     "rate_of_reached": passed / remaining if remaining else float("nan"),
+                     "rate_of_all": passed / total if total else float("nan")}
+        remaining = passed
+    return out
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """out : the dataset folder; objects : objects in this shard; done_before : of which
+    skipped (finished by an earlier run); accepted : grasps in this shard; candidates : tried;
+    rates : per filter (see `acceptance_rates`); seconds : this run's wall time;
+    synth_seconds : summed per-object synthesis time of every object of the shard (earlier
+    runs included)."""
+
+    out: str
+    objects: int
+    done_before: int
+    accepted: int
+    candidates: int
+    rates: dict
+    seconds: float
+    synth_seconds: float
+
+    @property
+    def grasps_per_second(self) -> float:
+        return self.accepted / self.synth_seconds if self.synth_seconds > 0 else float("nan")
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """'i/n' -> (i, n) with 0 <= i < n; InputError otherwise."""
+    from regiongrasp_cli.errors import InputError
+
+    try:
+        i, n = (int(x) for x in text.split("/"))
+    except ValueError:
+        raise InputError(f"--shard must look like i/n (e.g. 0/4), got {text!r}") from None
+    if n < 1 or not 0 <= i < n:
+        raise InputError(f"--shard {text}: need 0 <= i < n")
+    return i, n
+
+
+def shard_objects(ids: list[str], shard: tuple[int, int]) -> list[str]:
+    """The ids shard (i, n) works on: every n-th, starting at i."""
+    i, n = shard
+    return ids[i::n]
+
+
+def run_synth(
+    out: Path,
+    object_ids: list[str],
+    geometry,
+    config: SynthConfig = SynthConfig(),
+    shard: tuple[int, int] = (0, 1),
+    hand_name: str = "open",
+    made: dict | None = None,
+    progress=None,
+) -> RunSummary:
+    """Synthesise the shard's objects into `out` (resumable), then write its shard file and
+    the manifest.
+
+    object_ids: the full object list (all shards); geometry(id) -> (mesh, convex parts);
+    progress(event, **info): optional callback ("object_start", "batch", "object_done").
+    """
+    import json
+
+    from regiongrasp_cli.hand import load_hand
+    from regiongrasp_cli.synth.dataset import FORMAT, write_manifest
+    from regiongrasp_cli.synth.filters import FilterConfig
+    from regiongrasp_cli.synth.hand import SynthHand
+    from regiongrasp_cli.synth.scene import Scene
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    state = out / "objects"
+    state.mkdir(parents=True, exist_ok=True)
+    ids = shard_objects(object_ids, shard)
+    hand = SynthHand.from_asset(load_hand(hand_name))
+    settings_path = out / "settings.json"
+    settings = {"format": FORMAT, "hand_id": hand.hand_id, "config": config.as_dict()}
+    if settings_path.exists():
+        before = json.loads(settings_path.read_text())
+        if before != json.loads(json.dumps(settings)):
+            from regiongrasp_cli.errors import InputError
+
+            raise InputError(f"{out} holds a run with other settings (see {settings_path}); use a new --out")
+    else:
+        from regiongrasp_cli.synth.dataset import atomic_write_bytes
+
+        atomic_write_bytes(settings_path, (json.dumps(settings, indent=2) + "\n").encode())
+    done_before = 0
+    results = []
+    for n, oid in enumerate(ids):
+        path = state / f"{oid}.npz"
+        if path.exists():
+            done_before += 1
+            results.append(load_object_result(path))
+            if progress:
+                progress("object_done", object_id=oid, index=n, total=len(ids), accepted=len(results[-1].accepted["object_id"]), skipped=True)
+            continue
+        if progress:
+            progress("object_start", object_id=oid, index=n, total=len(ids))
+        mesh, parts = geometry(oid)
+        scene = Scene.build(oid, mesh)
+        res = synthesise_object(
+            scene, hand, parts, config,
+            on_batch=(lambda a, c, oid=oid: progress("batch", object_id=oid, accepted=a, tried=c)) if progress else None,
+        )
+        save_object_result(path, res)
+        results.append(res)
+        if progress:
+            progress("object_done", object_id=oid, index=n, total=len(ids), accepted=len(res.accepted["object_id"]), skipped=False)
+    accepted = concat([r.accepted for r in results]) if results else empty_arrays(QUALITY_NAMES)
+    failed = np.concatenate([r.candidates["failed"] for r in results]) if results else np.zeros(0, "<U16")
+    atomic_save_npz(out / f"shard-{shard[0]:05d}.npz", accepted)
+    synth_seconds = float(sum(r.seconds for r in results))
+    rates = acceptance_rates(failed)
+    from regiongrasp_cli.synth.dataset import atomic_write_bytes
+
+    report = {"shard": list(shard), "objects": len(ids), "accepted": int(len(accepted["object_id"])),
+              "candidates": int(len(failed)), "synth_seconds": synth_seconds, "rates": rates}
+    atomic_write_bytes(out / f"shard-{shard[0]:05d}.json", (json.dumps(report, indent=2) + "\n").encode())
+    reports = [json.loads(p.read_text()) for p in sorted(out.glob("shard-*.json"))]
+    made = dict(made or {})
+    made.update({
+        "config": config.as_dict(),
+        "shards_total": shard[1],
+        "shards_done": [r["shard"][0] for r in reports],
+        "synth_seconds": float(sum(r["synth_seconds"] for r in reports)),
+        "candidates": int(sum(r["candidates"] for r in reports)),
+    })
+    write_manifest(out, hand.hand_id, made, dict(_QUALITY_DOCS))
+    return RunSummary(str(out), len(ids), done_before, int(len(accepted["object_id"])), int(len(failed)), rates,
+                      time.perf_counter() - t0, synth_seconds)
+
+
+_QUALITY_DOCS = {
+    "thumb_sd_mm": "signed distance of the closest thumb-pulp vertex to the object (mm, negative inside)",
+    "thumb_region": "1 when strict region contact holds (pulp vertex within 5 mm, nearest sample point in the region)",
+    "cr": "the paper's condition ratio of the thumb pulp (fraction)",
+    "fingers": "number of index/middle/ring/little fingers with a vertex within 5 mm",
+    "joint_violation_rad": "sum of joint angles outside the anatomical limits (radians)",
+    "self_pen_mm": "finger capsule overlap (mm)",
+    "depth_cm": "penetration depth: deepest hand vertex inside the object (cm)",
+    "volume_cm3": "interpenetration volume, 1 mm grid, sealed hand (cm^3)",
+    "sim_held": "gravity directions of +-x, +-y, +-z (35 steps each) along which the object moved < 3 cm",
+    "displacement_cm": "median object displacement over the six gravity directions (cm; a direction stops at 3 cm)",
+}
