@@ -1,0 +1,7 @@
+"""The RegionGrasp-CVAE networks: O-Enc (+ Point-MAE), Condition Region Encoder, H-Enc, HOI
+encoder, CVAE encoder/decoder. Configs in `config`, pure losses in `losses`."""
+
+from regiongrasp_cli.model.config import ModelConfig
+from regiongrasp_cli.model.cvae import CVAEOutput, DecodedHand, RegionGraspCVAE
+
+__all__ = ["ModelConfig", "RegionGraspCVAE", "CVAEOutput", "DecodedHand"]

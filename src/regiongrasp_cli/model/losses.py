@@ -1,0 +1,53 @@
+"""Loss functions as pure tensor maths: Chamfer-L2, KL to N(0, I), vertex and edge L1.
+
+Shapes: B batch, P / Q points, V hand vertices, E edges, L latent size.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def chamfer_l2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Symmetric squared-L2 Chamfer distance per cloud (the paper's L_pretrain).
+
+    a (B, P, 3), b (B, Q, 3) -> (B,): mean over a of min ||a - b||^2 plus mean over b of the same.
+    """
+    d2 = torch.cdist(a, b).pow(2)  # (B, P, Q)
+    return d2.min(dim=2).values.mean(dim=1) + d2.min(dim=1).values.mean(dim=1)
+
+
+def chamfer_l2_naive(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Reference for tests: explicit differences."""
+    d2 = ((a[:, :, None, :] - b[:, None, :, :]) ** 2).sum(-1)
+    return d2.min(dim=2).values.mean(dim=1) + d2.min(dim=1).values.mean(dim=1)
+
+
+def kl_standard_normal(mean: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    """KL(N(mean, exp(logvar)) || N(0, I)), summed over the latent, averaged over the batch.
+
+    mean, logvar (B, L) -> scalar.
+    """
+    return (-0.5 * (1.0 + logvar - mean.pow(2) - logvar.exp()).sum(dim=-1)).mean()
+
+
+def edge_vectors(vertices: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
+    """vertices (B, V, 3), edges (E, 2) long -> (B, E, 3) vectors v[e1] - v[e0]."""
+    return vertices[:, edges[:, 1]] - vertices[:, edges[:, 0]]
+
+
+def unique_edges(faces: torch.Tensor) -> torch.Tensor:
+    """faces (F, 3) long -> (E, 2) long, each undirected edge once, lower index first."""
+    e = torch.cat([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], dim=0)
+    e = torch.sort(e, dim=1).values
+    return torch.unique(e, dim=0)
+
+
+def vertex_l1(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean absolute coordinate error: (B, V, 3) x 2 -> scalar (metres)."""
+    return (pred - target).abs().mean()
+
+
+def edge_l1(pred: torch.Tensor, target: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
+    """Mean absolute error of edge vectors: (B, V, 3) x 2, (E, 2) -> scalar (metres)."""
+    return (edge_vectors(pred, edges) - edge_vectors(target, edges)).abs().mean()
