@@ -1,0 +1,108 @@
+"""Weights and trainer state on disk, written atomically.
+
+- weights: safetensors with string metadata (format, config TOML, hand_id, dataset hash,
+  package version, step, what the file holds);
+- trainer state: a plain dict (tensors, numbers, strings) for `torch.load(weights_only=True)`;
+- a checkpoint is a folder `checkpoints/step-XXXXXXXX/` made under a temporary name and
+  renamed; `checkpoints/latest` names the newest (replaced atomically).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import torch
+
+from regiongrasp_cli import __version__
+from regiongrasp_cli.errors import InputError
+
+WEIGHTS_FORMAT = "regiongrasp-weights/1"
+
+
+def save_weights(path: str | os.PathLike, state: dict[str, torch.Tensor], metadata: dict[str, str]) -> None:
+    """Write a state dict as safetensors (atomically: temporary file + rename)."""
+    from safetensors.torch import save_file
+
+    path = Path(path)
+    meta = {"format": WEIGHTS_FORMAT, "version": __version__, **{k: str(v) for k, v in metadata.items()}}
+    tensors = {k: v.detach().contiguous().cpu() for k, v in state.items()}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        save_file(tensors, tmp, metadata=meta)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
+    """Read safetensors weights and their metadata."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"weights file {path} does not exist")
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = dict(f.metadata() or {})
+        return load_file(str(path)), meta
+    except Exception as exc:  # safetensors raises its own error types on bad files
+        raise InputError(f"{path} is not a readable safetensors file ({exc})") from None
+
+
+def _atomic_torch_save(obj: dict, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_checkpoint(run_dir: str | os.PathLike, step: int, weights: dict[str, torch.Tensor],
+                    metadata: dict[str, str], trainer_state: dict, keep: int = 3) -> Path:
+    """Write checkpoints/step-<step>/ {weights.safetensors, trainer.pt}; update `latest`;
+    keep the newest `keep` checkpoints."""
+    ckpt_root = Path(run_dir) / "checkpoints"
+    ckpt_root.mkdir(parents=True, exist_ok=True)
+    name = f"step-{step:08d}"
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=ckpt_root))
+    try:
+        save_weights(tmp / "weights.safetensors", weights, metadata)
+        _atomic_torch_save(trainer_state, tmp / "trainer.pt")
+        final = ckpt_root / name
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    latest_tmp = ckpt_root / ".latest.tmp"
+    latest_tmp.write_text(name + "\n")
+    os.replace(latest_tmp, ckpt_root / "latest")
+    old = sorted(p for p in ckpt_root.glob("step-*") if p.is_dir())
+    for p in old[:-keep]:
+        shutil.rmtree(p, ignore_errors=True)
+    return final
+
+
+def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:
+    pointer = Path(run_dir) / "checkpoints" / "latest"
+    if not pointer.is_file():
+        return None
+    path = pointer.parent / pointer.read_text().strip()
+    return path if (path / "trainer.pt").is_file() else None
+
+
+def load_checkpoint(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, str], dict]:
+    path = Path(path)
+    weights, meta = load_weights(path / "weights.safetensors")
+    state = torch.load(path / "trainer.pt", map_location="cpu", weights_only=True)
+    return weights, meta, state

@@ -1,0 +1,280 @@
+"""Run configuration: model + loss + optimiser + training + pretraining, read from TOML files
+with `section.key=value` overrides. Unknown keys and ill-typed values raise InputError.
+
+The bundled configs live in `regiongrasp_cli/configs/` (`paper.toml`, `cpu.toml`); a path or
+one of those names is accepted wherever a config is asked for.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.model.config import ModelConfig
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    """lambda_v L1(vertices) + lambda_e L1(edges) + lambda_KL KL. Extra terms are named here and
+    off (0) by default."""
+
+    verts: float = 35.0
+    edges: float = 30.0
+    kl: float = 0.005
+    penetration: float = 0.0  # not implemented yet: must stay 0
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    """AdamW with linear warm-up then cosine decay to lr * min_lr_ratio."""
+
+    lr: float = 5e-4
+    lr_o_enc: float = 5e-4
+    lr_h_enc: float = 1e-4
+    weight_decay: float = 0.05
+    betas: tuple[float, float] = (0.9, 0.999)
+    warmup_steps: int = 500
+    min_lr_ratio: float = 0.01
+    grad_clip: float = 1.0
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    seed: int = 0
+    batch_size: int = 32
+    epochs: int = 100
+    max_steps: int = 0  # 0: epochs decide
+    val_fraction: float = 0.05  # of the grasps, split by object id
+    val_every: int = 1000  # steps
+    val_samples: int = 256  # grasps used for the validation CR rate
+    checkpoint_every: int = 500  # steps
+    log_every: int = 20
+    freeze_o_enc: bool = False  # True: O-Enc fixed (pretrained), its tokens cached per object
+    o_enc_init: str = ""  # path to a pretrained O-Enc (safetensors from `regiongrasp pretrain`)
+    hand: str = "open"
+    object_seed: int = 0  # seed of the 2048-point object resampling
+
+
+@dataclass(frozen=True)
+class PretrainConfig:
+    """Point-MAE pretraining of O-Enc."""
+
+    mask_ratio: float = 0.6
+    num_patches: int = 64
+    decoder_depth: int = 4
+    decoder_heads: int = 6
+    lr: float = 1e-3
+    weight_decay: float = 0.05
+    batch_size: int = 32
+    epochs: int = 300
+    max_steps: int = 0
+    warmup_steps: int = 200
+    scale_min: float = 2.0 / 3.0
+    scale_max: float = 1.5
+    rotate: bool = True
+    translate: float = 0.0  # metres; patches are re-centred, so this only moves the centres
+    checkpoint_every: int = 500
+    log_every: int = 20
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    model: ModelConfig = field(default_factory=ModelConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    pretrain: PretrainConfig = field(default_factory=PretrainConfig)
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise InputError(f"config {where} must be a table, got {value!r}")
+        return from_dict(tp, value, where)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"config {where} must be a list, got {value!r}")
+        args = typing.get_args(tp)
+        item = args[0]
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(v, item, where) for v in value)
+        if len(value) != len(args):
+            raise InputError(f"config {where} needs {len(args)} items, got {len(value)}")
+        return tuple(_coerce(v, a, where) for v, a in zip(value, args))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise InputError(f"config {where} must be true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(f"config {where} must be an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"config {where} must be a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise InputError(f"config {where} must be a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported config type {tp} at {where}")
+
+
+def from_dict(cls: type, data: dict, where: str = "") -> Any:
+    """Build dataclass `cls` from a nested dict; unknown keys raise InputError."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in data.items():
+        name = "global_" if key == "global" else key
+        path = f"{where}.{key}" if where else key
+        if name not in names:
+            known = ", ".join(sorted("global" if n == "global_" else n for n in names))
+            raise InputError(f"unknown config key {path!r} (known here: {known})")
+        kwargs[name] = _coerce(value, hints[name], path)
+    return cls(**kwargs)
+
+
+def to_dict(obj: Any) -> dict:
+    """Dataclass -> nested dict of TOML-able values (tuples as lists, 'global_' as 'global')."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        key = "global" if f.name == "global_" else f.name
+        if dataclasses.is_dataclass(v):
+            out[key] = to_dict(v)
+        elif isinstance(v, tuple):
+            out[key] = list(v)
+        else:
+            out[key] = v
+    return out
+
+
+def to_toml(obj: Any) -> str:
+    """Write a config as TOML text (round-trips through `load_config`)."""
+    lines: list[str] = []
+
+    def emit(table: dict, prefix: str) -> None:
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        if prefix and scalars:
+            lines.append(f"[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        if scalars:
+            lines.append("")
+        for k, v in table.items():
+            if isinstance(v, dict):
+                emit(v, f"{prefix}.{k}" if prefix else k)
+
+    emit(to_dict(obj), "")
+    return "\n".join(lines)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def resolve_config_path(name_or_path: str) -> Path:
+    """A bundled config name ('cpu', 'paper') or a path to a TOML file."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    bundled = CONFIG_DIR / f"{name_or_path}.toml"
+    if bundled.is_file():
+        return bundled
+    names = ", ".join(sorted(x.stem for x in CONFIG_DIR.glob("*.toml")))
+    raise InputError(f"config {name_or_path!r} is neither a file nor a bundled config ({names})")
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """'model.o_enc.width=192' -> (['model', 'o_enc', 'width'], 192). Values are TOML values;
+    a bare word that is not valid TOML is taken as a string."""
+    if "=" not in text:
+        raise InputError(f"override {text!r} must look like section.key=value")
+    key, raw = text.split("=", 1)
+    keys = [k.strip() for k in key.strip().split(".") if k.strip()]
+    if not keys:
+        raise InputError(f"override {text!r} has no key")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return keys, value
+
+
+def merge_overrides(data: dict, overrides: list[str]) -> dict:
+    for text in overrides:
+        keys, value = parse_override(text)
+        node = data
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                raise InputError(f"override {text!r}: {k!r} is not a table")
+        node[keys[-1]] = value
+    return data
+
+
+def load_config(name_or_path: str | None = "cpu", overrides: list[str] | None = None) -> RunConfig:
+    """Read a TOML config (bundled name or path), apply overrides, validate every key."""
+    data: dict = {}
+    if name_or_path:
+        path = resolve_config_path(name_or_path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"config {path} is not valid TOML: {exc}") from None
+    data = merge_overrides(data, list(overrides or []))
+    config = from_dict(RunConfig, data)
+    validate(config)
+    return config
+
+
+def config_from_text(text: str) -> RunConfig:
+    return from_dict(RunConfig, tomllib.loads(text))
+
+
+def validate(config: RunConfig) -> None:
+    m = config.model
+    if m.hoi_net and not m.condition_net:
+        raise InputError("config model.hoi_net = true needs model.condition_net = true")
+    if not 0 < m.region_size < m.o_enc.num_patches:
+        raise InputError(f"config model.region_size must be in 1..{m.o_enc.num_patches - 1}")
+    if m.o_enc.num_patches * 1 > m.num_points or m.o_enc.patch_size > m.num_points:
+        raise InputError("config model.o_enc patches do not fit model.num_points")
+    if m.h_enc.num_patches > m.h_enc.num_points or m.h_enc.patch_size > m.h_enc.num_points:
+        raise InputError("config model.h_enc patches do not fit model.h_enc.num_points")
+    for enc_name in ("o_enc", "h_enc"):
+        enc = getattr(m, enc_name)
+        if enc.width % enc.heads:
+            raise InputError(f"config model.{enc_name}.width must be divisible by its heads")
+    if m.hoi_net and m.h_enc.width % m.hoi.heads:
+        raise InputError("config model.h_enc.width must be divisible by model.hoi.heads")
+    if not 0.0 < config.pretrain.mask_ratio < 1.0:
+        raise InputError("config pretrain.mask_ratio must be in (0, 1)")
+    if config.pretrain.num_patches > m.num_points:
+        raise InputError("config pretrain.num_patches exceeds model.num_points")
+    if m.o_enc.width % config.pretrain.decoder_heads:
+        raise InputError("config model.o_enc.width must be divisible by pretrain.decoder_heads")
+    if config.loss.penetration != 0.0:
+        raise InputError("config loss.penetration is not implemented yet; leave it 0")
+    if config.train.batch_size < 1 or config.pretrain.batch_size < 1:
+        raise InputError("config batch sizes must be positive")
+    if not 0.0 <= config.train.val_fraction < 1.0:
+        raise InputError("config train.val_fraction must be in [0, 1)")

@@ -1,0 +1,341 @@
+"""The grasp dataset on disk ("regiongrasp-grasps/1") and its in-memory training view.
+
+A dataset is a folder:
+- `manifest.json`: {"format": "regiongrasp-grasps/1", "hand_id", "num_grasps", "shards": [...],
+  "how_made": {...}, optional "objects": {object_id: mesh path relative to the folder},
+  optional "object_clouds": "object_clouds.npz"}
+- `shard-00000.npz`, ...: per grasp `object_id (M,) str`, `global_orient (M,3)`,
+  `hand_pose (M,45)`, `betas (M,10)`, `transl (M,3)` (object frame, metres, float32),
+  `region_center (M,3)`, `region_size (M,) int`, and quality values `q_<name> (M,) float32`.
+- `object_clouds.npz` (optional): `<object_id>/points (N,3)`, `<object_id>/normals (N,3)`:
+  the object's resampled surface, so training needs no meshes.
+
+Training works in the object-centred frame: the mean of the object's N points is subtracted
+from the object, the region centre and the hand translation.
+
+Shapes: M grasps, N object points, G patches, S patch size, K objects.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from regiongrasp_cli.errors import InputError, RegionGraspError
+
+FORMAT = "regiongrasp-grasps/1"
+REQUIRED = {
+    "object_id": None, "global_orient": (3,), "hand_pose": (45,), "betas": (10,), "transl": (3,),
+    "region_center": (3,), "region_size": (),
+}
+
+# region_fn(points (N,3), normals (N,3), center_idx (G,), patch_idx (G,S), region_center (3,), R)
+#   -> patch ids (R,) of the condition region
+RegionFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int], np.ndarray]
+# object_loader(object_id) -> (points (N,3), normals (N,3)) already resampled to N points
+ObjectLoader = Callable[[str], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class GraspArrays:
+    """All grasps of a dataset in memory (arrays as in the shards, concatenated)."""
+
+    arrays: dict[str, np.ndarray]
+    manifest: dict
+    dataset_hash: str
+
+    @property
+    def num_grasps(self) -> int:
+        return len(self.arrays["object_id"])
+
+
+def write_grasp_dataset(
+    root: str | os.PathLike,
+    arrays: dict[str, np.ndarray],
+    *,
+    hand_id: str,
+    how_made: dict,
+    shard_size: int = 10000,
+    object_clouds: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    objects: dict[str, str] | None = None,
+) -> Path:
+    """Write a dataset folder atomically (a temporary folder renamed into place)."""
+    root = Path(root)
+    if root.exists():
+        raise InputError(f"dataset folder {root} already exists")
+    _check_arrays(arrays, "arrays")
+    m = len(arrays["object_id"])
+    tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent if root.parent.exists() else None))
+    try:
+        shards = []
+        for i, start in enumerate(range(0, max(m, 1), shard_size)):
+            name = f"shard-{i:05d}.npz"
+            part = {k: _shard_value(k, v[start : start + shard_size]) for k, v in arrays.items()}
+            np.savez(tmp / name, **part)
+            shards.append(name)
+        manifest = {"format": FORMAT, "hand_id": hand_id, "num_grasps": m, "shards": shards, "how_made": how_made}
+        if object_clouds:
+            flat = {}
+            for oid, (pts, nrm) in object_clouds.items():
+                flat[f"{oid}/points"] = np.asarray(pts, np.float32)
+                flat[f"{oid}/normals"] = np.asarray(nrm, np.float32)
+            np.savez(tmp / "object_clouds.npz", **flat)
+            manifest["object_clouds"] = "object_clouds.npz"
+        if objects:
+            manifest["objects"] = dict(objects)
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2))
+        root.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(tmp, root)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return root
+
+
+def _shard_value(key: str, v: np.ndarray) -> np.ndarray:
+    if key == "object_id":
+        return np.asarray(v).astype(str)
+    if key == "region_size":
+        return np.asarray(v, np.int64)
+    return np.asarray(v, np.float32)
+
+
+def _check_arrays(arrays: dict[str, np.ndarray], where: str) -> None:
+    missing = sorted(set(REQUIRED) - set(arrays))
+    if missing:
+        raise InputError(f"{where}: missing arrays {', '.join(missing)}")
+    m = len(arrays["object_id"])
+    for key, value in arrays.items():
+        if key not in REQUIRED and not key.startswith("q_"):
+            raise InputError(f"{where}: unexpected array {key!r} (quality values are named q_<name>)")
+        value = np.asarray(value)
+        if len(value) != m:
+            raise InputError(f"{where}: {key} has {len(value)} rows, object_id has {m}")
+        shape = REQUIRED.get(key, ())
+        if shape is not None and value.shape[1:] != shape:
+            raise InputError(f"{where}: {key} must be (M, {', '.join(map(str, shape))}), got {value.shape}")
+        if value.dtype.kind == "f" and not np.isfinite(value).all():
+            raise InputError(f"{where}: {key} has non-finite values")
+
+
+def read_grasp_dataset(root: str | os.PathLike) -> GraspArrays:
+    """Read and validate a dataset folder; the hash covers the manifest and every shard."""
+    root = Path(root)
+    manifest_path = root / "manifest.json"
+    if not manifest_path.is_file():
+        raise InputError(f"{root} is not a grasp dataset (no manifest.json)")
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{manifest_path}: not valid JSON ({exc})") from None
+    if manifest.get("format") != FORMAT:
+        raise InputError(f"{manifest_path}: format {manifest.get('format')!r}, expected {FORMAT!r}")
+    digest = hashlib.sha256(manifest_path.read_bytes())
+    parts: dict[str, list[np.ndarray]] = {}
+    for name in manifest.get("shards", []):
+        path = root / name
+        if not path.is_file() or Path(name).name != name:
+            raise InputError(f"{root}: shard {name!r} is missing")
+        digest.update(path.read_bytes())
+        with np.load(path, allow_pickle=False) as shard:
+            data = {k: shard[k] for k in shard.files}
+        _check_arrays(data, str(path))
+        for k, v in data.items():
+            parts.setdefault(k, []).append(v)
+    if not parts:
+        raise InputError(f"{root}: the dataset has no shards")
+    arrays = {k: np.concatenate(v) for k, v in parts.items()}
+    if len(arrays["object_id"]) != manifest.get("num_grasps"):
+        raise InputError(f"{manifest_path}: num_grasps {manifest.get('num_grasps')} but shards hold {len(arrays['object_id'])}")
+    return GraspArrays(arrays, manifest, digest.hexdigest()[:16])
+
+
+def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: int, seed: int = 0) -> ObjectLoader:
+    """How to get each object's (N, 3) points and normals: from `object_clouds.npz` when the
+    dataset has it, else by resampling the meshes the manifest lists with the lead's
+    `points.sample.sample_surface`."""
+    root = Path(root)
+    if manifest.get("object_clouds"):
+        path = root / manifest["object_clouds"]
+        if not path.is_file():
+            raise InputError(f"{root}: object clouds file {path.name} is missing")
+        clouds = np.load(path, allow_pickle=False)
+
+        def from_npz(oid: str) -> tuple[np.ndarray, np.ndarray]:
+            key = f"{oid}/points"
+            if key not in clouds.files:
+                raise InputError(f"{path}: no cloud for object {oid!r}")
+            pts, nrm = clouds[key], clouds[f"{oid}/normals"]
+            if len(pts) != num_points:
+                raise InputError(f"{path}: object {oid!r} has {len(pts)} points, the model needs {num_points}")
+            return pts.astype(np.float32), nrm.astype(np.float32)
+
+        return from_npz
+    meshes = manifest.get("objects") or {}
+
+    def from_mesh(oid: str) -> tuple[np.ndarray, np.ndarray]:
+        if oid not in meshes:
+            raise InputError(f"{root}: no geometry for object {oid!r} (manifest lists neither a cloud nor a mesh)")
+        try:
+            from regiongrasp_cli.points.sample import sample_surface
+        except ImportError:  # pragma: no cover - until the lead's sampler is merged
+            raise RegionGraspError("surface sampling (regiongrasp_cli.points.sample) is not installed") from None
+        import trimesh
+
+        mesh = trimesh.load(root / meshes[oid], force="mesh")
+        s = sample_surface(mesh, num_points=num_points, seed=seed)
+        return s.points, s.normals
+
+    return from_mesh
+
+
+def default_region_fn(points, normals, center_idx, patch_idx, region_center, region_size) -> np.ndarray:
+    """Region patches as `generate` chooses them: the lead's surface-distance selection."""
+    try:
+        from regiongrasp_cli.points.region import nearest_point, region_patch_ids
+    except ImportError:  # pragma: no cover - until the lead's region code is merged
+        raise RegionGraspError("region selection (regiongrasp_cli.points.region) is not installed") from None
+    anchor, _ = nearest_point(points, np.asarray(region_center, np.float64))
+    return region_patch_ids(points, normals, center_idx, anchor, region_size)
+
+
+@dataclass(frozen=True)
+class ObjectTable:
+    """Per-object tensors, object-centred. K objects, indices match `ids`."""
+
+    ids: list[str]
+    points: "torch.Tensor"  # (K, N, 3)
+    normals: "torch.Tensor"  # (K, N, 3)
+    centroid: "torch.Tensor"  # (K, 3) mean of the raw points, subtracted everywhere
+    centers: "torch.Tensor"  # (K, G, 3)
+    center_idx: "torch.Tensor"  # (K, G)
+    patch_idx: "torch.Tensor"  # (K, G, S)
+    neighborhoods: "torch.Tensor"  # (K, G, S, 3)
+
+
+@dataclass(frozen=True)
+class TrainingSet:
+    """Grasps ready for batching: one row per grasp, objects by index into `objects`."""
+
+    objects: ObjectTable
+    object_index: "torch.Tensor"  # (M,) long
+    global_orient: "torch.Tensor"  # (M, 3)
+    hand_pose: "torch.Tensor"  # (M, 45)
+    betas: "torch.Tensor"  # (M, 10)
+    transl: "torch.Tensor"  # (M, 3) object-centred
+    region_mask: "torch.Tensor"  # (M, G) bool
+    region_points: "torch.Tensor"  # (M, N) bool: members of the region patches
+    hand_id: str
+    dataset_hash: str
+
+    def __len__(self) -> int:
+        return len(self.object_index)
+
+    def subset(self, rows: "torch.Tensor") -> "TrainingSet":
+        import dataclasses
+
+        fields = ("object_index", "global_orient", "hand_pose", "betas", "transl", "region_mask", "region_points")
+        return dataclasses.replace(self, **{f: getattr(self, f)[rows] for f in fields})
+
+    def batch(self, rows: "torch.Tensor") -> dict:
+        """The tensors of grasps `rows` (B,), objects gathered per row."""
+        o = self.object_index[rows]
+        t = self.objects
+        return {
+            "obj_points": t.points[o], "neighborhoods": t.neighborhoods[o], "centers": t.centers[o],
+            "object_index": o, "region_mask": self.region_mask[rows], "region_points": self.region_points[rows],
+            "global_orient": self.global_orient[rows], "hand_pose": self.hand_pose[rows],
+            "betas": self.betas[rows], "transl": self.transl[rows],
+        }
+
+
+def build_objects(ids: list[str], loader: ObjectLoader, num_patches: int, patch_size: int) -> ObjectTable:
+    import torch
+
+    from regiongrasp_cli.points.patches import group_patches
+
+    pts, nrm = zip(*(loader(oid) for oid in ids))
+    points = torch.as_tensor(np.stack(pts), dtype=torch.float32)
+    normals = torch.as_tensor(np.stack(nrm), dtype=torch.float32)
+    centroid = points.mean(dim=1)
+    points = points - centroid[:, None]
+    chunks = [group_patches(points[i : i + 64], num_patches, patch_size) for i in range(0, len(ids), 64)]
+    cat = lambda name: torch.cat([getattr(c, name) for c in chunks])  # noqa: E731
+    return ObjectTable(list(ids), points, normals, centroid, cat("centers"), cat("center_idx"), cat("idx"), cat("neighborhoods"))
+
+
+def build_training_set(
+    data: GraspArrays,
+    objects: ObjectTable,
+    region_size: int,
+    region_fn: RegionFn = default_region_fn,
+) -> TrainingSet:
+    """Region masks from each grasp's `region_center` on its object's patches; hand
+    translation moved into the object-centred frame."""
+    import torch
+
+    a = data.arrays
+    lookup = {oid: i for i, oid in enumerate(objects.ids)}
+    unknown = sorted(set(a["object_id"].tolist()) - set(lookup))
+    if unknown:
+        raise InputError(f"grasps refer to objects without geometry: {', '.join(unknown[:5])}")
+    obj_index = torch.as_tensor([lookup[o] for o in a["object_id"].tolist()], dtype=torch.long)
+    m = len(obj_index)
+    g = objects.centers.shape[1]
+    n = objects.points.shape[1]
+    region_mask = torch.zeros(m, g, dtype=torch.bool)
+    region_points = torch.zeros(m, n, dtype=torch.bool)
+    pts_np = objects.points.numpy()
+    nrm_np = objects.normals.numpy()
+    cidx_np = objects.center_idx.numpy()
+    pidx_np = objects.patch_idx.numpy()
+    centroid = objects.centroid.numpy()
+    for i in range(m):
+        k = int(obj_index[i])
+        centre = a["region_center"][i] - centroid[k]  # into the object-centred frame
+        ids = np.asarray(region_fn(pts_np[k], nrm_np[k], cidx_np[k], pidx_np[k], centre, region_size), np.int64)
+        region_mask[i, torch.as_tensor(ids)] = True
+        region_points[i, torch.as_tensor(np.unique(pidx_np[k][ids]))] = True
+    f = lambda key: torch.as_tensor(a[key], dtype=torch.float32)  # noqa: E731
+    transl = f("transl") - objects.centroid[obj_index]
+    return TrainingSet(objects, obj_index, f("global_orient"), f("hand_pose"), f("betas"), transl,
+                       region_mask, region_points, str(data.manifest.get("hand_id", "")), data.dataset_hash)
+
+
+def split_by_object(ids: list[str], fraction: float, seed: int) -> tuple[set[str], set[str]]:
+    """Deterministic train / validation split of object ids (validation objects unseen)."""
+    unique = sorted(set(ids))
+    if fraction <= 0.0 or len(unique) < 2:
+        return set(unique), set()
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(unique))
+    n_val = max(1, int(round(fraction * len(unique))))
+    val = {unique[i] for i in order[:n_val]}
+    return set(unique) - val, val
+
+
+def load_training_data(
+    root: str | os.PathLike,
+    *,
+    num_points: int,
+    num_patches: int,
+    patch_size: int,
+    region_size: int,
+    object_seed: int = 0,
+    region_fn: RegionFn = default_region_fn,
+    object_loader: ObjectLoader | None = None,
+) -> TrainingSet:
+    """Read a dataset folder into a TrainingSet (objects resampled and grouped once)."""
+    data = read_grasp_dataset(root)
+    loader = object_loader or object_clouds_loader(root, data.manifest, num_points, object_seed)
+    ids = sorted(set(data.arrays["object_id"].tolist()))
+    objects = build_objects(ids, loader, num_patches, patch_size)
+    return build_training_set(data, objects, region_size, region_fn)

@@ -1,0 +1,441 @@
+"""`regiongrasp train`: a plain PyTorch loop over a grasp dataset.
+
+AdamW (parameter groups O-Enc / H-Enc / the rest; every trainable parameter in exactly one
+group), linear warm-up then cosine decay, gradient clipping, CSV log, validation CR rate
+(higher is better) for model selection, checkpoints every K steps and on SIGINT/SIGTERM,
+`resume=True` continuing exactly (data order, RNG states, optimiser), DDP under torchrun.
+
+Shapes: B batch, N object points, G patches, V hand vertices, Vh H-Enc points, L latent.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+import signal
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from torch import nn
+
+from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
+from regiongrasp_cli.model.cvae import RegionGraspCVAE
+from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, vertex_l1
+from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_checkpoint, load_weights, save_checkpoint, save_weights
+from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
+from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
+from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
+
+LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "val_cr", "seconds"]
+VAL_SEED = 1234
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    run_dir: Path
+    step: int
+    interrupted: bool
+    best_val_cr: float
+    last_losses: list[float]  # the loss of every step this call ran
+
+
+def lr_factor(step: int, warmup: int, total: int, min_ratio: float) -> float:
+    """Linear warm-up over `warmup` steps, then cosine from 1 to `min_ratio` at `total`."""
+    if warmup > 0 and step < warmup:
+        return (step + 1) / warmup
+    span = max(1, total - warmup)
+    t = min(1.0, (step - warmup) / span)
+    return min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + math.cos(math.pi * t))
+
+
+def param_groups(model: RegionGraspCVAE, config: RunConfig) -> list[dict]:
+    """O-Enc, H-Enc and everything else, each with its learning rate. Frozen parameters are
+    left out on purpose; every trainable parameter lands in exactly one group."""
+    o = config.optim
+    named = [(n, p) for n, p in model.named_parameters() if p.requires_grad]
+    groups = {"o_enc": [], "h_enc": [], "rest": []}
+    for name, p in named:
+        key = name.split(".", 1)[0]
+        groups[key if key in ("o_enc", "h_enc") else "rest"].append(p)
+    lrs = {"o_enc": o.lr_o_enc, "h_enc": o.lr_h_enc, "rest": o.lr}
+    out = [{"name": k, "params": v, "lr": lrs[k], "base_lr": lrs[k]} for k, v in groups.items() if v]
+    assert sum(len(g["params"]) for g in out) == len(named)
+    for g in out:
+        if g["base_lr"] <= 0:
+            raise InputError(f"config optim learning rate for {g['name']} must be positive (or freeze it)")
+    return out
+
+
+def condition_hit_rate(vertices: torch.Tensor, thumb_pulp: torch.Tensor, obj_points: torch.Tensor,
+                       region_points: torch.Tensor) -> torch.Tensor:
+    """The paper's CR per grasp: of the object points nearest to the thumb-pulp vertices
+    (a set), the fraction inside the condition region.
+
+    vertices (B, V, 3), thumb_pulp (P,), obj_points (B, N, 3), region_points (B, N) bool -> (B,).
+    """
+    pulp = vertices[:, thumb_pulp]  # (B, P, 3)
+    nearest = torch.cdist(pulp, obj_points).argmin(dim=-1)  # (B, P)
+    hit = torch.zeros_like(region_points)
+    hit.scatter_(1, nearest, True)
+    return (hit & region_points).sum(1).float() / hit.sum(1).float()
+
+
+class _Stopper:
+    """Turns SIGINT / SIGTERM into a flag checked between steps (main thread only)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old = {}
+
+    def __enter__(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.requested = True
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def _dist_info() -> tuple[int, int]:
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
+
+
+def init_distributed() -> bool:
+    """Join the torchrun process group when WORLD_SIZE > 1 (gloo on CPU, NCCL on CUDA)."""
+    if int(os.environ.get("WORLD_SIZE", "1")) <= 1 or dist.is_initialized():
+        return dist.is_initialized()
+    backend = "nccl" if torch.cuda.is_available() else "gloo"
+    dist.init_process_group(backend)
+    return True
+
+
+class Trainer:
+    """Holds the model, the data and the state of one training run."""
+
+    def __init__(self, config: RunConfig, data: TrainingSet, hand: HandSpec, run_dir: str | os.PathLike,
+                 *, device: str | torch.device = "cpu", progress: bool = True):
+        self.config = config
+        self.run_dir = Path(run_dir)
+        self.device = torch.device(device)
+        self.hand = hand
+        self.rank, self.world = _dist_info()
+        self.progress = progress and self.rank == 0
+        tc = config.train
+        if data.hand_id and data.hand_id != hand.hand_id:
+            raise InputError(f"the dataset was made with hand {data.hand_id!r}, training uses {hand.hand_id!r}")
+        train_ids, val_ids = split_by_object(data.objects.ids, tc.val_fraction, tc.seed)
+        obj_names = [data.objects.ids[i] for i in data.object_index.tolist()]
+        train_rows = torch.tensor([i for i, o in enumerate(obj_names) if o in train_ids], dtype=torch.long)
+        val_rows = torch.tensor([i for i, o in enumerate(obj_names) if o in val_ids], dtype=torch.long)
+        if len(val_rows) == 0:  # too few objects to hold any out: validate on training grasps
+            val_rows = train_rows
+        if len(train_rows) < tc.batch_size * self.world:
+            raise InputError(f"{len(train_rows)} training grasps are fewer than one batch of {tc.batch_size} x {self.world}")
+        g = torch.Generator().manual_seed(VAL_SEED)
+        self.val_rows = val_rows[torch.randperm(len(val_rows), generator=g)[: tc.val_samples]]
+        self.train_rows = train_rows
+        self.data = data
+        torch.manual_seed(tc.seed + self.rank)
+        self.model = RegionGraspCVAE(config.model, num_betas=hand.num_betas).to(self.device)
+        self.o_enc_source = ""
+        if tc.o_enc_init:
+            self._load_o_enc(tc.o_enc_init)
+        self.obj_tokens: torch.Tensor | None = None
+        if tc.freeze_o_enc:
+            if not config.model.condition_net:
+                raise InputError("config train.freeze_o_enc needs model.condition_net = true")
+            if not tc.o_enc_init:
+                warnings.warn("train.freeze_o_enc is set without train.o_enc_init: O-Enc stays at random init", RegionGraspWarning)
+            for p in self.model.o_enc.parameters():
+                p.requires_grad_(False)
+            self.obj_tokens = self._cache_tokens()
+        self.net: nn.Module = self.model
+        if self.world > 1:
+            self.net = nn.parallel.DistributedDataParallel(self.model)
+        self.optimizer = torch.optim.AdamW(param_groups(self.model, config), betas=config.optim.betas,
+                                           weight_decay=config.optim.weight_decay)
+        self.steps_per_epoch = len(train_rows) // (tc.batch_size * self.world)
+        self.total_steps = tc.max_steps or tc.epochs * self.steps_per_epoch
+        self.noise_gen = torch.Generator().manual_seed(tc.seed * 1000 + self.rank + 17)
+        self.step = 0
+        self.best_val_cr = -1.0
+        self.hand.model.to(self.device)
+        self.edges = hand.edges.to(self.device)
+
+    # --- set-up helpers -------------------------------------------------------------------
+    def _load_o_enc(self, path: str) -> None:
+        state, meta = load_weights(path)
+        prefix = "encoder." if any(k.startswith("encoder.") for k in state) else "o_enc."
+        sub = {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
+        if not sub:
+            raise InputError(f"{path} holds no O-Enc weights")
+        try:
+            self.model.o_enc.load_state_dict(sub)
+        except RuntimeError as exc:
+            raise InputError(f"{path}: O-Enc weights do not match model.o_enc ({str(exc).splitlines()[0]})") from None
+        self.o_enc_source = f"{Path(path).name}:{meta.get('step', '?')}"
+
+    @torch.no_grad()
+    def _cache_tokens(self) -> torch.Tensor:
+        """Frozen O-Enc: its tokens once per object, (K, G, C)."""
+        t = self.data.objects
+        self.model.o_enc.eval()
+        out = [self.model.object_tokens(t.neighborhoods[i : i + 32].to(self.device), t.centers[i : i + 32].to(self.device))
+               for i in range(0, len(t.ids), 32)]
+        return torch.cat(out)
+
+    def metadata(self) -> dict[str, str]:
+        return {
+            "config": to_toml(self.config), "hand_id": self.hand.hand_id, "dataset_hash": self.data.dataset_hash,
+            "step": str(self.step), "holds": "RegionGraspCVAE", "o_enc_init": self.o_enc_source,
+            "num_betas": str(self.hand.num_betas), "hand_point_idx": ",".join(map(str, self.hand.point_idx.tolist())),
+        }
+
+    # --- one batch --------------------------------------------------------------------------
+    def _batch(self, rows: torch.Tensor) -> dict:
+        b = {k: v.to(self.device) for k, v in self.data.batch(rows).items()}
+        with torch.no_grad():
+            rot = pose_rotmats(b["global_orient"], b["hand_pose"])
+            b["gt_vertices"] = self.hand.vertices(rot, b["betas"], b["transl"])
+        b["hand_points"] = b["gt_vertices"][:, self.hand.point_idx.to(self.device)]
+        b["obj_tokens"] = None if self.obj_tokens is None else self.obj_tokens[b["object_index"]]
+        return b
+
+    def losses(self, b: dict) -> dict[str, torch.Tensor]:
+        noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
+        out = self.net(b["obj_points"], b["neighborhoods"], b["centers"], b["region_mask"], b["region_points"],
+                       b["hand_points"], noise, b["obj_tokens"])
+        pred = self.hand.vertices(out.hand.rotmats, out.hand.betas, out.hand.transl)
+        lc = self.config.loss
+        verts = vertex_l1(pred, b["gt_vertices"])
+        edges = edge_l1(pred, b["gt_vertices"], self.edges)
+        kl = kl_standard_normal(out.mean, out.logvar)
+        return {"loss": lc.verts * verts + lc.edges * edges + lc.kl * kl, "verts": verts, "edges": edges, "kl": kl}
+
+    def train_step(self, rows: torch.Tensor) -> dict[str, float]:
+        self.model.train()
+        if self.obj_tokens is not None:
+            self.model.o_enc.eval()
+        factor = lr_factor(self.step, self.config.optim.warmup_steps, self.total_steps, self.config.optim.min_lr_ratio)
+        for g in self.optimizer.param_groups:
+            g["lr"] = g["base_lr"] * factor
+        parts = self.losses(self._batch(rows))
+        self.optimizer.zero_grad(set_to_none=True)
+        parts["loss"].backward()
+        if self.config.optim.grad_clip > 0:
+            nn.utils.clip_grad_norm_(self.model.parameters(), self.config.optim.grad_clip)
+        self.optimizer.step()
+        self.step += 1
+        out = {k: float(v.detach()) for k, v in parts.items()}
+        out["lr"] = self.optimizer.param_groups[0]["lr"]
+        return out
+
+    @torch.no_grad()
+    def validate(self) -> float:
+        """Mean CR rate of one prior sample per validation grasp (fixed noise: comparable
+        across steps and runs)."""
+        self.model.eval()
+        g = torch.Generator().manual_seed(VAL_SEED)
+        rates = []
+        bs = max(1, self.config.train.batch_size)
+        for i in range(0, len(self.val_rows), bs):
+            rows = self.val_rows[i : i + bs]
+            b = self._batch(rows)
+            noise = torch.randn(len(rows), self.model.latent_dim, generator=g).to(self.device)
+            hand = self.model.sample(b["obj_points"], b["neighborhoods"], b["centers"], b["region_mask"],
+                                     b["region_points"], noise, b["obj_tokens"])
+            verts = self.hand.vertices(hand.rotmats, hand.betas, hand.transl)
+            rates.append(condition_hit_rate(verts, self.hand.thumb_pulp.to(self.device), b["obj_points"], b["region_points"]))
+        return float(torch.cat(rates).mean()) if rates else float("nan")
+
+    # --- data order ---------------------------------------------------------------------------
+    def epoch_batches(self, epoch: int) -> list[torch.Tensor]:
+        """This rank's batches of `epoch`: a DistributedSampler permutation, cut into batches."""
+        from torch.utils.data import DistributedSampler
+
+        sampler = DistributedSampler(range(len(self.train_rows)), num_replicas=self.world, rank=self.rank,
+                                     shuffle=True, seed=self.config.train.seed, drop_last=True)
+        sampler.set_epoch(epoch)
+        order = torch.tensor(list(sampler), dtype=torch.long)
+        bs = self.config.train.batch_size
+        return [self.train_rows[order[i : i + bs]] for i in range(0, len(order) - bs + 1, bs)]
+
+    # --- state ----------------------------------------------------------------------------------
+    def trainer_state(self) -> dict:
+        return {
+            "step": self.step, "best_val_cr": self.best_val_cr, "optimizer": self.optimizer.state_dict(),
+            "torch_rng": torch.get_rng_state(), "noise_rng": self.noise_gen.get_state(),
+            "config": to_toml(self.config), "dataset_hash": self.data.dataset_hash, "world_size": self.world,
+        }
+
+    def save(self) -> Path | None:
+        if self.rank != 0:
+            return None
+        return save_checkpoint(self.run_dir, self.step, self.model.state_dict(), self.metadata(), self.trainer_state())
+
+    def restore(self, path: Path) -> None:
+        weights, _, state = load_checkpoint(path)
+        if state.get("dataset_hash") != self.data.dataset_hash:
+            raise InputError(f"{path}: checkpoint was trained on dataset {state.get('dataset_hash')}, this one is {self.data.dataset_hash}")
+        if state.get("world_size", 1) != self.world:
+            raise InputError(f"{path}: checkpoint ran on {state.get('world_size')} processes, this run has {self.world}")
+        self.model.load_state_dict(weights)
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.step = int(state["step"])
+        self.best_val_cr = float(state["best_val_cr"])
+        torch.set_rng_state(state["torch_rng"])
+        self.noise_gen.set_state(state["noise_rng"])
+        if self.obj_tokens is not None:
+            self.obj_tokens = self._cache_tokens()
+
+    # --- the loop -------------------------------------------------------------------------------
+    def fit(self, *, stop_after: int | None = None) -> TrainResult:
+        """Train until total_steps (or `stop_after` more steps, or a signal); checkpoint on exit."""
+        tc = self.config.train
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        if self.rank == 0:
+            (self.run_dir / "config.toml").write_text(to_toml(self.config))
+        log = _CsvLog(self.run_dir / "log.csv", self.step) if self.rank == 0 else None
+        losses: list[float] = []
+        interrupted = False
+        start_step = self.step
+        t0 = time.perf_counter()
+        with _Stopper() as stopper, _progress(self.progress, self.total_steps, self.step) as bar:
+            while self.step < self.total_steps:
+                epoch, offset = divmod(self.step, self.steps_per_epoch)
+                for rows in self.epoch_batches(epoch)[offset:]:
+                    parts = self.train_step(rows)
+                    losses.append(parts["loss"])
+                    if not math.isfinite(parts["loss"]):
+                        self.save()
+                        raise RegionGraspError(f"training diverged at step {self.step} (loss {parts['loss']})")
+                    val_cr = ""
+                    if tc.val_every and self.step % tc.val_every == 0:
+                        cr = self.validate()
+                        val_cr = f"{cr:.4f}"
+                        if cr > self.best_val_cr and self.rank == 0:
+                            self.best_val_cr = cr
+                            save_weights(self.run_dir / "best.safetensors", self.model.state_dict(),
+                                         {**self.metadata(), "val_cr": f"{cr:.4f}"})
+                    if log and (self.step % tc.log_every == 0 or val_cr):
+                        log.write({"step": self.step, "epoch": epoch, "lr": f"{parts['lr']:.3e}", "loss": f"{parts['loss']:.6f}",
+                                   "verts": f"{parts['verts']:.6f}", "edges": f"{parts['edges']:.6f}", "kl": f"{parts['kl']:.4f}",
+                                   "val_cr": val_cr, "seconds": f"{time.perf_counter() - t0:.1f}"})
+                    bar(self.step, parts["loss"], self.best_val_cr)
+                    if tc.checkpoint_every and self.step % tc.checkpoint_every == 0:
+                        self.save()
+                    stop = stopper.requested or (stop_after is not None and self.step - start_step >= stop_after)
+                    if self.world > 1:  # every rank stops at the same step
+                        flag = torch.tensor([1.0 if stop else 0.0])
+                        dist.all_reduce(flag)
+                        stop = bool(flag.item() > 0)
+                    if stop or self.step >= self.total_steps:
+                        break
+                else:
+                    continue
+                break
+            interrupted = stopper.requested
+        self.save()
+        if self.rank == 0 and self.step >= self.total_steps:
+            if tc.val_every:
+                cr = self.validate()
+                if cr > self.best_val_cr:
+                    self.best_val_cr = cr
+                    save_weights(self.run_dir / "best.safetensors", self.model.state_dict(), {**self.metadata(), "val_cr": f"{cr:.4f}"})
+            save_weights(self.run_dir / "model.safetensors", self.model.state_dict(), self.metadata())
+        return TrainResult(self.run_dir, self.step, interrupted, self.best_val_cr, losses)
+
+
+class _CsvLog:
+    """Append-only CSV; on resume, rows past the checkpoint's step are dropped first."""
+
+    def __init__(self, path: Path, resume_step: int):
+        self.path = path
+        rows = []
+        if path.is_file() and resume_step > 0:
+            with path.open(newline="") as f:
+                rows = [r for r in csv.DictReader(f) if int(r["step"]) <= resume_step]
+        with path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=LOG_FIELDS)
+            w.writeheader()
+            w.writerows(rows)
+
+    def write(self, row: dict) -> None:
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=LOG_FIELDS).writerow(row)
+
+
+class _progress:
+    """Rich progress on stderr, transient; silent when disabled or stderr is not a TTY."""
+
+    def __init__(self, enabled: bool, total: int, done: int):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.total, self.done = total, done
+
+    def __enter__(self):
+        if not self.enabled:
+            return lambda *a: None
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._p = Progress(TextColumn("train"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                           TextColumn("{task.fields[info]}"), TimeRemainingColumn(),
+                           console=Console(stderr=True), transient=True)
+        self._p.__enter__()
+        task = self._p.add_task("train", total=self.total, completed=self.done, info="")
+
+        def update(step: int, loss: float, best: float) -> None:
+            info = f"loss {loss:.4f}" + (f"  best CR {best:.3f}" if best >= 0 else "")
+            self._p.update(task, completed=step, info=info)
+
+        return update
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self._p.__exit__(*exc)
+
+
+def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str | os.PathLike, *,
+                 resume: bool = False, hand: HandSpec | None = None, region_fn=None, object_loader=None,
+                 device: str = "cpu", progress: bool = True, stop_after: int | None = None) -> TrainResult:
+    """Load data, build or restore a Trainer, and fit. `resume=True` takes the run folder's
+    config and latest checkpoint."""
+    from regiongrasp_cli.train.dataset import default_region_fn, load_training_data
+    from regiongrasp_cli.train.handspec import load_hand_spec
+
+    run_dir = Path(run_dir)
+    ckpt = None
+    if resume:
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise InputError(f"nothing to resume in {run_dir} (no checkpoints/latest)")
+        config = config_from_text((run_dir / "config.toml").read_text())
+    elif (run_dir / "checkpoints").exists():
+        raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
+    init_distributed()
+    m = config.model
+    hand = hand or load_hand_spec(config.train.hand, m.h_enc.num_points)
+    data = load_training_data(dataset_dir, num_points=m.num_points, num_patches=m.o_enc.num_patches,
+                              patch_size=m.o_enc.patch_size, region_size=m.region_size,
+                              object_seed=config.train.object_seed,
+                              region_fn=region_fn or default_region_fn, object_loader=object_loader)
+    trainer = Trainer(config, data, hand, run_dir, device=device, progress=progress)
+    if ckpt is not None:
+        trainer.restore(ckpt)
+    return trainer.fit(stop_after=stop_after)
