@@ -28,6 +28,7 @@ class PointEncoderConfig:
     num_patches: int = 128
     patch_size: int = 32
     pos_hidden: int = 128
+    input_scale: float = 10.0  # metres -> network units (also used by HOI, PointNet baseline, translation)
     tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
 
     def build(self):
@@ -37,6 +38,7 @@ class PointEncoderConfig:
             width=self.width, depth=self.depth, heads=self.heads, mlp_ratio=self.mlp_ratio,
             drop_path=self.drop_path, pos_hidden=self.pos_hidden,
             tokenizer_local=self.tokenizer.local, tokenizer_global=self.tokenizer.global_,
+            input_scale=self.input_scale,
         )
 
 

@@ -53,9 +53,10 @@ def _mlp(widths: tuple[int, ...]) -> nn.Sequential:
 class VAEDecoder(nn.Module):
     """[z, z_c] -> hidden MLP -> 16 x 6D rotations + translation (+ betas)."""
 
-    def __init__(self, in_dim: int, hidden: tuple[int, ...], num_betas: int = 0):
+    def __init__(self, in_dim: int, hidden: tuple[int, ...], num_betas: int = 0, input_scale: float = 1.0):
         super().__init__()
         self.num_betas = num_betas
+        self.input_scale = input_scale  # translation is predicted in network units
         out = NUM_ROTATIONS * 6 + 3 + num_betas
         self.net = _mlp((in_dim, *hidden, out))
         last = self.net[-1]
@@ -69,7 +70,7 @@ class VAEDecoder(nn.Module):
         y = self.net(x)
         b = y.shape[0]
         rot6d = y[:, : NUM_ROTATIONS * 6].reshape(b, NUM_ROTATIONS, 6)
-        transl = y[:, NUM_ROTATIONS * 6 : NUM_ROTATIONS * 6 + 3]
+        transl = y[:, NUM_ROTATIONS * 6 : NUM_ROTATIONS * 6 + 3] / self.input_scale
         betas = y[:, NUM_ROTATIONS * 6 + 3 :] if self.num_betas else None
         return DecodedHand(rotation_6d_to_matrix(rot6d), transl, betas)
 
@@ -87,6 +88,7 @@ class RegionGraspCVAE(nn.Module):
         if config.hoi_net and not config.condition_net:
             raise ValueError("hoi_net needs condition_net (HOINet attends to O-Enc tokens)")
         self.config = config
+        self.scale = config.o_enc.input_scale
         z_dim = config.cre.z_dim
         if config.condition_net:
             self.o_enc = config.o_enc.build()
@@ -98,13 +100,13 @@ class RegionGraspCVAE(nn.Module):
             width = config.h_enc.width
             self.obj_proj = nn.Identity() if config.o_enc.width == width else nn.Linear(config.o_enc.width, width)
             h = config.hoi
-            self.hoi = HOIEncoder(width, h.blocks, h.heads, h.k, h.mlp_ratio, h.out_dim)
+            self.hoi = HOIEncoder(width, h.blocks, h.heads, h.k, h.mlp_ratio, h.out_dim, self.scale)
         else:
             self.hand_pointnet = PointNetEncoder(3, config.baseline.widths, config.hoi.out_dim)
         latent = config.vae.latent
         self.vae_encoder = _mlp((config.hoi.out_dim + z_dim, *config.vae.encoder_hidden, 2 * latent))
         betas = num_betas if config.predict_betas else 0
-        self.vae_decoder = VAEDecoder(latent + z_dim, config.vae.decoder_hidden, betas)
+        self.vae_decoder = VAEDecoder(latent + z_dim, config.vae.decoder_hidden, betas, self.scale)
 
     @property
     def latent_dim(self) -> int:
@@ -124,7 +126,7 @@ class RegionGraspCVAE(nn.Module):
         """
         if not self.config.condition_net:
             flag = region_points.to(obj_points.dtype)[..., None]
-            return self.obj_pointnet(torch.cat([obj_points, flag], dim=-1)), None
+            return self.obj_pointnet(torch.cat([obj_points * self.scale, flag], dim=-1)), None
         if obj_tokens is None:
             obj_tokens = self.object_tokens(neighborhoods, centers)
         return self.cre(obj_tokens, region_mask), obj_tokens
@@ -132,7 +134,7 @@ class RegionGraspCVAE(nn.Module):
     def interaction(self, hand_points: torch.Tensor, obj_tokens: torch.Tensor | None, centers: torch.Tensor) -> torch.Tensor:
         """HOINet (or the PointNet baseline): hand_points (B, Vh, 3) -> f_I (B, D)."""
         if not self.config.hoi_net:
-            return self.hand_pointnet(hand_points)
+            return self.hand_pointnet(hand_points * self.scale)
         cfg = self.config.h_enc
         patches = group_patches(hand_points, cfg.num_patches, cfg.patch_size)
         hand_tokens = self.h_enc(patches.neighborhoods, patches.centers)

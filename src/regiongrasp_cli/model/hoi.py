@@ -77,9 +77,11 @@ class HOIBlock(nn.Module):
 class HOIEncoder(nn.Module):
     """B_hoi geometric-aware blocks over hand tokens, then LayerNorm, max-pool, project -> f_I."""
 
-    def __init__(self, width: int, blocks: int = 3, heads: int = 6, k: int = 8, mlp_ratio: float = 4.0, out_dim: int = 1024):
+    def __init__(self, width: int, blocks: int = 3, heads: int = 6, k: int = 8, mlp_ratio: float = 4.0,
+                 out_dim: int = 1024, input_scale: float = 10.0):
         super().__init__()
         self.k = k
+        self.input_scale = input_scale
         self.hand_pos = nn.Sequential(nn.Linear(3, 128), nn.GELU(), nn.Linear(128, width))
         self.obj_pos = nn.Sequential(nn.Linear(3, 128), nn.GELU(), nn.Linear(128, width))
         self.blocks = nn.ModuleList(HOIBlock(width, heads, mlp_ratio) for _ in range(blocks))
@@ -94,8 +96,8 @@ class HOIEncoder(nn.Module):
         self_idx = knn_points(hand_centers, hand_centers, k_self).idx  # (B, Gh, K)
         cross_idx = knn_points(hand_centers, obj_centers, k_cross).idx  # (B, Gh, K)
         # Positions enter both streams so attention sees where hand and object tokens lie.
-        hand = hand + self.hand_pos(hand_centers)
-        obj = obj + self.obj_pos(obj_centers)
+        hand = hand + self.hand_pos(hand_centers * self.input_scale)
+        obj = obj + self.obj_pos(obj_centers * self.input_scale)
         for block in self.blocks:
             hand = block(hand, obj, self_idx, cross_idx)
         return self.out(self.norm(hand).max(dim=1).values)

@@ -37,7 +37,9 @@ def _mlp(widths: tuple[int, ...]) -> nn.Sequential:
     """Linear layers with LayerNorm + ReLU between them (none after the last)."""
     layers: list[nn.Module] = []
     for i in range(len(widths) - 1):
-        layers.append(nn.Linear(widths[i], widths[i + 1]))
+        linear = nn.Linear(widths[i], widths[i + 1])
+        nn.init.zeros_(linear.bias)  # so small inputs (metres) are not drowned by random biases
+        layers.append(linear)
         if i < len(widths) - 2:
             layers += [nn.LayerNorm(widths[i + 1]), nn.ReLU()]
     return nn.Sequential(*layers)

@@ -67,9 +67,11 @@ class PointMAE(nn.Module):
         masked_centers = _select(centers, mask)  # (B, Gm, 3)
         gm = masked_centers.shape[1]
         tokens = torch.cat([visible, self.mask_token.expand(b, gm, -1)], dim=1)
-        pos = self.decoder_pos(torch.cat([_select(centers, ~mask), masked_centers], dim=1))
+        scale = self.encoder.input_scale
+        pos = self.decoder_pos(torch.cat([_select(centers, ~mask), masked_centers], dim=1) * scale)
         decoded = self.decoder(tokens, pos)[:, -gm:]  # (B, Gm, C)
-        pred = self.head(decoded).reshape(b, gm, self.patch_size, 3)
+        pred = self.head(decoded).reshape(b, gm, self.patch_size, 3) / scale  # metres
         target = _select(neighborhoods, mask)
-        loss = chamfer_l2(pred.reshape(b * gm, -1, 3), target.reshape(b * gm, -1, 3)).mean()
+        # the loss is taken in network units (metres x scale), where it is of order 1e-3..1e-2
+        loss = chamfer_l2(pred.reshape(b * gm, -1, 3) * scale, target.reshape(b * gm, -1, 3) * scale).mean()
         return MAEOutput(loss, pred, target)

@@ -1,0 +1,152 @@
+"""Training: every part learns, a tiny set overfits, resume is exact, checkpoints load safely."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_weights
+from regiongrasp_cli.train.config import load_config
+from regiongrasp_cli.train.dataset import load_training_data
+from regiongrasp_cli.train.loop import Trainer, condition_hit_rate, lr_factor, run_training
+
+from .conftest import euclidean_region, tiny_overrides
+
+GROUPS = ["o_enc.", "cre.", "h_enc.", "hoi.", "vae_encoder.", "vae_decoder."]
+
+
+def _data(cfg, root):
+    m = cfg.model
+    return load_training_data(root, num_points=m.num_points, num_patches=m.o_enc.num_patches,
+                              patch_size=m.o_enc.patch_size, region_size=m.region_size, region_fn=euclidean_region)
+
+
+def test_every_parameter_group_gets_gradient_and_changes(tiny_config, tiny_dataset, hand_spec, tmp_path):
+    trainer = Trainer(tiny_config, _data(tiny_config, tiny_dataset), hand_spec, tmp_path / "run", progress=False)
+    before = {n: p.detach().clone() for n, p in trainer.model.named_parameters()}
+    rows = trainer.epoch_batches(0)[0]
+    trainer.model.train()
+    parts = trainer.losses(trainer._batch(rows))
+    parts["loss"].backward()
+    for prefix in GROUPS:
+        params = [(n, p) for n, p in trainer.model.named_parameters() if n.startswith(prefix)]
+        assert params, prefix
+        assert any(p.grad is not None and p.grad.abs().sum() > 0 for _, p in params), f"{prefix} gets no gradient"
+    # each optimiser group's parameters are exactly the trainable ones
+    in_groups = {id(p) for g in trainer.optimizer.param_groups for p in g["params"]}
+    assert in_groups == {id(p) for p in trainer.model.parameters() if p.requires_grad}
+    trainer.optimizer.zero_grad()
+    trainer.train_step(rows)
+    for prefix in GROUPS:
+        changed = [not torch.equal(before[n], p) for n, p in trainer.model.named_parameters() if n.startswith(prefix)]
+        assert sum(changed) / len(changed) > 0.5, f"{prefix}: only {sum(changed)}/{len(changed)} tensors changed"
+
+
+def test_frozen_o_enc_stays_fixed_and_uses_cached_tokens(tiny_dataset, hand_spec, tmp_path):
+    cfg = load_config("cpu", tiny_overrides() + ["train.freeze_o_enc=true"])
+    with pytest.warns(Warning, match="o_enc_init"):
+        trainer = Trainer(cfg, _data(cfg, tiny_dataset), hand_spec, tmp_path / "run", progress=False)
+    assert trainer.obj_tokens is not None and trainer.obj_tokens.shape == (2, 16, 32)
+    before = {n: p.detach().clone() for n, p in trainer.model.o_enc.named_parameters()}
+    trainer.train_step(trainer.epoch_batches(0)[0])
+    assert all(torch.equal(before[n], p) for n, p in trainer.model.o_enc.named_parameters())
+    assert all(g["name"] != "o_enc" for g in trainer.optimizer.param_groups)
+
+
+def test_tiny_overfit(hand_spec, tmp_path):
+    from .conftest import make_dataset
+
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=100", "optim.lr=3e-3", "optim.lr_h_enc=3e-3",
+                                                 "optim.lr_o_enc=1e-3"])
+    result = run_training(cfg, root, tmp_path / "run", hand=hand_spec, region_fn=euclidean_region, progress=False)
+    first = np.mean(result.last_losses[:3])
+    last = np.mean(result.last_losses[-5:])
+    assert last < first / 8, (first, last)
+
+
+def _log(run: Path) -> dict[int, str]:
+    with (run / "log.csv").open() as f:
+        return {int(r["step"]): r["loss"] for r in csv.DictReader(f)}
+
+
+def test_resume_continues_exactly(tiny_config, tiny_dataset, hand_spec, tmp_path):
+    full = run_training(tiny_config, tiny_dataset, tmp_path / "a", hand=hand_spec, region_fn=euclidean_region, progress=False)
+    part = run_training(tiny_config, tiny_dataset, tmp_path / "b", hand=hand_spec, region_fn=euclidean_region,
+                        progress=False, stop_after=3)
+    assert part.step == 3 and latest_checkpoint(tmp_path / "b").name == "step-00000003"
+    rest = run_training(tiny_config, tiny_dataset, tmp_path / "b", hand=hand_spec, region_fn=euclidean_region,
+                        progress=False, resume=True)
+    assert rest.step == full.step == 8
+    assert rest.last_losses == pytest.approx(full.last_losses[3:], rel=1e-6, abs=1e-7)
+    assert _log(tmp_path / "a") == _log(tmp_path / "b")  # the log has no duplicated or missing rows
+    wa, meta = load_weights(tmp_path / "a" / "model.safetensors")
+    wb, _ = load_weights(tmp_path / "b" / "model.safetensors")
+    assert all(torch.allclose(wa[k], wb[k], atol=1e-6) for k in wa)
+    assert meta["hand_id"] == "tiny-hand" and meta["dataset_hash"] and "[model.o_enc]" in meta["config"]
+    state = torch.load(latest_checkpoint(tmp_path / "b") / "trainer.pt", weights_only=True)
+    assert state["step"] == 8
+
+
+def test_existing_run_needs_resume(tiny_config, tiny_dataset, hand_spec, tmp_path):
+    run_training(tiny_config, tiny_dataset, tmp_path / "a", hand=hand_spec, region_fn=euclidean_region,
+                 progress=False, stop_after=1)
+    with pytest.raises(InputError, match="--resume"):
+        run_training(tiny_config, tiny_dataset, tmp_path / "a", hand=hand_spec, region_fn=euclidean_region, progress=False)
+    with pytest.raises(InputError, match="nothing to resume"):
+        run_training(tiny_config, tiny_dataset, tmp_path / "none", hand=hand_spec, region_fn=euclidean_region,
+                     progress=False, resume=True)
+
+
+WORKER = Path(__file__).with_name("train_worker.py")
+
+
+def test_kill_then_resume_matches_uninterrupted_run(tiny_dataset, tmp_path):
+    """SIGTERM a training process mid-run; it checkpoints; the resumed run's losses match."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src"), "OMP_NUM_THREADS": "1"}
+    steps = "40"
+    proc = subprocess.Popen([sys.executable, str(WORKER), str(tiny_dataset), str(tmp_path / "killed"), steps, "slow"],
+                            env=env, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "killed" / "log.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not log.is_file() or len(log.read_text().splitlines()) < 4):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    ckpt = latest_checkpoint(tmp_path / "killed")
+    killed_at = int(ckpt.name.split("-")[1])
+    assert 3 <= killed_at < int(steps)
+    subprocess.run([sys.executable, str(WORKER), str(tiny_dataset), str(tmp_path / "killed"), steps, "resume"],
+                   env=env, check=True, timeout=120)
+    subprocess.run([sys.executable, str(WORKER), str(tiny_dataset), str(tmp_path / "straight"), steps, "run"],
+                   env=env, check=True, timeout=120)
+    assert _log(tmp_path / "killed") == _log(tmp_path / "straight")
+
+
+def test_lr_schedule():
+    assert lr_factor(0, 10, 100, 0.01) == pytest.approx(0.1)
+    assert lr_factor(9, 10, 100, 0.01) == pytest.approx(1.0)
+    assert lr_factor(10, 10, 100, 0.01) == pytest.approx(1.0)
+    assert lr_factor(100, 10, 100, 0.01) == pytest.approx(0.01)
+    assert 0.01 < lr_factor(55, 10, 100, 0.01) < 1.0
+
+
+def test_condition_hit_rate_known_case():
+    obj = torch.tensor([[[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]])
+    region = torch.tensor([[True, True, False, False]])
+    verts = torch.tensor([[[0.1, 0, 0], [0.9, 0, 0], [2.1, 0, 0], [5, 5, 5]]])
+    # thumb pulp = vertices 0, 1, 2 -> nearest points {0, 1, 2}, two in the region
+    assert condition_hit_rate(verts, torch.tensor([0, 1, 2]), obj, region).item() == pytest.approx(2 / 3)
+    # repeated nearest points count once (a set)
+    assert condition_hit_rate(verts, torch.tensor([0, 0, 2]), obj, region).item() == pytest.approx(1 / 2)
