@@ -29,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from regiongrasp_cli.errors import InputError, RegionGraspError
+from regiongrasp_cli.errors import InputError
 
 FORMAT = "regiongrasp-grasps/1"
 REQUIRED = {
@@ -184,11 +184,9 @@ def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: in
     def from_mesh(oid: str) -> tuple[np.ndarray, np.ndarray]:
         if oid not in meshes:
             raise InputError(f"{root}: no geometry for object {oid!r} (manifest lists neither a cloud nor a mesh)")
-        try:
-            from regiongrasp_cli.points.sample import sample_surface
-        except ImportError:  # pragma: no cover - until the lead's sampler is merged
-            raise RegionGraspError("surface sampling (regiongrasp_cli.points.sample) is not installed") from None
         import trimesh
+
+        from regiongrasp_cli.points.sample import sample_surface
 
         mesh = trimesh.load(root / meshes[oid], force="mesh")
         s = sample_surface(mesh, num_points=num_points, seed=seed)
@@ -199,10 +197,8 @@ def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: in
 
 def default_region_fn(points, normals, center_idx, patch_idx, region_center, region_size) -> np.ndarray:
     """Region patches as `generate` chooses them: the lead's surface-distance selection."""
-    try:
-        from regiongrasp_cli.points.region import nearest_point, region_patch_ids
-    except ImportError:  # pragma: no cover - until the lead's region code is merged
-        raise RegionGraspError("region selection (regiongrasp_cli.points.region) is not installed") from None
+    from regiongrasp_cli.points.region import nearest_point, region_patch_ids
+
     anchor, _ = nearest_point(points, np.asarray(region_center, np.float64))
     return region_patch_ids(points, normals, center_idx, anchor, region_size)
 
@@ -232,7 +228,7 @@ class TrainingSet:
     betas: "torch.Tensor"  # (M, 10)
     transl: "torch.Tensor"  # (M, 3) object-centred
     region_mask: "torch.Tensor"  # (M, G) bool
-    region_points: "torch.Tensor"  # (M, N) bool: members of the region patches
+    region_points: "torch.Tensor"  # (M, N) bool: the region's points (as `points.region` picks them)
     hand_id: str
     dataset_hash: str
 
@@ -282,6 +278,8 @@ def build_training_set(
     translation moved into the object-centred frame."""
     import torch
 
+    from regiongrasp_cli.points.region import region_point_ids
+
     a = data.arrays
     lookup = {oid: i for i, oid in enumerate(objects.ids)}
     unknown = sorted(set(a["object_id"].tolist()) - set(lookup))
@@ -303,7 +301,8 @@ def build_training_set(
         centre = a["region_center"][i] - centroid[k]  # into the object-centred frame
         ids = np.asarray(region_fn(pts_np[k], nrm_np[k], cidx_np[k], pidx_np[k], centre, region_size), np.int64)
         region_mask[i, torch.as_tensor(ids)] = True
-        region_points[i, torch.as_tensor(np.unique(pidx_np[k][ids]))] = True
+        members = region_point_ids(pidx_np[k][ids], cidx_np[k][ids], nrm_np[k])
+        region_points[i, torch.as_tensor(members)] = True
     f = lambda key: torch.as_tensor(a[key], dtype=torch.float32)  # noqa: E731
     transl = f("transl") - objects.centroid[obj_index]
     return TrainingSet(objects, obj_index, f("global_orient"), f("hand_pose"), f("betas"), transl,
