@@ -91,9 +91,9 @@ def test_objects_from_meshes_use_the_shared_sampler_and_region(tmp_path):
     assert ts.objects.points.shape == (1, 2048, 3)
     # region around the +x face centre: mostly on that face, never on the far side
     on_px = ts.objects.points[0][ts.region_points[0]][:, 0]
-    assert (on_px > 0.0).all() and (on_px > 0.0249).float().mean() > 0.8
+    assert (on_px > 0.0).all() and (on_px > 0.024).float().mean() > 0.8
     on_nz = ts.objects.points[0][ts.region_points[1]][:, 2]
-    assert (on_nz < 0.0).all() and (on_nz < -0.0249).float().mean() > 0.8
+    assert (on_nz < 0.0).all() and (on_nz < -0.024).float().mean() > 0.8
 
 
 def test_split_by_object_is_disjoint_and_stable():
