@@ -365,28 +365,29 @@ class Trainer:
 class _CsvLog:
     """Append-only CSV; on resume, rows past the checkpoint's step are dropped first."""
 
-    def __init__(self, path: Path, resume_step: int):
+    def __init__(self, path: Path, resume_step: int, fields: list[str] = LOG_FIELDS):
         self.path = path
+        self.fields = fields
         rows = []
         if path.is_file() and resume_step > 0:
             with path.open(newline="") as f:
                 rows = [r for r in csv.DictReader(f) if int(r["step"]) <= resume_step]
         with path.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=LOG_FIELDS)
+            w = csv.DictWriter(f, fieldnames=fields)
             w.writeheader()
             w.writerows(rows)
 
     def write(self, row: dict) -> None:
         with self.path.open("a", newline="") as f:
-            csv.DictWriter(f, fieldnames=LOG_FIELDS).writerow(row)
+            csv.DictWriter(f, fieldnames=self.fields).writerow(row)
 
 
 class _progress:
     """Rich progress on stderr, transient; silent when disabled or stderr is not a TTY."""
 
-    def __init__(self, enabled: bool, total: int, done: int):
+    def __init__(self, enabled: bool, total: int, done: int, label: str = "train"):
         self.enabled = enabled and sys.stderr.isatty()
-        self.total, self.done = total, done
+        self.total, self.done, self.label = total, done, label
 
     def __enter__(self):
         if not self.enabled:
@@ -394,7 +395,7 @@ class _progress:
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-        self._p = Progress(TextColumn("train"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+        self._p = Progress(TextColumn(self.label), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                            TextColumn("{task.fields[info]}"), TimeRemainingColumn(),
                            console=Console(stderr=True), transient=True)
         self._p.__enter__()
