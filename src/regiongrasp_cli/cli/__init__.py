@@ -13,7 +13,9 @@ import typer
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
+from regiongrasp_cli.cli.train import train
 
 
 app = typer.Typer(
@@ -46,6 +48,8 @@ def _root(
 
 app.command()(region)
 app.command()(info)
+app.command()(pretrain)
+app.command()(train)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

@@ -1,0 +1,77 @@
+"""`regiongrasp train`: train RegionGrasp-CVAE on a grasp dataset folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from regiongrasp_cli.cli._common import guarded, print_json
+
+
+@guarded
+def train(
+    *,
+    dataset: Annotated[Path, typer.Option("--dataset", help="Grasp dataset folder (manifest.json + shards).")],
+    out: Annotated[Path, typer.Option("--out", help="Run folder: checkpoints, log.csv, config.toml, model.safetensors.")],
+    config: Annotated[str, typer.Option("--config", help="Bundled config name (cpu, paper) or a TOML file.")] = "cpu",
+    overrides: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set model.o_enc.width=192 (repeatable).")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its latest checkpoint, exactly.")] = False,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed (same as --set train.seed=N).")] = None,
+    max_steps: Annotated[Optional[int], typer.Option("--max-steps", help="Stop after this many steps in total.")] = None,
+    hand: Annotated[Optional[str], typer.Option("--hand", help="Hand model: open (bundled) or mano.")] = None,
+    mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (with --hand mano).")] = None,
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")] = False,
+) -> None:
+    """Train the model; checkpoints every train.checkpoint_every steps and on Ctrl-C / SIGTERM."""
+    from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.train.config import load_config
+    from regiongrasp_cli.train.handspec import load_hand_spec
+    from regiongrasp_cli.train.loop import run_training
+
+    sets = list(overrides or [])
+    if seed is not None:
+        sets.append(f"train.seed={seed}")
+    if max_steps is not None:
+        sets.append(f"train.max_steps={max_steps}")
+    if hand is not None:
+        sets.append(f'train.hand="{hand}"')
+    if resume and sets:
+        raise InputError("--resume continues with the run's own config; drop --set/--seed/--max-steps/--hand")
+    cfg = load_config(config, sets)
+    if resume:
+        from regiongrasp_cli.train.config import config_from_text
+
+        saved = out / "config.toml"
+        if not saved.is_file():
+            raise InputError(f"nothing to resume in {out} (no config.toml)")
+        cfg = config_from_text(saved.read_text())
+    dev = _device(device)
+    if cfg.train.hand == "mano" and mano_model is None:
+        raise InputError("--hand mano needs --mano-model PATH")
+    hand_spec = load_hand_spec(cfg.train.hand, cfg.model.h_enc.num_points, str(mano_model) if mano_model else None)
+    result = run_training(cfg, dataset, out, resume=resume, hand=hand_spec, device=dev)
+    facts = {"run_dir": str(result.run_dir), "step": result.step, "interrupted": result.interrupted,
+             "best_val_cr": round(result.best_val_cr, 4) if result.best_val_cr >= 0 else None,
+             "model": str(result.run_dir / "model.safetensors") if (result.run_dir / "model.safetensors").is_file() else None}
+    if json_out:
+        print_json(facts)
+    else:
+        state = "interrupted, resume with --resume" if result.interrupted else "done"
+        typer.echo(f"{result.run_dir}: step {result.step} ({state}); best validation CR rate {facts['best_val_cr']}")
+
+
+def _device(name: str) -> str:
+    import torch
+
+    from regiongrasp_cli.errors import InputError
+
+    if name == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if name not in ("cpu", "cuda"):
+        raise InputError(f"--device must be auto, cpu or cuda, got {name!r}")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise InputError("--device cuda: no CUDA device is available")
+    return name
