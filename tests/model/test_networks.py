@@ -88,6 +88,15 @@ def test_edge_features_and_geometric_attention_shapes():
     assert blk(torch.randn(2, 5, 8), torch.randn(2, 9, 8), torch.randint(0, 5, (2, 5, 3)), idx).shape == (2, 5, 8)
 
 
+def test_fast_edge_max_matches_naive():
+    from regiongrasp_cli.model.hoi import edge_max, edge_max_naive
+
+    lin = torch.nn.Linear(16, 8)
+    q, r = torch.randn(2, 5, 8), torch.randn(2, 9, 8)
+    idx = torch.randint(0, 9, (2, 5, 4))
+    assert torch.allclose(edge_max(lin, q, r, idx), edge_max_naive(lin, q, r, idx), atol=1e-5)
+
+
 def test_hoi_encoder_shape():
     hoi = HOIEncoder(16, blocks=2, heads=2, k=4, out_dim=20)
     f = hoi(torch.randn(2, 6, 16), torch.randn(2, 6, 3), torch.randn(2, 12, 16), torch.randn(2, 12, 3))

@@ -15,6 +15,7 @@ Shapes: B batch, Gh hand tokens, Go object tokens, C width, K neighbours.
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from regiongrasp_cli.model.layers import Attention
@@ -38,20 +39,38 @@ def edge_features(query: torch.Tensor, reference: torch.Tensor, idx: torch.Tenso
     return torch.cat([neighbours - centre, centre], dim=-1)
 
 
+def edge_max_naive(edge: nn.Linear, query: torch.Tensor, reference: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """Reference: max over neighbours of LeakyReLU(edge([f_j - f_i, f_i])) -> (B, M, C)."""
+    return F.leaky_relu(edge(edge_features(query, reference, idx)), 0.2).max(dim=2).values
+
+
+def edge_max(edge: nn.Linear, query: torch.Tensor, reference: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """The same as `edge_max_naive`, without building the (B, M, K, 2C) tensor.
+
+    W [f_j - f_i, f_i] + b = W_n f_j + (W_c - W_n) f_i + b, so the linear map runs once per
+    token, and since LeakyReLU is increasing, max_j LeakyReLU(u_j + v) = LeakyReLU(max_j u_j + v).
+    """
+    c = query.shape[-1]
+    w_n, w_c = edge.weight[:, :c], edge.weight[:, c:]
+    u = reference @ w_n.T  # (B, N, C)
+    v = query @ (w_c - w_n).T + edge.bias  # (B, M, C)
+    return F.leaky_relu(gather_neighbours(u, idx).max(dim=2).values + v, 0.2)
+
+
 class GeometricAttention(nn.Module):
     """Attention merged with a kNN edge feature: GA-MHSA (context None) or GA-MHCA."""
 
     def __init__(self, width: int, heads: int):
         super().__init__()
         self.attn = Attention(width, heads)
-        self.edge = nn.Sequential(nn.Linear(2 * width, width), nn.LeakyReLU(0.2))
+        self.edge = nn.Linear(2 * width, width)
         self.merge = nn.Linear(2 * width, width)
 
     def forward(self, x: torch.Tensor, knn_idx: torch.Tensor, context: torch.Tensor | None = None) -> torch.Tensor:
         """x (B, M, C) queries; knn_idx (B, M, K) into the context tokens (x itself if None)."""
         reference = x if context is None else context
         semantic = self.attn(x, context)  # (B, M, C)
-        geometric = self.edge(edge_features(x, reference, knn_idx)).max(dim=2).values  # (B, M, C)
+        geometric = edge_max(self.edge, x, reference, knn_idx)  # (B, M, C)
         return self.merge(torch.cat([semantic, geometric], dim=-1))
 
 
