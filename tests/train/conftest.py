@@ -110,7 +110,7 @@ def _cloud(mesh, n, seed):
     return pts.astype(np.float32), mesh.face_normals[faces].astype(np.float32)
 
 
-def make_dataset(root, num_grasps: int = 16, num_points: int = 256, seed: int = 0):
+def make_dataset(root, num_grasps: int = 16, num_points: int = 256, seed: int = 0, hand_id: str = "tiny-hand"):
     """Grasps on a sphere and a box: hand parameters random but fixed, region centres on
     the surface (sampling with trimesh directly, test-only)."""
     import trimesh
@@ -131,7 +131,7 @@ def make_dataset(root, num_grasps: int = 16, num_points: int = 256, seed: int = 
         "region_size": np.full(num_grasps, 4),
         "q_penetration_mm": rng.uniform(0, 2, num_grasps),
     }
-    return write_grasp_dataset(root, arrays, hand_id="tiny-hand", how_made={"by": "tests"}, shard_size=6,
+    return write_grasp_dataset(root, arrays, hand_id=hand_id, how_made={"by": "tests"}, shard_size=6,
                                object_clouds=clouds)
 
 
