@@ -12,6 +12,9 @@ from regiongrasp_cli.train.config import load_config
 from regiongrasp_cli.train.dataset import write_grasp_dataset
 from regiongrasp_cli.train.handspec import make_hand_spec
 
+# Tiny models: one thread avoids OpenMP contention on the shared 2-core machine.
+torch.set_num_threads(1)
+
 # MANO joint order: 0 wrist, 1-3 index, 4-6 middle, 7-9 little, 10-12 ring, 13-15 thumb.
 PARENTS = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14]
 

@@ -114,7 +114,7 @@ WORKER = Path(__file__).with_name("train_worker.py")
 def test_kill_then_resume_matches_uninterrupted_run(tiny_dataset, tmp_path):
     """SIGTERM a training process mid-run; it checkpoints; the resumed run's losses match."""
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src"), "OMP_NUM_THREADS": "1"}
-    steps = "40"
+    steps = "16"
     proc = subprocess.Popen([sys.executable, str(WORKER), str(tiny_dataset), str(tmp_path / "killed"), steps, "slow"],
                             env=env, stderr=subprocess.PIPE, text=True)
     log = tmp_path / "killed" / "log.csv"

@@ -20,11 +20,11 @@ if mode == "slow":  # leave time to be killed mid-run
     original = loop.Trainer.train_step
 
     def slow_step(self, rows):
-        time.sleep(0.1)
+        time.sleep(0.15)
         return original(self, rows)
 
     loop.Trainer.train_step = slow_step
-cfg = load_config("cpu", tiny_overrides() + [f"train.max_steps={steps}", "train.checkpoint_every=5"])
+cfg = load_config("cpu", tiny_overrides() + [f"train.max_steps={steps}", "train.checkpoint_every=4"])
 hand = make_hand_spec(TinyHand(), "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48)
 result = loop.run_training(cfg, dataset, run, hand=hand, region_fn=euclidean_region, progress=False, resume=mode == "resume")
 print(result.step, result.interrupted, file=sys.stderr)
