@@ -4,8 +4,9 @@ AdamW), inference grasps/s (one condition, 20 latent samples decoded, hand layer
 
     PYTHONPATH=src python tests/benchmarks/bench_model.py [--configs cpu paper] [--repeats 5]
 
-Medians of several runs with torch.set_num_threads(2). The machine is shared with other
-developers, so figures are noisy; rerun when it is quiet.
+Medians of several runs with torch.set_num_threads(2) (BENCH_THREADS=1 for one thread). The
+machine is shared with other developers, so figures are noisy; rerun when it is quiet.
+Under contention one thread was 3-5x faster than two here (OpenMP threads waiting on each other).
 """
 
 from __future__ import annotations
@@ -82,11 +83,32 @@ def bench(name: str, repeats: int, batch: int, tmp: Path) -> dict:
             "infer_grasps_per_s": 20 / statistics.median(inf), "frozen_o_enc": cfg.train.freeze_o_enc, "hand": hand_note}
 
 
+def bench_pretrain(name: str, repeats: int, batch: int, tmp: Path) -> dict:
+    """Point-MAE step (augment, group, mask, forward, backward, AdamW) on synthetic clouds."""
+    from regiongrasp_cli.train.pretrain import Pretrainer
+
+    cfg = load_config(name, [f"pretrain.batch_size={batch}"])
+    g = np.random.default_rng(0)
+    clouds = (g.normal(size=(2 * batch + 8, cfg.model.num_points, 3)) * 0.04).astype(np.float32)
+    pre = Pretrainer(cfg, clouds, tmp / f"pre-{name}", progress=False)
+    rows = pre.epoch_batches(0)[0]
+    pre.train_step(rows)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        pre.train_step(rows)
+        times.append(time.perf_counter() - t)
+    step = statistics.median(times)
+    return {"config": name, "pretrain_samples_per_s": batch / step, "step_s": step,
+            "params": sum(p.numel() for p in pre.model.parameters())}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--configs", nargs="+", default=["cpu", "paper"])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--pretrain", action="store_true", help="also time a Point-MAE pretraining step")
     args = ap.parse_args()
     torch.set_num_threads(int(__import__("os").environ.get("BENCH_THREADS", "2")))
     torch.manual_seed(0)
@@ -97,6 +119,10 @@ def main() -> None:
                   f"O-Enc frozen: {r['frozen_o_enc']}); train {r['train_samples_per_s']:.1f} samples/s "
                   f"(batch {r['batch']}, {r['train_step_s']:.2f} s/step); inference {r['infer_grasps_per_s']:.0f} grasps/s "
                   f"({r['infer_20_ms']:.0f} ms for 20); hand: {r['hand']}", flush=True)
+            if args.pretrain:
+                p = bench_pretrain(name, args.repeats if name != "paper" else min(args.repeats, 3), args.batch, Path(tmp))
+                print(f"{p['config']:>6}: pretrain {p['pretrain_samples_per_s']:.1f} objects/s (batch {args.batch}, "
+                      f"{p['step_s']:.2f} s/step, Point-MAE {p['params'] / 1e6:.2f} M params)", flush=True)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@ def pretrain(
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its latest checkpoint.")] = False,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Seed (same as --set pretrain.seed=N).")] = None,
     max_steps: Annotated[Optional[int], typer.Option("--max-steps", help="Stop after this many steps in total.")] = None,
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    threads: Annotated[Optional[int], typer.Option("--threads", help="CPU threads for torch (1 is often fastest on a busy shared machine).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")] = False,
 ) -> None:
     """Mask 60% of each object's patches (pretrain.mask_ratio) and learn to restore them."""
@@ -27,6 +29,13 @@ def pretrain(
     from regiongrasp_cli.train.config import load_config
     from regiongrasp_cli.train.pretrain import run_pretraining
 
+    if threads is not None:
+        import torch
+
+        from regiongrasp_cli.cli._common import require_positive
+
+        require_positive(threads, "--threads")
+        torch.set_num_threads(threads)
     sets = list(overrides or [])
     if seed is not None:
         sets.append(f"pretrain.seed={seed}")
@@ -35,7 +44,9 @@ def pretrain(
     if resume and sets:
         raise InputError("--resume continues with the run's own config; drop --set/--seed/--max-steps")
     cfg = load_config(config, sets)
-    result = run_pretraining(cfg, objects, out, resume=resume)
+    from regiongrasp_cli.cli.train import _device
+
+    result = run_pretraining(cfg, objects, out, resume=resume, device=_device(device))
     weights = result.run_dir / "o_enc.safetensors"
     facts = {"run_dir": str(result.run_dir), "step": result.step, "interrupted": result.interrupted,
              "val_chamfer": round(result.val_loss, 6), "o_enc": str(weights) if weights.is_file() else None}

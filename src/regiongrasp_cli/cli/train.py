@@ -23,6 +23,7 @@ def train(
     hand: Annotated[Optional[str], typer.Option("--hand", help="Hand model: open (bundled) or mano.")] = None,
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (with --hand mano).")] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    threads: Annotated[Optional[int], typer.Option("--threads", help="CPU threads for torch (1 is often fastest on a busy shared machine).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")] = False,
 ) -> None:
     """Train the model; checkpoints every train.checkpoint_every steps and on Ctrl-C / SIGTERM."""
@@ -31,6 +32,13 @@ def train(
     from regiongrasp_cli.train.handspec import load_hand_spec
     from regiongrasp_cli.train.loop import run_training
 
+    if threads is not None:
+        import torch
+
+        from regiongrasp_cli.cli._common import require_positive
+
+        require_positive(threads, "--threads")
+        torch.set_num_threads(threads)
     sets = list(overrides or [])
     if seed is not None:
         sets.append(f"train.seed={seed}")

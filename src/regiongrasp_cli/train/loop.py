@@ -167,7 +167,8 @@ class Trainer:
             self.obj_tokens = self._cache_tokens()
         self.net: nn.Module = self.model
         if self.world > 1:
-            self.net = nn.parallel.DistributedDataParallel(self.model)
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.net = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
         self.optimizer = torch.optim.AdamW(param_groups(self.model, config), betas=config.optim.betas,
                                            weight_decay=config.optim.weight_decay)
         self.steps_per_epoch = len(train_rows) // (tc.batch_size * self.world)
@@ -429,7 +430,9 @@ def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str
         config = config_from_text((run_dir / "config.toml").read_text())
     elif (run_dir / "checkpoints").exists():
         raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
-    init_distributed()
+    if init_distributed() and str(device).startswith("cuda"):
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"  # one GPU per torchrun process
+        torch.cuda.set_device(device)
     m = config.model
     hand = hand or load_hand_spec(config.train.hand, m.h_enc.num_points)
     data = load_training_data(dataset_dir, num_points=m.num_points, num_patches=m.o_enc.num_patches,

@@ -102,8 +102,9 @@ def load_clouds(source: str | os.PathLike, num_points: int, seed: int = 0) -> tu
 
 class Pretrainer:
     def __init__(self, config: RunConfig, clouds: np.ndarray, run_dir: str | os.PathLike, *, progress: bool = True,
-                 source_hash: str = ""):
+                 source_hash: str = "", device: str | torch.device = "cpu"):
         self.config = config
+        self.device = torch.device(device)
         pc = config.pretrain
         self.run_dir = Path(run_dir)
         self.rank, self.world = _dist_info()
@@ -118,10 +119,11 @@ class Pretrainer:
             raise InputError(f"{len(self.train)} training objects are fewer than one batch of {pc.batch_size} x {self.world}")
         torch.manual_seed(pc.seed + self.rank)
         m = config.model
-        self.model = PointMAE(m.o_enc.build(), m.o_enc.patch_size, pc.decoder_depth, pc.decoder_heads)
+        self.model = PointMAE(m.o_enc.build(), m.o_enc.patch_size, pc.decoder_depth, pc.decoder_heads).to(self.device)
         self.net: nn.Module = self.model
         if self.world > 1:
-            self.net = nn.parallel.DistributedDataParallel(self.model)
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            self.net = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
         self.optimizer = torch.optim.AdamW(
             [{"params": list(self.model.parameters()), "lr": pc.lr, "base_lr": pc.lr}], weight_decay=pc.weight_decay)
         self.steps_per_epoch = len(self.train) // (pc.batch_size * self.world)
@@ -132,9 +134,10 @@ class Pretrainer:
 
     def _step_loss(self, points: torch.Tensor, generator: torch.Generator, net: nn.Module) -> torch.Tensor:
         pc = self.config.pretrain
-        pts = augment(points, generator, (pc.scale_min, pc.scale_max), pc.rotate, pc.translate)
+        # random draws on the CPU generator (reproducible anywhere), the maths on the device
+        pts = augment(points, generator, (pc.scale_min, pc.scale_max), pc.rotate, pc.translate).to(self.device)
         patches = group_patches(pts, pc.num_patches, self.config.model.o_enc.patch_size)
-        mask = random_patch_mask(len(pts), pc.num_patches, pc.mask_ratio, generator)
+        mask = random_patch_mask(len(pts), pc.num_patches, pc.mask_ratio, generator).to(self.device)
         return net(patches.neighborhoods, patches.centers, mask).loss
 
     def epoch_batches(self, epoch: int) -> list[torch.Tensor]:
@@ -238,7 +241,8 @@ class Pretrainer:
 
 
 def run_pretraining(config: RunConfig, source: str | os.PathLike, run_dir: str | os.PathLike, *,
-                    resume: bool = False, progress: bool = True, stop_after: int | None = None) -> PretrainResult:
+                    resume: bool = False, progress: bool = True, stop_after: int | None = None,
+                    device: str = "cpu") -> PretrainResult:
     import hashlib
 
     run_dir = Path(run_dir)
@@ -250,10 +254,12 @@ def run_pretraining(config: RunConfig, source: str | os.PathLike, run_dir: str |
         config = config_from_text((run_dir / "config.toml").read_text())
     elif (run_dir / "checkpoints").exists():
         raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
-    init_distributed()
+    if init_distributed() and str(device).startswith("cuda"):
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
+        torch.cuda.set_device(device)
     ids, clouds = load_clouds(source, config.model.num_points, config.train.object_seed)
     digest = hashlib.sha256(clouds.tobytes()).hexdigest()[:16]
-    trainer = Pretrainer(config, clouds, run_dir, progress=progress, source_hash=digest)
+    trainer = Pretrainer(config, clouds, run_dir, progress=progress, source_hash=digest, device=device)
     if ckpt is not None:
         trainer.restore(ckpt)
     return trainer.fit(stop_after=stop_after)
