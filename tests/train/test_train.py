@@ -150,3 +150,20 @@ def test_condition_hit_rate_known_case():
     assert condition_hit_rate(verts, torch.tensor([0, 1, 2]), obj, region).item() == pytest.approx(2 / 3)
     # repeated nearest points count once (a set)
     assert condition_hit_rate(verts, torch.tensor([0, 0, 2]), obj, region).item() == pytest.approx(1 / 2)
+
+
+def test_load_trained_rebuilds_the_model(tiny_config, tiny_dataset, hand_spec, tmp_path):
+    from regiongrasp_cli.model.load import load_trained
+
+    run_training(tiny_config, tiny_dataset, tmp_path / "a", hand=hand_spec, region_fn=euclidean_region,
+                 progress=False, stop_after=8)
+    trained = load_trained(tmp_path / "a" / "model.safetensors")
+    assert trained.hand_id == "tiny-hand" and torch.equal(trained.hand_point_idx, hand_spec.point_idx)
+    assert trained.config == tiny_config and not trained.model.training
+    with pytest.raises(InputError, match="not a readable safetensors"):
+        load_trained(tmp_path / "a" / "checkpoints" / "latest")
+    from regiongrasp_cli.train.checkpoint import save_weights
+
+    save_weights(tmp_path / "mae.safetensors", {"x": torch.zeros(1)}, {"holds": "PointMAE"})
+    with pytest.raises(InputError, match="does not hold RegionGrasp-CVAE"):
+        load_trained(tmp_path / "mae.safetensors")
