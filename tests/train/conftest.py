@@ -141,3 +141,9 @@ def make_dataset(root, num_grasps: int = 16, num_points: int = 256, seed: int = 
 @pytest.fixture
 def tiny_dataset(tmp_path):
     return make_dataset(tmp_path / "grasps")
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    """Keep the region-mask cache out of the user's cache folder."""
+    monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path / "user-cache"))

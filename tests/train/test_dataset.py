@@ -102,3 +102,17 @@ def test_split_by_object_is_disjoint_and_stable():
     assert len(b) == 4 and not a & b and a | b == set(ids)
     assert split_by_object(ids, 0.1, 0) == (a, b)
     assert split_by_object(["x"], 0.5, 0) == ({"x"}, set())
+
+
+def test_region_masks_are_cached(tmp_path, monkeypatch):
+    from regiongrasp_cli.train import dataset as ds
+
+    monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path / "cache"))
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    first = load_training_data(root, num_points=256, num_patches=16, patch_size=16, region_size=4)
+    assert len(list((tmp_path / "cache" / "regions").glob("*.npz"))) == 1
+    calls = []
+    monkeypatch.setattr("regiongrasp_cli.points.region.region_patch_ids", lambda *a: calls.append(a))
+    again = load_training_data(root, num_points=256, num_patches=16, patch_size=16, region_size=4)
+    assert not calls and torch.equal(first.region_mask, again.region_mask)
+    assert torch.equal(first.region_points, again.region_points)

@@ -273,9 +273,13 @@ def build_training_set(
     objects: ObjectTable,
     region_size: int,
     region_fn: RegionFn = default_region_fn,
+    cache_key: str | None = None,
 ) -> TrainingSet:
     """Region masks from each grasp's `region_center` on its object's patches; hand
-    translation moved into the object-centred frame."""
+    translation moved into the object-centred frame.
+
+    The surface-distance region selection costs ~17 ms a grasp (6 min for 20 000), so with a
+    `cache_key` the masks are kept in the user cache (`resources.cache_dir()/regions/`)."""
     import torch
 
     from regiongrasp_cli.points.region import region_point_ids
@@ -296,17 +300,60 @@ def build_training_set(
     cidx_np = objects.center_idx.numpy()
     pidx_np = objects.patch_idx.numpy()
     centroid = objects.centroid.numpy()
-    for i in range(m):
+    cached = _load_region_cache(cache_key, m, g, n)
+    if cached is not None:
+        region_mask, region_points = cached
+    for i in range(m if cached is None else 0):
         k = int(obj_index[i])
         centre = a["region_center"][i] - centroid[k]  # into the object-centred frame
         ids = np.asarray(region_fn(pts_np[k], nrm_np[k], cidx_np[k], pidx_np[k], centre, region_size), np.int64)
         region_mask[i, torch.as_tensor(ids)] = True
         members = region_point_ids(pidx_np[k][ids], cidx_np[k][ids], nrm_np[k])
         region_points[i, torch.as_tensor(members)] = True
+    if cached is None:
+        _save_region_cache(cache_key, region_mask, region_points)
     f = lambda key: torch.as_tensor(a[key], dtype=torch.float32)  # noqa: E731
     transl = f("transl") - objects.centroid[obj_index]
     return TrainingSet(objects, obj_index, f("global_orient"), f("hand_pose"), f("betas"), transl,
                        region_mask, region_points, str(data.manifest.get("hand_id", "")), data.dataset_hash)
+
+
+def _region_cache_path(key: str) -> Path:
+    from regiongrasp_cli.resources import cache_dir
+
+    return cache_dir() / "regions" / f"{key}.npz"
+
+
+def _load_region_cache(key: str | None, m: int, g: int, n: int):
+    import torch
+
+    if key is None:
+        return None
+    path = _region_cache_path(key)
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            mask, pts = f["region_mask"], f["region_points"]
+    except (OSError, ValueError, KeyError):
+        return None  # a damaged cache is rebuilt
+    if mask.shape != (m, g) or pts.shape != (m, n):
+        return None
+    return torch.as_tensor(mask), torch.as_tensor(pts)
+
+
+def _save_region_cache(key: str | None, mask, pts) -> None:
+    if key is None:
+        return
+    path = _region_cache_path(key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".regions.", suffix=".npz", dir=path.parent)
+        os.close(fd)
+        np.savez(tmp, region_mask=mask.numpy(), region_points=pts.numpy())
+        os.replace(tmp, path)
+    except OSError:  # a read-only cache folder only costs time
+        pass
 
 
 def split_by_object(ids: list[str], fraction: float, seed: int) -> tuple[set[str], set[str]]:
@@ -337,4 +384,10 @@ def load_training_data(
     loader = object_loader or object_clouds_loader(root, data.manifest, num_points, object_seed)
     ids = sorted(set(data.arrays["object_id"].tolist()))
     objects = build_objects(ids, loader, num_patches, patch_size)
-    return build_training_set(data, objects, region_size, region_fn)
+    key = None
+    if region_fn is default_region_fn:  # only the shared rule is cached (tests pass their own)
+        from regiongrasp_cli import __version__
+
+        text = f"{data.dataset_hash}|{num_points}|{num_patches}|{patch_size}|{region_size}|{object_seed}|{__version__}"
+        key = hashlib.sha256(text.encode()).hexdigest()[:20]
+    return build_training_set(data, objects, region_size, region_fn, key)
