@@ -14,9 +14,13 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.metrics import metrics
+from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
+from regiongrasp_cli.cli.render import render
 from regiongrasp_cli.cli.train import train
+from regiongrasp_cli.cli.view import view
 
 
 app = typer.Typer(
@@ -50,6 +54,10 @@ def _root(
 app.command()(region)
 app.command()(info)
 app.command()(hand)
+app.command()(metrics)
+app.add_typer(objects_app, name="objects")
+app.command()(view)
+app.command()(render)
 app.command()(pretrain)
 app.command()(train)
 

@@ -282,7 +282,7 @@ def build_training_set(
     `cache_key` the masks are kept in the user cache (`resources.cache_dir()/regions/`)."""
     import torch
 
-    from regiongrasp_cli.points.region import region_point_ids
+    from regiongrasp_cli.points.region import nearest_centers
 
     a = data.arrays
     lookup = {oid: i for i, oid in enumerate(objects.ids)}
@@ -303,13 +303,16 @@ def build_training_set(
     cached = _load_region_cache(cache_key, m, g, n)
     if cached is not None:
         region_mask, region_points = cached
+    slots: dict[int, np.ndarray] = {}  # per object: each point's surface-nearest patch (G index)
     for i in range(m if cached is None else 0):
         k = int(obj_index[i])
         centre = a["region_center"][i] - centroid[k]  # into the object-centred frame
         ids = np.asarray(region_fn(pts_np[k], nrm_np[k], cidx_np[k], pidx_np[k], centre, region_size), np.int64)
         region_mask[i, torch.as_tensor(ids)] = True
-        members = region_point_ids(pidx_np[k][ids], cidx_np[k][ids], nrm_np[k])
-        region_points[i, torch.as_tensor(members)] = True
+        if k not in slots:
+            slots[k] = nearest_centers(pts_np[k], nrm_np[k], cidx_np[k])
+        # = points.region.region_point_ids(points, normals, center_idx, ids), once per object
+        region_points[i, torch.as_tensor(np.flatnonzero(np.isin(slots[k], ids)))] = True
     if cached is None:
         _save_region_cache(cache_key, region_mask, region_points)
     f = lambda key: torch.as_tensor(a[key], dtype=torch.float32)  # noqa: E731
@@ -386,8 +389,10 @@ def load_training_data(
     objects = build_objects(ids, loader, num_patches, patch_size)
     key = None
     if region_fn is default_region_fn:  # only the shared rule is cached (tests pass their own)
-        from regiongrasp_cli import __version__
+        import regiongrasp_cli.points.region as region_module
 
-        text = f"{data.dataset_hash}|{num_points}|{num_patches}|{patch_size}|{region_size}|{object_seed}|{__version__}"
+        # the region rule's own source is part of the key: a change to it invalidates the cache
+        rule = hashlib.sha256(Path(region_module.__file__).read_bytes()).hexdigest()[:12]
+        text = f"{data.dataset_hash}|{num_points}|{num_patches}|{patch_size}|{region_size}|{object_seed}|{rule}"
         key = hashlib.sha256(text.encode()).hexdigest()[:20]
     return build_training_set(data, objects, region_size, region_fn, key)

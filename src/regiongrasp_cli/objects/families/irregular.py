@@ -35,7 +35,7 @@ def blob(rng: np.random.Generator) -> trimesh.Trimesh:
     return S._oriented(mesh)
 
 
-@register("stone", (0.04, 0.13), 0.015, "faceted stone: convex hull of random points in a flattened ellipsoid")
+@register("stone", (0.03, 0.13), 0.012, "faceted stone: convex hull of random points in a flattened ellipsoid")
 def stone(rng: np.random.Generator) -> trimesh.Trimesh:
     n = int(rng.integers(14, 60))
     pts = _unit(rng, n) * rng.uniform(0.75, 1.0, size=(n, 1))
@@ -80,6 +80,5 @@ def toy(rng: np.random.Generator) -> trimesh.Trimesh:
     if len(pieces) > 1:  # keep the core's connected piece (parts are placed to overlap, so rare)
         mesh = max(pieces, key=lambda m: m.volume)
     e = mesh.extents.max()
-    if e > 0.155:
-        mesh.apply_scale(0.155 / e)
+    mesh.apply_scale(float(np.clip(e, 0.045, 0.155)) / e)  # keep it hand-sized
     return mesh
