@@ -16,8 +16,10 @@ from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
 from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.objects import objects_app
+from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
 from regiongrasp_cli.cli.render import render
+from regiongrasp_cli.cli.train import train
 from regiongrasp_cli.cli.view import view
 from regiongrasp_cli.cli.synth import synth
 
@@ -59,6 +61,8 @@ app.command()(synth)
 app.add_typer(objects_app, name="objects")
 app.command()(view)
 app.command()(render)
+app.command()(pretrain)
+app.command()(train)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:
