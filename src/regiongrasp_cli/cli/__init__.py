@@ -12,6 +12,7 @@ import typer
 
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
+from regiongrasp_cli.cli.generate import generate
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
 from regiongrasp_cli.cli.objects import objects_app
@@ -48,6 +49,7 @@ def _root(
 
 
 
+app.command()(generate)
 app.command()(region)
 app.command()(info)
 app.command()(hand)

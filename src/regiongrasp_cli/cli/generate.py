@@ -1,0 +1,136 @@
+"""`regiongrasp generate`: grasps for meshes and regions with the bundled (or given) weights."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
+
+
+def _read_lines(path: Path, what: str) -> list[str]:
+    from regiongrasp_cli.errors import InputError
+
+    if not path.is_file():
+        raise InputError(f"{what} file not found: {path}")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {what} file {path}: {exc}") from None
+    return [line.strip() for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+
+
+def _centres_from_csv(path: Path) -> list[tuple[float, float, float]]:
+    from regiongrasp_cli.errors import InputError
+
+    centres = []
+    for i, line in enumerate(_read_lines(path, "--centers-csv"), 1):
+        if i == 1 and any(c.isalpha() for c in line.replace("e", "").replace("E", "")):
+            continue  # a header row such as x,y,z
+        try:
+            centres.append(parse_vector(line, f"--centers-csv line {i}"))
+        except InputError as exc:
+            raise InputError(f"{path.name}: {exc}") from None
+    if not centres:
+        raise InputError(f"--centers-csv {path} holds no centres")
+    return centres
+
+
+@guarded
+def generate(
+    meshes: Annotated[Optional[list[Path]], typer.Argument(help="Object meshes (OBJ, PLY, STL, OFF, GLB, GLTF; PLY point clouds too).", show_default=False)] = None,
+    *,
+    center: Annotated[Optional[list[str]], typer.Option("--center", "-c", help="Region centre 'x,y,z' in mesh coordinates and units; repeat for several.")] = None,
+    point_index: Annotated[Optional[list[int]], typer.Option("--point-index", "-p", help="Region centre as a vertex index of the mesh; repeat for several.")] = None,
+    centers_csv: Annotated[Optional[Path], typer.Option("--centers-csv", help="CSV of centres, one 'x,y,z' a line (a header line is skipped).")] = None,
+    mesh_list: Annotated[Optional[Path], typer.Option("--mesh-list", help="Text file of mesh paths, one a line (relative to the file).")] = None,
+    num_grasps: Annotated[int, typer.Option("--num-grasps", "-n", help="Grasps to sample per mesh and region.")] = 20,
+    region_size: Annotated[int, typer.Option("--region-size", "-r", help="Patches (of 128) in the region.")] = 16,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of resampling and latent sampling.")] = 0,
+    units: Annotated[str, typer.Option("--units", help="Units of the mesh files: m, cm or mm.")] = "m",
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: MESH_STEM-grasps, or grasps-out for several runs).")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace existing output folders.")] = False,
+    weights: Annotated[Optional[Path], typer.Option("--weights", help="Model weights (.safetensors); default: the bundled ones.")] = None,
+    hand: Annotated[str, typer.Option("--hand", help="Hand model: open (bundled) or mano (needs --mano-model).")] = "open",
+    mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (or set REGIONGRASP_MANO_MODEL).")] = None,
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
+) -> None:
+    """Sample hand grasps whose thumb touches the region around each centre, and write them
+    (grasps.json/.npz, one OBJ per hand, object.obj, region.ply, scene.glb) per mesh and region."""
+    from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.grasps.write import check_output_dir
+    from regiongrasp_cli.mesh.load import UNIT_SCALE
+
+    if units not in UNIT_SCALE:
+        raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
+    if num_grasps <= 0:
+        raise InputError(f"-n/--num-grasps must be positive, got {num_grasps}")
+    if region_size <= 0:
+        raise InputError(f"--region-size must be positive, got {region_size}")
+    if hand not in ("open", "mano"):
+        raise InputError(f"--hand must be open or mano, got {hand!r}")
+    if weights is not None and not weights.is_file():
+        raise InputError(f"--weights file not found: {weights}")
+
+    mesh_paths = list(meshes or [])
+    if mesh_list is not None:
+        mesh_paths += [(mesh_list.parent / line) for line in _read_lines(mesh_list, "--mesh-list")]
+    if not mesh_paths:
+        raise InputError("give at least one mesh (or --mesh-list)")
+
+    from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate as run_generate
+
+    regions = [RegionRequest(center=parse_vector(c, "--center")) for c in (center or [])]
+    regions += [RegionRequest(point_index=i) for i in (point_index or [])]
+    if centers_csv is not None:
+        regions += [RegionRequest(center=c) for c in _centres_from_csv(centers_csv)]
+    if not regions:
+        raise InputError("give a region: --center x,y,z, --point-index I or --centers-csv FILE")
+
+    single = len(mesh_paths) == 1 and len(regions) == 1
+    root = out if out is not None else Path(f"{mesh_paths[0].stem}-grasps" if single else "grasps-out")
+    targets = {}
+    for mesh in mesh_paths:
+        for j, _ in enumerate(regions):
+            targets[(str(mesh), j)] = root if single else root / (f"{mesh.stem}_r{j:02d}")
+    if single:
+        check_output_dir(root, overwrite)
+    else:
+        if root.exists() and not root.is_dir():
+            raise InputError(f"--out {root} exists and is not a folder")
+        if len({t.name for t in targets.values()}) != len(targets):
+            raise InputError("two meshes share a file name; give them distinct names or separate calls")
+        for target in targets.values():
+            if target.exists():
+                check_output_dir(target, overwrite)
+        check_output_dir(root, overwrite=True)
+
+    from regiongrasp_cli.grasps.sampler import GraspSampler
+    from regiongrasp_cli.grasps.write import write_grasp_set
+
+    sampler = GraspSampler.load(weights, hand=hand, mano_model=str(mano_model) if mano_model else None, device=device)
+    options = GenerateOptions(
+        num_grasps=num_grasps, seed=seed, region_size=region_size, units=units,
+        command=shlex.join(["regiongrasp", *sys.argv[1:]]),
+    )
+    if not single:
+        root.mkdir(parents=True, exist_ok=True)
+    summary = []
+    mesh_index = {str(m): m for m in mesh_paths}
+    region_index = {id(r): j for j, r in enumerate(regions)}
+
+    def write(mesh: Path, request, grasps) -> None:
+        target = targets[(str(mesh), region_index[id(request)])]
+        write_grasp_set(grasps, target, overwrite=overwrite)
+        row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
+        summary.append(row)
+        typer.echo(f"wrote {target} ({len(grasps)} grasps, {request.label()})", err=True)
+
+    run_generate([mesh_index[str(m)] for m in mesh_paths], regions, sampler, options, on_result=write)
+    if json_out:
+        print_json({"runs": summary})

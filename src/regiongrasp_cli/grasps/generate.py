@@ -1,0 +1,142 @@
+"""`generate` end to end, as one library call:
+
+    mesh -> N resampled points -> region (centre or vertex index) -> ConditionNet once ->
+    K latent samples decoded in one batch -> hand layer -> (refinement) -> metrics -> files
+
+Several meshes and several centres run in one call with the model loaded once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from regiongrasp_cli import __version__
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.grasps.result import GraspSet
+from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
+
+
+@dataclass(frozen=True)
+class RegionRequest:
+    """One region to grasp: a centre in file coordinates, or a vertex index of the file."""
+
+    center: tuple[float, float, float] | None = None
+    point_index: int | None = None
+
+    def label(self) -> str:
+        if self.point_index is not None:
+            return f"vertex {self.point_index}"
+        return "centre " + ",".join(f"{v:g}" for v in self.center)
+
+
+@dataclass(frozen=True)
+class GenerateOptions:
+    num_grasps: int = 20
+    seed: int = 0
+    region_size: int = 16
+    units: str = "m"
+    command: str = ""
+    mask_region: bool = False  # the region-agnostic baseline
+    extra_meta: dict = field(default_factory=dict)
+
+
+def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 16, 3, 3) rotations -> global_orient (K, 3), hand_pose (K, 45) axis-angle."""
+    import torch
+
+    from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
+
+    aa = matrix_to_axis_angle(torch.as_tensor(sampled.rotmats, dtype=torch.float64)).numpy()  # (K, 16, 3)
+    return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
+
+
+def grasp_set_for(
+    sampler: GraspSampler,
+    obj,
+    region,
+    options: GenerateOptions,
+    seed: int,
+    refine: Callable[[GraspSet], GraspSet] | None = None,
+    measure: Callable[[GraspSet], list[dict]] | None = None,
+) -> GraspSet:
+    """Sample, (refine), (measure) the grasps of one object and one region."""
+    start = time.perf_counter()
+    sampled = sampler.sample(obj, region, options.num_grasps, seed=seed, mask_region=options.mask_region)
+    network_s = time.perf_counter() - start
+    global_orient, hand_pose = _to_params(sampled)
+    asset = sampler.asset
+    grasps = GraspSet(
+        obj=obj,
+        region=region,
+        hand_id=asset.hand_id,
+        global_orient=global_orient,
+        hand_pose=hand_pose,
+        betas=sampled.betas,
+        transl=sampled.transl.astype(np.float32),
+        vertices=sampled.vertices.astype(np.float32),
+        faces=np.asarray(asset.faces),
+        sealed_faces=np.asarray(asset.sealed_faces),
+        vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
+        meta={
+            "tool": "regiongrasp",
+            "version": __version__,
+            "command": options.command,
+            "seed": seed,
+            "num_grasps": options.num_grasps,
+            "weights": {k: sampler.metadata.get(k, "") for k in ("version", "hand_id", "dataset_hash", "step")},
+            "timing_s": {"network": round(network_s, 4)},
+            **options.extra_meta,
+        },
+    )
+    if refine is not None:
+        grasps = refine(grasps)
+    if measure is not None:
+        from dataclasses import replace
+
+        grasps = replace(grasps, metrics=measure(grasps))
+    return grasps
+
+
+def generate(
+    meshes: Sequence[str | Path],
+    regions: Sequence[RegionRequest],
+    sampler: GraspSampler,
+    options: GenerateOptions = GenerateOptions(),
+    refine: Callable[[GraspSet], GraspSet] | None = None,
+    measure: Callable[[GraspSet], list[dict]] | None = None,
+    on_result: Callable[[Path, RegionRequest, GraspSet], None] | None = None,
+) -> list[tuple[Path, RegionRequest, GraspSet]]:
+    """Grasps for every (mesh, region) pair. Each run gets its own seed (seed + run index),
+    so adding a mesh does not change the grasps of the others' earlier runs."""
+    from regiongrasp_cli.points.prepare import prepare_object
+    from regiongrasp_cli.points.region import select_region
+
+    if not meshes:
+        raise InputError("give at least one mesh")
+    if not regions:
+        raise InputError("give a region: --center, --point-index or --centers-csv")
+    m = sampler.config.model
+    # Load, resample and place every region first: bad input fails before any output exists.
+    jobs = []
+    for mesh in meshes:
+        obj = prepare_object(Path(mesh), units=options.units, num_points=m.num_points, seed=options.seed,
+                             num_patches=m.o_enc.num_patches, patch_size=m.o_enc.patch_size)
+        for request in regions:
+            try:
+                region = select_region(obj, center=request.center, point_index=request.point_index,
+                                       region_size=options.region_size)
+            except InputError as exc:
+                raise InputError(f"{Path(mesh).name}, {request.label()}: {exc}") from None
+            jobs.append((Path(mesh), request, obj, region))
+    results = []
+    for run, (mesh, request, obj, region) in enumerate(jobs):
+        grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure)
+        results.append((mesh, request, grasps))
+        if on_result is not None:
+            on_result(mesh, request, grasps)
+    return results

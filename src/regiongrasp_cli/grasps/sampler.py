@@ -1,0 +1,148 @@
+"""A trained RegionGrasp-CVAE and its hand layer, loaded once, sampling grasps for any object.
+
+    sampler = GraspSampler.load(weights_path)           # safetensors + config in its metadata
+    grasps = sampler.sample(obj, region, num_grasps=20, seed=0)
+
+The condition z_c is computed once per object and region; the K latent samples decode in one
+batch, and the hand layer turns the decoded rotations (fed in as matrices) into vertices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from regiongrasp_cli.errors import InputError
+
+DEFAULT_WEIGHTS = "regiongrasp-open-cpu.safetensors"
+NUM_BETAS_OUT = 10  # the MANO layout writes 10 betas whatever the hand's shape space
+
+
+def default_weights_path() -> Path:
+    """The bundled weights file (package folder, else a source checkout's `weights/`)."""
+    from regiongrasp_cli.resources import weights_dirs
+
+    for folder in weights_dirs():
+        candidate = folder / DEFAULT_WEIGHTS
+        if candidate.is_file():
+            return candidate
+    raise InputError(f"no bundled weights ({DEFAULT_WEIGHTS}) found in this installation; pass --weights PATH")
+
+
+def resolve_device(device: str) -> str:
+    import torch
+
+    if device not in ("auto", "cpu", "cuda"):
+        raise InputError(f"--device must be auto, cpu or cuda, got {device!r}")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise InputError("--device cuda asked for, but this torch build sees no CUDA device")
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    return device
+
+
+@dataclass(frozen=True)
+class SampledHands:
+    """K decoded grasps in the model frame. rotmats (K, 16, 3, 3); transl (K, 3) metres;
+    betas (K, 10) zero-padded; vertices (K, V, 3) metres."""
+
+    rotmats: np.ndarray
+    transl: np.ndarray
+    betas: np.ndarray
+    vertices: np.ndarray
+
+
+class GraspSampler:
+    """Holds the network (eval mode), its config, and the hand layer it was trained with."""
+
+    def __init__(self, model, config, hand_model, asset, metadata: dict, device: str = "cpu"):
+        self.model = model
+        self.config = config
+        self.hand_model = hand_model
+        self.asset = asset
+        self.metadata = metadata
+        self.device = device
+
+    @classmethod
+    def load(cls, weights: str | Path | None = None, *, hand: str = "open", mano_model: str | None = None,
+             device: str = "auto") -> "GraspSampler":
+        """Read weights (default: the bundled ones) and build the matching hand layer."""
+        import torch
+
+        from regiongrasp_cli.hand import HandModel, load_hand
+        from regiongrasp_cli.model.cvae import RegionGraspCVAE
+        from regiongrasp_cli.train.checkpoint import load_weights
+        from regiongrasp_cli.train.config import config_from_text
+
+        path = Path(weights) if weights is not None else default_weights_path()
+        state, meta = load_weights(path)
+        if meta.get("holds") != "RegionGraspCVAE" or "config" not in meta:
+            raise InputError(f"{path} holds no RegionGrasp-CVAE weights (metadata 'holds' = {meta.get('holds')!r})")
+        config = config_from_text(meta["config"])
+        asset = load_hand(hand, mano_model=mano_model) if hand == "mano" else load_hand(hand)
+        trained_for = meta.get("hand_id", "")
+        if trained_for and trained_for != asset.hand_id:
+            raise InputError(f"{path.name} was trained for hand {trained_for!r}, not {asset.hand_id!r}; use matching --weights/--hand")
+        model = RegionGraspCVAE(config.model, num_betas=int(meta.get("num_betas", asset.num_betas)))
+        try:
+            model.load_state_dict(state)
+        except RuntimeError as exc:
+            first = str(exc).strip().splitlines()[0]
+            raise InputError(f"{path.name} does not match its own config: {first[:200]}") from None
+        device = resolve_device(device)
+        model.eval().to(device)
+        hand_model = HandModel(asset).to(device)
+        return cls(model, config, hand_model, asset, meta, device)
+
+    def _object_tensors(self, obj, region):
+        import torch
+
+        points = torch.as_tensor(obj.points_model, device=self.device)[None]  # (1, N, 3)
+        center_idx = torch.as_tensor(obj.center_idx, device=self.device)
+        patch_idx = torch.as_tensor(obj.patch_idx, device=self.device)
+        centers = points[:, center_idx]  # (1, G, 3)
+        neighborhoods = points[:, patch_idx] - centers[:, :, None, :]  # (1, G, S, 3)
+        mask = torch.as_tensor(region.mask, device=self.device)[None]
+        region_points = torch.zeros(1, points.shape[1], dtype=torch.bool, device=self.device)
+        region_points[0, torch.as_tensor(region.point_ids, device=self.device)] = True
+        return points, neighborhoods, centers, mask, region_points
+
+    def check_object(self, obj, region) -> None:
+        m = self.config.model
+        if len(obj.sample.points) != m.num_points:
+            raise InputError(f"these weights expect --num-points {m.num_points}, got {len(obj.sample.points)}")
+        if len(obj.center_idx) != m.o_enc.num_patches or obj.patch_idx.shape[1] != m.o_enc.patch_size:
+            raise InputError("the object's patches do not match the weights' config")
+
+    def sample(self, obj, region, num_grasps: int, seed: int = 0, mask_region: bool = False) -> SampledHands:
+        """Decode `num_grasps` (K) grasps for one object and region.
+
+        mask_region=True removes the region (all-False mask): the region-agnostic baseline.
+        """
+        import torch
+
+        if num_grasps <= 0:
+            raise InputError(f"-n/--num-grasps must be positive, got {num_grasps}")
+        self.check_object(obj, region)
+        points, neigh, centers, mask, region_points = self._object_tensors(obj, region)
+        if mask_region:
+            mask, region_points = torch.zeros_like(mask), torch.zeros_like(region_points)
+        gen = torch.Generator().manual_seed(int(seed))
+        noise = torch.randn(num_grasps, self.model.latent_dim, generator=gen).to(self.device)
+        with torch.no_grad():
+            z_c, _ = self.model.condition(points, neigh, centers, mask, region_points)
+            decoded = self.model.decode(noise, z_c.expand(num_grasps, -1))
+            nb = self.asset.num_betas
+            betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
+            out = self.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
+        betas_out = np.zeros((num_grasps, NUM_BETAS_OUT), dtype=np.float32)
+        if betas is not None:
+            betas_out[:, : betas.shape[1]] = betas.cpu().numpy()
+        return SampledHands(
+            rotmats=decoded.rotmats.cpu().numpy(),
+            transl=decoded.transl.cpu().numpy(),
+            betas=betas_out,
+            vertices=out.vertices.cpu().numpy(),
+        )
