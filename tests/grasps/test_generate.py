@@ -119,6 +119,6 @@ def test_weights_that_are_not_a_model_are_refused(tmp_path):
     save_file({"x": torch.zeros(2)}, str(bad), metadata={"holds": "something else"})
     truncated = tmp_path / "cut.safetensors"
     truncated.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{\"a\":")
-    for path, message in ((bad, "holds no RegionGrasp-CVAE"), (truncated, "not a readable safetensors")):
+    for path, message in ((bad, "does not hold RegionGrasp-CVAE"), (truncated, "not a readable safetensors")):
         result = runner.invoke(app, ["generate", str(MUG), "-c", "0,0,0", "--weights", str(path), "--out", str(tmp_path / "o")])
         assert result.exit_code == 2 and message in result.stderr, result.output

@@ -69,32 +69,17 @@ class GraspSampler:
     def load(cls, weights: str | Path | None = None, *, hand: str = "open", mano_model: str | None = None,
              device: str = "auto") -> "GraspSampler":
         """Read weights (default: the bundled ones) and build the matching hand layer."""
-        import torch
-
         from regiongrasp_cli.hand import HandModel, load_hand
-        from regiongrasp_cli.model.cvae import RegionGraspCVAE
-        from regiongrasp_cli.train.checkpoint import load_weights
-        from regiongrasp_cli.train.config import config_from_text
+        from regiongrasp_cli.model.load import load_trained
 
         path = Path(weights) if weights is not None else default_weights_path()
-        state, meta = load_weights(path)
-        if meta.get("holds") != "RegionGraspCVAE" or "config" not in meta:
-            raise InputError(f"{path} holds no RegionGrasp-CVAE weights (metadata 'holds' = {meta.get('holds')!r})")
-        config = config_from_text(meta["config"])
-        asset = load_hand(hand, mano_model=mano_model) if hand == "mano" else load_hand(hand)
-        trained_for = meta.get("hand_id", "")
-        if trained_for and trained_for != asset.hand_id:
-            raise InputError(f"{path.name} was trained for hand {trained_for!r}, not {asset.hand_id!r}; use matching --weights/--hand")
-        model = RegionGraspCVAE(config.model, num_betas=int(meta.get("num_betas", asset.num_betas)))
-        try:
-            model.load_state_dict(state)
-        except RuntimeError as exc:
-            first = str(exc).strip().splitlines()[0]
-            raise InputError(f"{path.name} does not match its own config: {first[:200]}") from None
         device = resolve_device(device)
-        model.eval().to(device)
+        trained = load_trained(path, device=device)
+        asset = load_hand(hand, mano_model=mano_model) if hand == "mano" else load_hand(hand)
+        if trained.hand_id and trained.hand_id != asset.hand_id:
+            raise InputError(f"{path.name} was trained for hand {trained.hand_id!r}, not {asset.hand_id!r}; use matching --weights/--hand")
         hand_model = HandModel(asset).to(device)
-        return cls(model, config, hand_model, asset, meta, device)
+        return cls(trained.model, trained.config, hand_model, asset, trained.metadata, device)
 
     def _object_tensors(self, obj, region):
         import torch
