@@ -15,6 +15,7 @@ from regiongrasp_cli.cli import _common
 from regiongrasp_cli.cli.generate import generate
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
@@ -53,6 +54,7 @@ app.command()(generate)
 app.command()(region)
 app.command()(info)
 app.command()(hand)
+app.command()(metrics)
 app.add_typer(objects_app, name="objects")
 app.command()(pretrain)
 app.command()(train)
