@@ -25,10 +25,14 @@ def sampler(random_weights):
 def test_cli_writes_a_consistent_run(tmp_path, random_weights):
     out = tmp_path / "run"
     result = runner.invoke(app, ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "4",
-                                 "--weights", str(random_weights), "--out", str(out), "--json"])
+                                 "--weights", str(random_weights), "--out", str(out), "--json", "--no-simulate"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["runs"][0]["num_grasps"] == 4
+    assert "CR (%)" in summary["runs"][0]["metrics"]
+    report = json.loads((out / "report.json").read_text())
+    assert len(report["grasps"]) == 4 and report["inputs"][0]["folder"] == "run"
+    assert (out / "report.md").is_file()
     doc = json.loads((out / "grasps.json").read_text())
     for key in ("tool", "version", "command", "seed", "mesh", "hand", "region", "grasps"):
         assert key in doc
@@ -36,6 +40,7 @@ def test_cli_writes_a_consistent_run(tmp_path, random_weights):
     assert len(doc["hand"]["thumb_pulp_vertex_ids"]) > 0
     g0 = doc["grasps"][0]
     assert [len(g0[k]) for k in ("global_orient", "hand_pose", "betas", "transl")] == [3, 45, 10, 3]
+    assert 0.0 <= g0["metrics"]["cr"] <= 1.0 and "iv_cm3" in g0["metrics"]
     data = np.load(out / "grasps.npz")
     assert data["vertices"].shape == (4, 1609, 3)
     assert sorted(p.name for p in (out / "hands").iterdir()) == [f"grasp_{i:03d}.obj" for i in range(4)]
@@ -83,7 +88,7 @@ def test_several_meshes_and_centres_in_one_call(tmp_path, random_weights):
     csv.write_text("x,y,z\n0,-0.04,0.045\n0,0,0\n")
     out = tmp_path / "many"
     result = runner.invoke(app, ["generate", str(MUG), str(EXAMPLES / "box.obj"), "--centers-csv", str(csv), "-n", "2",
-                                 "--weights", str(random_weights), "--out", str(out)])
+                                 "--weights", str(random_weights), "--out", str(out), "--no-metrics"])
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == ["box_r00", "box_r01", "mug_r00", "mug_r01"]
 

@@ -58,6 +58,8 @@ def generate(
     hand: Annotated[str, typer.Option("--hand", help="Hand model: open (bundled) or mano (needs --mano-model).")] = "open",
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (or set REGIONGRASP_MANO_MODEL).")] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    metrics: Annotated[bool, typer.Option("--metrics/--no-metrics", help="Measure the grasps and write report.json/report.md.")] = True,
+    simulate: Annotated[bool, typer.Option("--simulate/--no-simulate", help="Include the pybullet displacement test in the metrics.")] = True,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:
     """Sample hand grasps whose thumb touches the region around each centre, and write them
@@ -124,10 +126,25 @@ def generate(
     mesh_index = {str(m): m for m in mesh_paths}
     region_index = {id(r): j for j, r in enumerate(regions)}
 
+    reports: dict[str, dict] = {}
+    if metrics:
+        from regiongrasp_cli.grasps.measure import measure_folder
+        from regiongrasp_cli.metrics.run import MetricsOptions
+
+        metric_options = MetricsOptions(simulate=simulate, seed=seed)
+
     def write(mesh: Path, request, grasps) -> None:
         target = targets[(str(mesh), region_index[id(request)])]
-        write_grasp_set(grasps, target, overwrite=overwrite)
+        finalize = None
+        if metrics:
+            def finalize(folder: Path) -> None:
+                reports[str(target)] = measure_folder(folder, metric_options, name=target.name)
+        write_grasp_set(grasps, target, overwrite=overwrite, finalize=finalize)
         row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
+        if str(target) in reports:
+            from regiongrasp_cli.metrics.report import headline
+
+            row["metrics"] = headline(reports[str(target)]["summary"])
         summary.append(row)
         typer.echo(f"wrote {target} ({len(grasps)} grasps, {request.label()})", err=True)
 

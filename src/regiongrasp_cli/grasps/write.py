@@ -20,6 +20,7 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -164,13 +165,19 @@ def _write_all(grasps: GraspSet, folder: Path) -> None:
     (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
 
 
-def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = False) -> Path:
-    """Write every output file of `grasps` into `out_dir`, atomically (see the module doc)."""
+def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = False,
+                    finalize: Callable[[Path], None] | None = None) -> Path:
+    """Write every output file of `grasps` into `out_dir`, atomically (see the module doc).
+
+    `finalize(folder)` runs on the complete temporary folder before it is published (the
+    metrics report is written there)."""
     out_dir = check_output_dir(out_dir, overwrite)
     parent = out_dir.resolve().parent
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial", dir=parent))
     try:
         _write_all(grasps, tmp)
+        if finalize is not None:
+            finalize(tmp)
         if out_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".old", dir=parent))
             os.replace(out_dir, old / "run")
