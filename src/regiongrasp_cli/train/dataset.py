@@ -32,6 +32,9 @@ import numpy as np
 from regiongrasp_cli.errors import InputError
 
 FORMAT = "regiongrasp-grasps/1"
+# Optional per-grasp arrays the synthesiser writes: the target's index in the object's
+# 2048-point sample and the grasp type it was initialised as.
+OPTIONAL = {"region_anchor": (), "grasp_type": ()}
 REQUIRED = {
     "object_id": None, "global_orient": (3,), "hand_pose": (45,), "betas": (10,), "transl": (3,),
     "region_center": (3,), "region_size": (),
@@ -114,12 +117,12 @@ def _check_arrays(arrays: dict[str, np.ndarray], where: str) -> None:
         raise InputError(f"{where}: missing arrays {', '.join(missing)}")
     m = len(arrays["object_id"])
     for key, value in arrays.items():
-        if key not in REQUIRED and not key.startswith("q_"):
+        if key not in REQUIRED and key not in OPTIONAL and not key.startswith("q_"):
             raise InputError(f"{where}: unexpected array {key!r} (quality values are named q_<name>)")
         value = np.asarray(value)
         if len(value) != m:
             raise InputError(f"{where}: {key} has {len(value)} rows, object_id has {m}")
-        shape = REQUIRED.get(key, ())
+        shape = REQUIRED.get(key, OPTIONAL.get(key, ()))
         if shape is not None and value.shape[1:] != shape:
             raise InputError(f"{where}: {key} must be (M, {', '.join(map(str, shape))}), got {value.shape}")
         if value.dtype.kind == "f" and not np.isfinite(value).all():
@@ -140,7 +143,9 @@ def read_grasp_dataset(root: str | os.PathLike) -> GraspArrays:
         raise InputError(f"{manifest_path}: format {manifest.get('format')!r}, expected {FORMAT!r}")
     digest = hashlib.sha256(manifest_path.read_bytes())
     parts: dict[str, list[np.ndarray]] = {}
-    for name in manifest.get("shards", []):
+    for entry in manifest.get("shards", []):
+        # The synthesiser lists shards as {"file", "num_grasps", "objects"}; plain names work too.
+        name = entry.get("file", "") if isinstance(entry, dict) else str(entry)
         path = root / name
         if not path.is_file() or Path(name).name != name:
             raise InputError(f"{root}: shard {name!r} is missing")
@@ -182,13 +187,19 @@ def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: in
     meshes = manifest.get("objects") or {}
 
     def from_mesh(oid: str) -> tuple[np.ndarray, np.ndarray]:
-        if oid not in meshes:
-            raise InputError(f"{root}: no geometry for object {oid!r} (manifest lists neither a cloud nor a mesh)")
         import trimesh
 
         from regiongrasp_cli.points.sample import sample_surface
 
-        mesh = trimesh.load(root / meshes[oid], force="mesh")
+        if oid in meshes:
+            mesh = trimesh.load(root / meshes[oid], force="mesh")
+        else:  # an object library id (the synthesiser's datasets): the library's own mesh
+            from regiongrasp_cli.objects.library import load_mesh as load_library_mesh
+
+            try:
+                mesh = load_library_mesh(oid)
+            except InputError:
+                raise InputError(f"{root}: no geometry for object {oid!r} (not in the manifest, not a library id)") from None
         s = sample_surface(mesh, num_points=num_points, seed=seed)
         return s.points, s.normals
 
