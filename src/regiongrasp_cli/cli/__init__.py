@@ -20,6 +20,8 @@ from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
 from regiongrasp_cli.cli.train import train
+from regiongrasp_cli.cli.render import render
+from regiongrasp_cli.cli.view import view
 
 
 app = typer.Typer(
@@ -58,6 +60,8 @@ app.command()(metrics)
 app.add_typer(objects_app, name="objects")
 app.command()(pretrain)
 app.command()(train)
+app.command()(view)
+app.command()(render)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:

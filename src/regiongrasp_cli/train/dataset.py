@@ -293,7 +293,7 @@ def build_training_set(
     `cache_key` the masks are kept in the user cache (`resources.cache_dir()/regions/`)."""
     import torch
 
-    from regiongrasp_cli.points.region import region_point_ids
+    from regiongrasp_cli.points.region import nearest_centers
 
     a = data.arrays
     lookup = {oid: i for i, oid in enumerate(objects.ids)}
@@ -314,13 +314,15 @@ def build_training_set(
     cached = _load_region_cache(cache_key, m, g, n)
     if cached is not None:
         region_mask, region_points = cached
+    owners: dict[int, np.ndarray] = {}  # per object: each point's surface-nearest patch
     for i in range(m if cached is None else 0):
         k = int(obj_index[i])
+        if k not in owners:
+            owners[k] = nearest_centers(pts_np[k], nrm_np[k], cidx_np[k])
         centre = a["region_center"][i] - centroid[k]  # into the object-centred frame
         ids = np.asarray(region_fn(pts_np[k], nrm_np[k], cidx_np[k], pidx_np[k], centre, region_size), np.int64)
         region_mask[i, torch.as_tensor(ids)] = True
-        members = region_point_ids(pidx_np[k][ids], cidx_np[k][ids], nrm_np[k])
-        region_points[i, torch.as_tensor(members)] = True
+        region_points[i, torch.as_tensor(np.isin(owners[k], ids))] = True
     if cached is None:
         _save_region_cache(cache_key, region_mask, region_points)
     f = lambda key: torch.as_tensor(a[key], dtype=torch.float32)  # noqa: E731
@@ -332,7 +334,8 @@ def build_training_set(
 def _region_cache_path(key: str) -> Path:
     from regiongrasp_cli.resources import cache_dir
 
-    return cache_dir() / "regions" / f"{key}.npz"
+    # v2: region points are the surface cells of the region patches (points.region)
+    return cache_dir() / "regions" / f"v2-{key}.npz"
 
 
 def _load_region_cache(key: str | None, m: int, g: int, n: int):
