@@ -60,10 +60,12 @@ def generate(
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     metrics: Annotated[bool, typer.Option("--metrics/--no-metrics", help="Measure the grasps and write report.json/report.md.")] = True,
     simulate: Annotated[bool, typer.Option("--simulate/--no-simulate", help="Include the pybullet displacement test in the metrics.")] = True,
+    preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:
     """Sample hand grasps whose thumb touches the region around each centre, and write them
-    (grasps.json/.npz, one OBJ per hand, object.obj, region.ply, scene.glb) per mesh and region."""
+    per mesh and region: grasps.json/.npz, one OBJ per hand, object.obj, region.ply, scene.glb,
+    viewer.html (open it in any browser), and the metrics report (report.json/.md)."""
     from regiongrasp_cli.errors import InputError
     from regiongrasp_cli.grasps.write import check_output_dir
     from regiongrasp_cli.mesh.load import UNIT_SCALE
@@ -135,10 +137,18 @@ def generate(
 
     def write(mesh: Path, request, grasps) -> None:
         target = targets[(str(mesh), region_index[id(request)])]
-        finalize = None
-        if metrics:
-            def finalize(folder: Path) -> None:
+
+        def finalize(folder: Path) -> None:
+            from regiongrasp_cli.view import write_viewer
+
+            if metrics:
                 reports[str(target)] = measure_folder(folder, metric_options, name=target.name)
+            write_viewer(folder)  # reads grasps.json, so after the metrics are in it
+            if preview:
+                from regiongrasp_cli.view.render import render_sheet
+
+                render_sheet(folder)
+
         write_grasp_set(grasps, target, overwrite=overwrite, finalize=finalize)
         row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
         if str(target) in reports:
