@@ -12,12 +12,14 @@ import typer
 
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
+from regiongrasp_cli.cli.generate import generate
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
 from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
+from regiongrasp_cli.cli.train import train
 from regiongrasp_cli.cli.render import render
 from regiongrasp_cli.cli.train import train
 from regiongrasp_cli.cli.view import view
@@ -53,12 +55,15 @@ def _root(
 
 
 
+app.command()(generate)
 app.command()(region)
 app.command()(info)
 app.command()(hand)
 app.command()(metrics)
 app.command()(synth)
 app.add_typer(objects_app, name="objects")
+app.command()(pretrain)
+app.command()(train)
 app.command()(view)
 app.command()(render)
 app.command()(pretrain)
