@@ -55,19 +55,18 @@ def _root(
 
 
 
+# In pipeline order: what most users run first comes first in --help.
 app.command()(generate)
 app.command()(region)
-app.command()(info)
 app.command()(hand)
-app.command()(metrics)
-app.command()(synth)
 app.add_typer(objects_app, name="objects")
+app.command()(synth)
 app.command()(pretrain)
 app.command()(train)
+app.command()(metrics)
 app.command()(view)
 app.command()(render)
-app.command()(pretrain)
-app.command()(train)
+app.command()(info)
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:
