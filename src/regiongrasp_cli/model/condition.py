@@ -7,12 +7,14 @@ from torch import nn
 
 
 def masked_max(tokens: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Max over the tokens where `mask` is True.
+    """Max over the tokens where `mask` is True; a row with no True pools to zeros.
 
-    tokens (B, G, C), mask (B, G) bool with at least one True per row -> (B, C).
+    tokens (B, G, C), mask (B, G) bool -> (B, C). The empty case is the region-agnostic
+    baseline (`generate` with the region mask removed): without it the pool is -inf.
     """
     fill = torch.finfo(tokens.dtype).min
-    return tokens.masked_fill(~mask[..., None], fill).max(dim=1).values
+    pooled = tokens.masked_fill(~mask[..., None], fill).max(dim=1).values
+    return torch.where(mask.any(dim=1, keepdim=True), pooled, torch.zeros_like(pooled))
 
 
 def _token_mlp(widths: tuple[int, ...]) -> nn.Sequential:
