@@ -50,7 +50,7 @@ def _union_bodies(mesh: trimesh.Trimesh) -> trimesh.Trimesh | None:
         return None
     try:
         out = trimesh.boolean.union(list(bodies), engine="manifold")
-    except Exception:
+    except Exception:  # manifold refuses some inputs; the caller then tries the next repair
         return None
     return out if is_solid(out) else None
 
