@@ -127,3 +127,13 @@ def test_weights_that_are_not_a_model_are_refused(tmp_path):
     for path, message in ((bad, "does not hold RegionGrasp-CVAE"), (truncated, "not a readable safetensors")):
         result = runner.invoke(app, ["generate", str(MUG), "-c", "0,0,0", "--weights", str(path), "--out", str(tmp_path / "o")])
         assert result.exit_code == 2 and message in result.stderr, result.output
+
+
+def test_preview_draws_a_sheet_and_embeds_it_in_the_report(tmp_path, random_weights):
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "2", "--no-simulate",
+                                 "--preview", "--weights", str(random_weights), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "sheet.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "![contact sheet](sheet.png)" in (out / "report.md").read_text()
+    assert (out / "viewer.html").is_file()

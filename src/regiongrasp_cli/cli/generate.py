@@ -147,7 +147,10 @@ def generate(
             if preview:
                 from regiongrasp_cli.view.render import render_sheet
 
-                render_sheet(folder)
+                sheet = render_sheet(folder)
+                report_md = folder / "report.md"
+                if report_md.is_file():  # the sheet goes into the report a person reads
+                    report_md.write_text(report_md.read_text() + f"\n## Grasps\n\n![contact sheet]({sheet.name})\n")
 
         write_grasp_set(grasps, target, overwrite=overwrite, finalize=finalize)
         row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
