@@ -86,7 +86,12 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, capsys):
     assert result.exit_code == 2 and "--workers" in result.output
 
 
-def test_workers_give_the_same_values(tmp_path):
+def test_workers_give_the_same_values(tmp_path, monkeypatch):
+    import regiongrasp_cli.metrics.run as run_module
+
+    # One task per worker before its pool is replaced: with max_tasks_per_child this hung
+    # on Python 3.11 once a worker retired with tasks queued (CPython gh-115634).
+    monkeypatch.setattr(run_module, "TASKS_PER_WORKER", 1)
     held, faces, sets = clamp_hand(0.001)
     run_dir = write_run(tmp_path / "ten", np.stack([held + [0.0, 0.0, 0.002 * i] for i in range(10)]), faces, sets)
     one = CliRunner().invoke(app, ["metrics", str(run_dir), "--json", "--out", str(run_dir)])

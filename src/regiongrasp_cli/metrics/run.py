@@ -32,7 +32,7 @@ REPORT_FORMAT = "regiongrasp-metrics/1"
 CHUNK = 4
 """Grasps per task sent to a worker process."""
 TASKS_PER_WORKER = 50
-"""Tasks before a worker process is replaced (pybullet leaks memory per hand mesh)."""
+"""Tasks a worker gets before its pool is replaced (pybullet leaks memory per hand mesh)."""
 
 
 @dataclass(frozen=True)
@@ -352,13 +352,18 @@ def evaluate_runs(
                     _convex_parts(run, options.convex_hull_only)
 
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, max_tasks_per_child=TASKS_PER_WORKER) as pool:
-            futures = {pool.submit(evaluate_indices, folder, idx, options, jl): t
-                       for t, (folder, idx, jl) in enumerate(tasks)}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if progress:
-                    progress(len(results[futures[fut]]))
+        # Fresh pools for each round of tasks bound the per-worker leak. Not max_tasks_per_child:
+        # on Python 3.11-3.13 the pool deadlocks once a worker retires with tasks still queued
+        # (CPython gh-115634).
+        round_size = workers * TASKS_PER_WORKER
+        for first in range(0, len(tasks), round_size):
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+                futures = {pool.submit(evaluate_indices, folder, idx, options, jl): t
+                           for t, (folder, idx, jl) in enumerate(tasks) if first <= t < first + round_size}
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    if progress:
+                        progress(len(results[futures[fut]]))
     return [row for t in range(len(tasks)) for row in results[t]]
 
 
