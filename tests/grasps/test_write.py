@@ -83,3 +83,16 @@ def test_shape_mismatch_is_caught():
         GraspSet(obj=None, region=None, hand_id="x", global_orient=np.zeros((2, 3)), hand_pose=np.zeros((2, 44)),
                  betas=np.zeros((2, 10)), transl=np.zeros((2, 3)), vertices=np.zeros((2, 5, 3)),
                  faces=np.zeros((1, 3), int), sealed_faces=np.zeros((1, 3), int), vertex_sets={})
+
+
+def test_outputs_get_the_usual_permissions_not_mkstemp_ones(tmp_path, box_obj):
+    import os
+    import stat
+
+    umask = os.umask(0o022)
+    try:
+        out = write_grasp_set(_grasp_set(box_obj), tmp_path / "run")
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755
+    assert stat.S_IMODE((out / "grasps.json").stat().st_mode) == 0o644

@@ -26,7 +26,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
-from regiongrasp_cli.outputs import point_cloud_ply
+from regiongrasp_cli.outputs import default_mode, point_cloud_ply
 
 REGION_RGB = (230, 80, 30)
 ANCHOR_RGB = (20, 90, 230)
@@ -175,6 +175,7 @@ def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = Fal
     parent = out_dir.resolve().parent
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial", dir=parent))
     try:
+        os.chmod(tmp, default_mode(directory=True))
         _write_all(grasps, tmp)
         if finalize is not None:
             finalize(tmp)

@@ -265,7 +265,7 @@ def run_synth(
 
             raise InputError(f"{out} holds a run with other settings (see {settings_path}); use a new --out")
     else:
-        from regiongrasp_cli.synth.dataset import atomic_write_bytes
+        from regiongrasp_cli.outputs import atomic_write_bytes
 
         atomic_write_bytes(settings_path, (json.dumps(settings, indent=2) + "\n").encode())
     done_before = 0
@@ -295,7 +295,7 @@ def run_synth(
     atomic_save_npz(out / f"shard-{shard[0]:05d}.npz", accepted)
     synth_seconds = float(sum(r.seconds for r in results))
     rates = acceptance_rates(failed)
-    from regiongrasp_cli.synth.dataset import atomic_write_bytes
+    from regiongrasp_cli.outputs import atomic_write_bytes
 
     report = {"shard": list(shard), "objects": len(ids), "accepted": int(len(accepted["object_id"])),
               "candidates": int(len(failed)), "synth_seconds": synth_seconds, "rates": rates}
