@@ -44,9 +44,9 @@ def pretrain(
     if resume and sets:
         raise InputError("--resume continues with the run's own config; drop --set/--seed/--max-steps")
     cfg = load_config(config, sets)
-    from regiongrasp_cli.cli.train import _device
+    from regiongrasp_cli.devices import resolve_device
 
-    result = run_pretraining(cfg, objects, out, resume=resume, device=_device(device))
+    result = run_pretraining(cfg, objects, out, resume=resume, device=resolve_device(device))
     weights = result.run_dir / "o_enc.safetensors"
     facts = {"run_dir": str(result.run_dir), "step": result.step, "interrupted": result.interrupted,
              "val_chamfer": round(result.val_loss, 6), "o_enc": str(weights) if weights.is_file() else None}

@@ -56,7 +56,9 @@ def train(
         if not saved.is_file():
             raise InputError(f"nothing to resume in {out} (no config.toml)")
         cfg = config_from_text(saved.read_text())
-    dev = _device(device)
+    from regiongrasp_cli.devices import resolve_device
+
+    dev = resolve_device(device)
     if cfg.train.hand == "mano" and mano_model is None:
         raise InputError("--hand mano needs --mano-model PATH")
     hand_spec = load_hand_spec(cfg.train.hand, cfg.model.h_enc.num_points, str(mano_model) if mano_model else None)
@@ -69,17 +71,3 @@ def train(
     else:
         state = "interrupted, resume with --resume" if result.interrupted else "done"
         typer.echo(f"{result.run_dir}: step {result.step} ({state}); best validation CR rate {facts['best_val_cr']}")
-
-
-def _device(name: str) -> str:
-    import torch
-
-    from regiongrasp_cli.errors import InputError
-
-    if name == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    if name not in ("cpu", "cuda"):
-        raise InputError(f"--device must be auto, cpu or cuda, got {name!r}")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise InputError("--device cuda: no CUDA device is available")
-    return name

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from regiongrasp_cli.devices import resolve_device
 from regiongrasp_cli.errors import InputError
 
 DEFAULT_WEIGHTS = "regiongrasp-open-cpu.safetensors"
@@ -29,18 +30,6 @@ def default_weights_path() -> Path:
         if candidate.is_file():
             return candidate
     raise InputError(f"no bundled weights ({DEFAULT_WEIGHTS}) found in this installation; pass --weights PATH")
-
-
-def resolve_device(device: str) -> str:
-    import torch
-
-    if device not in ("auto", "cpu", "cuda"):
-        raise InputError(f"--device must be auto, cpu or cuda, got {device!r}")
-    if device == "cuda" and not torch.cuda.is_available():
-        raise InputError("--device cuda asked for, but this torch build sees no CUDA device")
-    if device == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    return device
 
 
 @dataclass(frozen=True)

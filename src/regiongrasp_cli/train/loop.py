@@ -11,7 +11,6 @@ Shapes: B batch, N object points, G patches, V hand vertices, Vh H-Enc points, L
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
 import os
 import signal
@@ -413,15 +412,10 @@ class _progress:
             self._p.__exit__(*exc)
 
 
-def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str | os.PathLike, *,
-                 resume: bool = False, hand: HandSpec | None = None, region_fn=None, object_loader=None,
-                 device: str = "cpu", progress: bool = True, stop_after: int | None = None) -> TrainResult:
-    """Load data, build or restore a Trainer, and fit. `resume=True` takes the run folder's
-    config and latest checkpoint."""
-    from regiongrasp_cli.train.dataset import default_region_fn, load_training_data
-    from regiongrasp_cli.train.handspec import load_hand_spec
-
-    run_dir = Path(run_dir)
+def open_run(config: RunConfig, run_dir: Path, resume: bool, device: str) -> tuple[RunConfig, Path | None, str]:
+    """Shared start of training and pretraining: with `resume`, the run folder's own config
+    and latest checkpoint (refused when there is none); without, refuse a folder that already
+    holds a run. Under torchrun with CUDA each process takes the GPU of its local rank."""
     ckpt = None
     if resume:
         ckpt = latest_checkpoint(run_dir)
@@ -433,6 +427,19 @@ def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str
     if init_distributed() and str(device).startswith("cuda"):
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"  # one GPU per torchrun process
         torch.cuda.set_device(device)
+    return config, ckpt, device
+
+
+def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str | os.PathLike, *,
+                 resume: bool = False, hand: HandSpec | None = None, region_fn=None, object_loader=None,
+                 device: str = "cpu", progress: bool = True, stop_after: int | None = None) -> TrainResult:
+    """Load data, build or restore a Trainer, and fit. `resume=True` takes the run folder's
+    config and latest checkpoint."""
+    from regiongrasp_cli.train.dataset import default_region_fn, load_training_data
+    from regiongrasp_cli.train.handspec import load_hand_spec
+
+    run_dir = Path(run_dir)
+    config, ckpt, device = open_run(config, run_dir, resume, device)
     m = config.model
     hand = hand or load_hand_spec(config.train.hand, m.h_enc.num_points)
     data = load_training_data(dataset_dir, num_points=m.num_points, num_patches=m.o_enc.num_patches,

@@ -25,9 +25,9 @@ from torch import nn
 from regiongrasp_cli.errors import InputError, RegionGraspError
 from regiongrasp_cli.model.mae import PointMAE, random_patch_mask
 from regiongrasp_cli.points.patches import group_patches
-from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint, save_weights
-from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
-from regiongrasp_cli.train.loop import _CsvLog, _dist_info, _progress, _Stopper, init_distributed, lr_factor
+from regiongrasp_cli.train.checkpoint import load_checkpoint, save_checkpoint, save_weights
+from regiongrasp_cli.train.config import RunConfig, to_toml
+from regiongrasp_cli.train.loop import _CsvLog, _dist_info, _progress, _Stopper, lr_factor, open_run
 
 FIELDS = ["step", "epoch", "lr", "loss", "val_loss", "seconds"]
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
@@ -246,17 +246,7 @@ def run_pretraining(config: RunConfig, source: str | os.PathLike, run_dir: str |
     import hashlib
 
     run_dir = Path(run_dir)
-    ckpt = None
-    if resume:
-        ckpt = latest_checkpoint(run_dir)
-        if ckpt is None:
-            raise InputError(f"nothing to resume in {run_dir} (no checkpoints/latest)")
-        config = config_from_text((run_dir / "config.toml").read_text())
-    elif (run_dir / "checkpoints").exists():
-        raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
-    if init_distributed() and str(device).startswith("cuda"):
-        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
-        torch.cuda.set_device(device)
+    config, ckpt, device = open_run(config, run_dir, resume, device)
     ids, clouds = load_clouds(source, config.model.num_points, config.train.object_seed)
     digest = hashlib.sha256(clouds.tobytes()).hexdigest()[:16]
     trainer = Pretrainer(config, clouds, run_dir, progress=progress, source_hash=digest, device=device)
