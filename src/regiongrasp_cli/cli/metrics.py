@@ -12,35 +12,72 @@ from regiongrasp_cli.cli._common import guarded, print_json
 
 @guarded
 def metrics(
-    outdirs: Annotated[list[Path], typer.Argument(help="Output folder(s) of `regiongrasp generate` (grasps.npz, object.obj, grasps.json), or folders holding such folders.")],
+    outdirs: Annotated[Optional[list[Path]], typer.Argument(help="Output folder(s) of `regiongrasp generate` (grasps.npz, object.obj, grasps.json), folders holding such folders, or grasp dataset folders (manifest.json of `regiongrasp synth`: measured on their library objects). Not with --benchmark.", show_default=False)] = None,
     *,
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for report.json / report.md (default: OUTDIR when there is one).")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for report.json / report.md (default: OUTDIR when there is one). With --benchmark: a new folder that keeps the per-run outputs (generate folders and a report per row, table.md, benchmark.json); by default they are removed.")] = None,
     workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel processes (1: run in this process).")] = 1,
     simulate: Annotated[bool, typer.Option("--sim/--no-sim", help="Run the pybullet displacement test.")] = True,
     strict: Annotated[bool, typer.Option("--strict", help="Also the six-direction 1.7 s stability test (about 10x the time).")] = False,
     gravity_axis: Annotated[str, typer.Option("--gravity-axis", help="Gravity direction in the object frame: -z, +z, -y, +y, -x or +x.")] = "-z",
-    ground_truth: Annotated[Optional[list[Path]], typer.Option("--ground-truth", help="Folder(s) of ground-truth grasps in the same format; gives GDR.")] = None,
+    ground_truth: Annotated[Optional[list[Path]], typer.Option("--ground-truth", "--gt", help="Ground-truth grasps: run folder(s) in the same format or a grasp dataset folder (e.g. data/synth-test-v0); gives GDR. With --benchmark: one grasp dataset folder, whose grasps on the benchmark's objects make the ground-truth row.")] = None,
     cloud_only: Annotated[bool, typer.Option("--cloud-only", help="Accept point-cloud objects: CR and diversity only.")] = False,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the DivDist split and k-means.")] = 0,
-    json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the DivDist split and k-means; with --benchmark also of the sampled grasps.")] = 0,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the summary (with --benchmark: the table) as JSON on stdout.")] = False,
+    benchmark: Annotated[Optional[str], typer.Option("--benchmark", metavar="SPLIT", help="Generate on the first --objects objects of this object-library split (test, val or ood), --regions regions each, --samples grasps per region, score them and print a table in the layout of the paper's Table 1.", show_default=False)] = None,
+    objects: Annotated[Optional[int], typer.Option("--objects", metavar="K", help="--benchmark: number of objects of the split [default: 4, a few minutes on 2 cores; 18 covers every family of the test split once].", show_default=False)] = None,
+    regions: Annotated[Optional[int], typer.Option("--regions", metavar="R", help="--benchmark: regions per object (farthest-point spread) [default: 5].", show_default=False)] = None,
+    samples: Annotated[Optional[int], typer.Option("--samples", metavar="S", help="--benchmark: grasps per object and region [default: 20].", show_default=False)] = None,
+    weights: Annotated[Optional[list[Path]], typer.Option("--weights", metavar="PATH", help="--benchmark: weights to score, one row each (repeat the option) [default: the bundled weights].", show_default=False)] = None,
+    baseline: Annotated[Optional[list[str]], typer.Option("--baseline", metavar="NAME", help="--benchmark: baseline rows for each weights: no-region (the same model with the region mask removed) or none [default: no-region].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
-    Writes report.json (every value) and report.md (tables, histograms)."""
-    import os
-    import sys
+    Writes report.json (every value) and report.md (tables, histograms).
 
+    `--benchmark SPLIT` generates on a split of the object library instead and prints one
+    table row per weights and baseline (and the ground truth with --gt)."""
     from regiongrasp_cli.errors import InputError
 
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS, SimSettings
+    from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS
 
     if gravity_axis not in GRAVITY_DIRECTIONS:
         raise InputError(f"--gravity-axis must be one of {', '.join(GRAVITY_DIRECTIONS)}, got {gravity_axis!r}")
-    from regiongrasp_cli.metrics.run import find_runs
+    given = {"--objects": objects, "--regions": regions, "--samples": samples, "--weights": weights,
+             "--baseline": baseline}
+    if benchmark is not None:
+        if outdirs:
+            raise InputError("--benchmark generates its own grasps: give no OUTDIR")
+        _benchmark(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
+                   baseline=baseline, ground_truth=ground_truth, out=out, workers=workers, seed=seed,
+                   json_out=json_out, simulate=simulate, strict=strict, gravity_axis=gravity_axis)
+        return
+    for name, value in given.items():
+        if value is not None:
+            raise InputError(f"{name} goes with --benchmark SPLIT")
+    if not outdirs:
+        raise InputError("give OUTDIR (a generate output or grasp dataset folder) or --benchmark SPLIT")
+    import tempfile
 
-    folders = find_runs(outdirs)
+    with tempfile.TemporaryDirectory(prefix="regiongrasp-metrics-") as tmp:
+        (Path(tmp) / "runs").mkdir()
+        (Path(tmp) / "gt").mkdir()
+        _score(outdirs, Path(tmp), out=out, workers=workers, simulate=simulate, strict=strict,
+               gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed,
+               json_out=json_out)
+
+
+def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground_truth, cloud_only, seed,
+           json_out) -> None:
+    """Score run folders (and grasp datasets, written as run folders under tmp) into one report."""
+    import os
+    import sys
+
+    from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.metrics.dataset import run_folders
+    from regiongrasp_cli.physics.simulate import SimSettings
+
     if out is None:
         if len(outdirs) != 1:
             raise InputError("give --out for the report when scoring several folders")
@@ -49,7 +86,10 @@ def metrics(
         raise InputError(f"--out {out} is not an existing folder")
     if not os.access(out, os.W_OK):
         raise InputError(f"--out {out} is not writable")
-    gt_folders = find_runs(ground_truth) if ground_truth else []
+    if ground_truth and not simulate:
+        raise InputError("--ground-truth needs the simulation (GDR compares displacements); drop --no-sim")
+    folders, shown = run_folders(outdirs, tmp / "runs")
+    gt_folders = run_folders(ground_truth, tmp / "gt")[0] if ground_truth else []
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -67,8 +107,6 @@ def metrics(
                              seed=seed, cloud_only=cloud_only)
     runs = [load_run(f, cloud_only=cloud_only) for f in folders]
     gt_runs = [load_run(f) for f in gt_folders]
-    if gt_runs and not simulate:
-        raise InputError("--ground-truth needs the simulation (GDR compares displacements); drop --no-sim")
     notes = [n for n in [warn_once_about_parts(options)] if n]
     total = sum(r.num_grasps for r in runs) + sum(r.num_grasps for r in gt_runs)
     err = Console(stderr=True)
@@ -82,6 +120,8 @@ def metrics(
             gt_rows = evaluate_runs(gt_runs, gt_options, workers=workers, progress=lambda n: bar.advance(task, n))
             gd_gt = [r["gd_cm"] for r in gt_rows if r.get("gd_cm") is not None]
     report = build_report(runs, rows, options, gd_ground_truth=gd_gt, notes=notes)
+    for entry in report["inputs"]:  # grasp-dataset groups were written to a temporary folder
+        entry["folder"] = shown.get(entry["folder"], entry["folder"])
     written = write_report(report, out)
     summary = {"grasps": report["summary"]["num_grasps"], **headline(report["summary"]),
                "report": [str(p) for p in written]}
@@ -97,3 +137,59 @@ def metrics(
             table.add_row(key, "-" if value is None else f"{value:.4g}")
         Console().print(table)
     print(f"wrote {', '.join(str(p) for p in written)}", file=sys.stderr)
+
+
+def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_truth, out, workers, seed, json_out,
+               simulate, strict, gravity_axis) -> None:
+    """`--benchmark SPLIT`: one library call (metrics.benchmark.run_benchmark), then the table."""
+    import sys
+
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.metrics import benchmark as bm
+    from regiongrasp_cli.metrics.run import MetricsOptions
+    from regiongrasp_cli.physics.simulate import SimSettings
+
+    if ground_truth is not None and len(ground_truth) != 1:
+        raise InputError("--benchmark takes one --gt dataset folder")
+    baselines = tuple(baseline) if baseline is not None else bm.BASELINES
+    if "none" in baselines:
+        if len(baselines) > 1:
+            raise InputError("--baseline none cannot be combined with other baselines")
+        baselines = ()
+    options = bm.BenchmarkOptions(
+        split=split,
+        num_objects=bm.DEFAULT_OBJECTS if objects is None else objects,
+        regions=bm.DEFAULT_REGIONS if regions is None else regions,
+        samples=bm.DEFAULT_SAMPLES if samples is None else samples,
+        weights=tuple(str(w) for w in weights) if weights else (None,),
+        baselines=baselines,
+        ground_truth=ground_truth[0] if ground_truth else None,
+        seed=seed,
+        workers=workers,
+        metrics=MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis), seed=seed),
+    )
+    options.check()
+    err = Console(stderr=True)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=err, transient=True, disable=not err.is_terminal) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        result = bm.run_benchmark(options, out=out, progress=progress)
+    if json_out:
+        print_json(bm.result_json(result))
+    else:
+        print(bm.table_markdown(result))
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
+    s = result.seconds
+    print(f"{len(result.object_ids)} objects x {options.regions} regions x {options.samples} samples; "
+          f"{s['total']:.0f} s (generate {s['generate']:.0f} s, score {s['score']:.0f} s)"
+          + (f"; per-run outputs in {out}" if out is not None else ""), file=sys.stderr)
