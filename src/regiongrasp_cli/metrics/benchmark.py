@@ -310,7 +310,8 @@ def run_benchmark(
             runs, rows = by_row[name]
             report = build_report(runs, rows, metrics, gd_ground_truth=None if kind == "ground truth" else gd_gt,
                                   notes=notes)
-            write_report(report, work / name)
+            if out is not None:  # reports kept only with the per-run outputs (histograms cost a second each)
+                write_report(report, work / name)
             table_rows.append(BenchmarkRow(label, kind, None if wi is None else str(weights[wi]), len(rows),
                                            row_values(report["summary"], kind == "ground truth"), report["summary"]))
         seconds["total"] = time.perf_counter() - start
