@@ -52,7 +52,8 @@ def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch)
     monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows: None)
     out = tmp_path / "bench"
     result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "2",
-                                      "--samples", "2", "--gt", str(tiny_gt), "--out", str(out), "--json"])
+                                      "--samples", "2", "--gt", str(tiny_gt), "--out", str(out), "--json",
+                                      "--workers", "1"])
     assert result.exit_code == 0, result.output
     table = json.loads(result.stdout)
     assert table["objects"] == [OBJECT] and table["region_anchors"][OBJECT] == [0, 1]
@@ -84,7 +85,8 @@ def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch)
 
 def test_benchmark_without_ground_truth_has_no_gdr(capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1", "--samples", "2", "--no-sim"])
+        main(["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1", "--samples", "2", "--no-sim",
+              "--workers", "1"])
     assert exc.value.code == 0
     lines = capsys.readouterr().out.strip().splitlines()
     header = [c.strip() for c in lines[0].strip("|").split("|")]

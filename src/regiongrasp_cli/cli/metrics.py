@@ -15,7 +15,7 @@ def metrics(
     outdirs: Annotated[Optional[list[Path]], typer.Argument(help="Output folder(s) of `regiongrasp generate` (grasps.npz, object.obj, grasps.json), folders holding such folders, or grasp dataset folders (manifest.json of `regiongrasp synth`: measured on their library objects). Not with --benchmark.", show_default=False)] = None,
     *,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for report.json / report.md (default: OUTDIR when there is one). With --benchmark: a new folder that keeps the per-run outputs (generate folders and a report per row, table.md, benchmark.json); by default they are removed.")] = None,
-    workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel processes (1: run in this process).")] = 1,
+    workers: Annotated[Optional[int], typer.Option("--workers", "-w", help="Parallel processes (1: run in this process) [default: 1; with --benchmark: the cores, at most 4].", show_default=False)] = None,
     simulate: Annotated[bool, typer.Option("--sim/--no-sim", help="Run the pybullet displacement test.")] = True,
     strict: Annotated[bool, typer.Option("--strict", help="Also the six-direction 1.7 s stability test (about 10x the time).")] = False,
     gravity_axis: Annotated[str, typer.Option("--gravity-axis", help="Gravity direction in the object frame: -z, +z, -y, +y, -x or +x.")] = "-z",
@@ -38,7 +38,7 @@ def metrics(
     table row per weights and baseline (and the ground truth with --gt)."""
     from regiongrasp_cli.errors import InputError
 
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
     from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS
 
@@ -63,7 +63,7 @@ def metrics(
     with tempfile.TemporaryDirectory(prefix="regiongrasp-metrics-") as tmp:
         (Path(tmp) / "runs").mkdir()
         (Path(tmp) / "gt").mkdir()
-        _score(outdirs, Path(tmp), out=out, workers=workers, simulate=simulate, strict=strict,
+        _score(outdirs, Path(tmp), out=out, workers=1 if workers is None else workers, simulate=simulate, strict=strict,
                gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed,
                json_out=json_out)
 
@@ -149,7 +149,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_tr
 
     from regiongrasp_cli.errors import InputError
     from regiongrasp_cli.metrics import benchmark as bm
-    from regiongrasp_cli.metrics.run import MetricsOptions
+    from regiongrasp_cli.metrics.run import MetricsOptions, default_workers
     from regiongrasp_cli.physics.simulate import SimSettings
 
     if ground_truth is not None and len(ground_truth) != 1:
@@ -168,7 +168,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_tr
         baselines=baselines,
         ground_truth=ground_truth[0] if ground_truth else None,
         seed=seed,
-        workers=workers,
+        workers=default_workers() if workers is None else workers,
         metrics=MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis), seed=seed),
     )
     options.check()
@@ -191,5 +191,5 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_tr
         print(f"note: {note}", file=sys.stderr)
     s = result.seconds
     print(f"{len(result.object_ids)} objects x {options.regions} regions x {options.samples} samples; "
-          f"{s['total']:.0f} s (generate {s['generate']:.0f} s, score {s['score']:.0f} s)"
+          f"{s['total']:.0f} s wall (generate {s['generate']:.0f} s, score {s['score']:.0f} s), {s['cpu']:.0f} s CPU"
           + (f"; per-run outputs in {out}" if out is not None else ""), file=sys.stderr)

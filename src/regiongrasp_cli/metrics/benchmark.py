@@ -178,6 +178,16 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "-" for c in text)
 
 
+def _cpu_seconds() -> float:
+    """CPU time (user + system) of this process and its finished children (the workers)."""
+    try:
+        import resource
+    except ImportError:  # not on Windows: this process only
+        return time.process_time()
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run_benchmark(
     options: BenchmarkOptions,
     out: str | Path | None = None,
@@ -200,7 +210,7 @@ def run_benchmark(
     from regiongrasp_cli.points.region import select_region
 
     options.check()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), _cpu_seconds()
     if out is not None:
         out = check_output_dir(out, overwrite=False)
     object_ids = list(options.object_ids) if options.object_ids else split_objects(options.split, options.num_objects)
@@ -315,6 +325,7 @@ def run_benchmark(
             table_rows.append(BenchmarkRow(label, kind, None if wi is None else str(weights[wi]), len(rows),
                                            row_values(report["summary"], kind == "ground truth"), report["summary"]))
         seconds["total"] = time.perf_counter() - start
+        seconds["cpu"] = _cpu_seconds() - cpu_start
         if network_s:
             seconds["network_per_region_median"] = float(np.median(network_s))
         settings = {"objects": len(object_ids), "regions": options.regions, "samples": options.samples,
