@@ -64,7 +64,7 @@ def main() -> None:
     from regiongrasp_cli.objects.library import load_mesh
     from regiongrasp_cli.points.prepare import prepare_object
     from regiongrasp_cli.points.region import select_region
-    from regiongrasp_cli.train.dataset import read_grasp_dataset
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 
     torch.set_num_threads(1)
     out = Path(args.out)

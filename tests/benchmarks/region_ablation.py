@@ -28,7 +28,7 @@ def make_grasps(out: Path, seeds: int, per_object: int = 20) -> Path:
     from regiongrasp_cli.objects.families import family_names, make_object
     from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
     from regiongrasp_cli.points.sample import sample_surface
-    from regiongrasp_cli.train.dataset import write_grasp_dataset
+    from regiongrasp_cli.grasps.dataset import write_grasp_dataset
     from regiongrasp_cli.train.pretrain import random_rotations
 
     asset = load_hand("open")
@@ -60,7 +60,7 @@ def make_grasps(out: Path, seeds: int, per_object: int = 20) -> Path:
             arrays["region_size"].append(np.full(m, 16))
     arrays = {k: (np.array(v) if k == "object_id" else np.concatenate(v)) for k, v in arrays.items()}
     return write_grasp_dataset(out, arrays, hand_id=asset.hand_id, object_clouds=clouds,
-                               how_made={"by": "tests/benchmarks/region_ablation.py", "seeds": seeds, "per_object": per_object})
+                               made={"by": "tests/benchmarks/region_ablation.py", "seeds": seeds, "per_object": per_object})
 
 
 def main() -> None:

@@ -69,7 +69,7 @@ def main() -> None:
     import torch
 
     from regiongrasp_cli.hand import HandModel, load_hand
-    from regiongrasp_cli.synth.dataset import load_grasps
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
     from regiongrasp_cli.synth.library import object_mesh
 
     ap = argparse.ArgumentParser()
@@ -78,7 +78,7 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    data = load_grasps(args.dataset)
+    data = read_grasp_dataset(args.dataset).arrays
     asset = load_hand("open")
     model = HandModel(asset)
     rng = np.random.default_rng(args.seed)

@@ -154,7 +154,7 @@ def _small_config():
 
 
 def test_resume_after_interrupt_gives_same_accepted_set(tmp_path):
-    from regiongrasp_cli.synth.dataset import load_grasps
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 
     ids = ["sphere", "box"]
     cfg = _small_config()
@@ -175,7 +175,7 @@ def test_resume_after_interrupt_gives_same_accepted_set(tmp_path):
     resumed = run_synth(tmp_path / "cut", ids, geometry, cfg)
     assert resumed.done_before == 1
     assert full.accepted >= 1
-    a, b = load_grasps(tmp_path / "full"), load_grasps(tmp_path / "cut")
+    a, b = read_grasp_dataset(tmp_path / "full").arrays, read_grasp_dataset(tmp_path / "cut").arrays
     assert full.accepted == resumed.accepted
     for key in ("object_id", "global_orient", "hand_pose", "transl", "region_anchor"):
         assert np.array_equal(a[key], b[key]), key
@@ -184,16 +184,16 @@ def test_resume_after_interrupt_gives_same_accepted_set(tmp_path):
 
 
 def test_shards_split_objects_and_merge_in_manifest(tmp_path):
-    from regiongrasp_cli.synth.dataset import load_grasps
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 
     ids = ["sphere", "box"]
     cfg = _small_config()
     s0 = run_synth(tmp_path, ids, geometry, cfg, shard=(0, 2))
     s1 = run_synth(tmp_path, ids, geometry, cfg, shard=(1, 2))
     assert s0.objects == 1 and s1.objects == 1
-    data = load_grasps(tmp_path)
-    assert data["manifest"]["num_grasps"] == s0.accepted + s1.accepted == len(data["object_id"])
-    assert set(data["object_id"]) <= {"sphere", "box"}
+    data = read_grasp_dataset(tmp_path)
+    assert data.manifest["num_grasps"] == s0.accepted + s1.accepted == data.num_grasps
+    assert set(data.arrays["object_id"]) <= {"sphere", "box"}
 
 
 def test_changed_settings_refuse_to_mix(tmp_path):

@@ -9,7 +9,7 @@ import torch
 from torch import nn
 
 from regiongrasp_cli.train.config import load_config
-from regiongrasp_cli.train.dataset import write_grasp_dataset
+from regiongrasp_cli.grasps.dataset import write_grasp_dataset
 from regiongrasp_cli.train.handspec import make_hand_spec
 
 # Tiny models: one thread avoids OpenMP contention on the shared 2-core machine.
@@ -134,7 +134,7 @@ def make_dataset(root, num_grasps: int = 16, num_points: int = 256, seed: int = 
         "region_size": np.full(num_grasps, 4),
         "q_penetration_mm": rng.uniform(0, 2, num_grasps),
     }
-    return write_grasp_dataset(root, arrays, hand_id=hand_id, how_made={"by": "tests"}, shard_size=6,
+    return write_grasp_dataset(root, arrays, hand_id=hand_id, made={"by": "tests"}, shard_size=6,
                                object_clouds=clouds)
 
 

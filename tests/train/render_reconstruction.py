@@ -23,7 +23,8 @@ sys.path.insert(0, str(ROOT / "src"))
 from regiongrasp_cli.hand import HandModel, load_hand  # noqa: E402
 from regiongrasp_cli.points.sample import sample_surface  # noqa: E402
 from regiongrasp_cli.train.config import load_config  # noqa: E402
-from regiongrasp_cli.train.dataset import load_training_data, write_grasp_dataset  # noqa: E402
+from regiongrasp_cli.grasps.dataset import write_grasp_dataset  # noqa: E402
+from regiongrasp_cli.train.dataset import load_training_data  # noqa: E402
 from regiongrasp_cli.train.handspec import make_hand_spec  # noqa: E402
 from regiongrasp_cli.train.loop import Trainer, condition_hit_rate  # noqa: E402
 from regiongrasp_cli.train.pretrain import random_rotations  # noqa: E402
@@ -54,7 +55,7 @@ def main(out: str, steps: int = 200) -> None:
               "betas": np.zeros((m, 10), np.float32), "transl": transl.numpy(), "region_center": centres.numpy(),
               "region_size": np.full(m, 16)}
     tmp = Path(tempfile.mkdtemp())
-    write_grasp_dataset(tmp / "g", arrays, hand_id=asset.hand_id, how_made={"by": "render_reconstruction"},
+    write_grasp_dataset(tmp / "g", arrays, hand_id=asset.hand_id, made={"by": "render_reconstruction"},
                         object_clouds={"mug": (s.points, s.normals)})
     cfg = load_config("cpu", ["train.batch_size=8", "train.val_fraction=0.0", "train.val_every=0",
                               "train.checkpoint_every=0", f"train.max_steps={steps}", "optim.warmup_steps=20",

@@ -10,9 +10,8 @@ import torch
 import trimesh
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.train.dataset import (
-    FORMAT, load_training_data, read_grasp_dataset, split_by_object, write_grasp_dataset,
-)
+from regiongrasp_cli.grasps.dataset import FORMAT, read_grasp_dataset, write_grasp_dataset
+from regiongrasp_cli.train.dataset import load_training_data, split_by_object
 
 from .conftest import euclidean_region, make_dataset
 
@@ -36,16 +35,26 @@ def test_writer_refuses_bad_arrays_and_existing_folder(tmp_path):
     root = make_dataset(tmp_path / "g", num_grasps=4)
     arrays = {k: v for k, v in read_grasp_dataset(root).arrays.items()}
     with pytest.raises(InputError, match="already exists"):
-        write_grasp_dataset(root, arrays, hand_id="x", how_made={})
+        write_grasp_dataset(root, arrays, hand_id="x", made={})
     bad = dict(arrays, hand_pose=arrays["hand_pose"][:, :10])
     with pytest.raises(InputError, match="hand_pose"):
-        write_grasp_dataset(tmp_path / "bad", bad, hand_id="x", how_made={})
+        write_grasp_dataset(tmp_path / "bad", bad, hand_id="x", made={})
     assert not (tmp_path / "bad").exists()
     with pytest.raises(InputError, match="missing arrays"):
-        write_grasp_dataset(tmp_path / "bad", {"object_id": arrays["object_id"]}, hand_id="x", how_made={})
+        write_grasp_dataset(tmp_path / "bad", {"object_id": arrays["object_id"]}, hand_id="x", made={})
     with pytest.raises(InputError, match="unexpected array"):
-        write_grasp_dataset(tmp_path / "bad", dict(arrays, quality=arrays["region_size"]), hand_id="x", how_made={})
+        write_grasp_dataset(tmp_path / "bad", dict(arrays, quality=arrays["region_size"]), hand_id="x", made={})
     assert not list(tmp_path.glob(".bad*"))  # no temporary folder left behind
+
+
+def test_index_columns_stay_integers(tmp_path):
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    arrays = dict(read_grasp_dataset(root).arrays)
+    arrays["region_anchor"] = np.arange(4) * 500
+    arrays["grasp_type"] = np.array([0, 1, 2, 1])
+    out = read_grasp_dataset(write_grasp_dataset(tmp_path / "h", arrays, hand_id="x", made={})).arrays
+    assert out["region_anchor"].dtype == np.int64 and out["region_anchor"].tolist() == [0, 500, 1000, 1500]
+    assert out["grasp_type"].dtype == np.int64
 
 
 def test_reader_rejects_foreign_folders(tmp_path):
@@ -86,7 +95,7 @@ def test_objects_from_meshes_use_the_shared_sampler_and_region(tmp_path):
         "region_center": np.array([[0.025, 0.0, 0.0], [0.0, 0.0, -0.025]]), "region_size": np.array([16, 16]),
     }
     root = tmp_path / "g"
-    write_grasp_dataset(root, arrays, hand_id="tiny-hand", how_made={}, objects={"box": "../meshes/box.obj"})
+    write_grasp_dataset(root, arrays, hand_id="tiny-hand", made={}, objects={"box": "../meshes/box.obj"})
     ts = load_training_data(root, num_points=2048, num_patches=128, patch_size=32, region_size=16)
     assert ts.objects.points.shape == (1, 2048, 3)
     # region around the +x face centre: mostly on that face, never on the far side

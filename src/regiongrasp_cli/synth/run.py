@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from regiongrasp_cli.synth.dataset import atomic_save_npz, concat, empty_arrays, read_npz
+from regiongrasp_cli.grasps.dataset import atomic_save_npz, concat, empty_arrays, read_npz
 from regiongrasp_cli.synth.energies import EnergyWeights
 from regiongrasp_cli.synth.filters import FILTER_NAMES, QUALITY_NAMES, FilterConfig, GraspQuality, check_grasp
 from regiongrasp_cli.synth.init import InitConfig, initial_grasps
@@ -59,7 +59,7 @@ class SynthConfig:
 
 @dataclass(frozen=True, eq=False)
 class ObjectResult:
-    """accepted : dataset columns (see `synth.dataset`) of the accepted grasps; candidates :
+    """accepted : dataset columns (see `grasps.dataset`) of the accepted grasps; candidates :
     `q_<name>` columns and `failed` (str) of every candidate tried; seconds: wall time;
     optim_seconds: of which in the optimiser."""
 
@@ -245,7 +245,7 @@ def run_synth(
     import json
 
     from regiongrasp_cli.hand import load_hand
-    from regiongrasp_cli.synth.dataset import FORMAT, write_manifest
+    from regiongrasp_cli.grasps.dataset import FORMAT, write_manifest
     from regiongrasp_cli.synth.filters import FilterConfig
     from regiongrasp_cli.synth.hand import SynthHand
     from regiongrasp_cli.synth.scene import Scene

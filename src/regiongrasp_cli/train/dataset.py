@@ -1,14 +1,5 @@
-"""The grasp dataset on disk ("regiongrasp-grasps/1") and its in-memory training view.
-
-A dataset is a folder:
-- `manifest.json`: {"format": "regiongrasp-grasps/1", "hand_id", "num_grasps", "shards": [...],
-  "how_made": {...}, optional "objects": {object_id: mesh path relative to the folder},
-  optional "object_clouds": "object_clouds.npz"}
-- `shard-00000.npz`, ...: per grasp `object_id (M,) str`, `global_orient (M,3)`,
-  `hand_pose (M,45)`, `betas (M,10)`, `transl (M,3)` (object frame, metres, float32),
-  `region_center (M,3)`, `region_size (M,) int`, and quality values `q_<name> (M,) float32`.
-- `object_clouds.npz` (optional): `<object_id>/points (N,3)`, `<object_id>/normals (N,3)`:
-  the object's resampled surface, so training needs no meshes.
+"""The in-memory training view of a grasp dataset ("regiongrasp-grasps/1", whose reader and
+writer live in `grasps.dataset`): objects resampled and grouped once, region masks per grasp.
 
 Training works in the object-centred frame: the mean of the object's N points is subtracted
 from the object, the region centre and the hand translation.
@@ -19,9 +10,7 @@ Shapes: M grasps, N object points, G patches, S patch size, K objects.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
-import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,137 +19,13 @@ from typing import Callable
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-
-FORMAT = "regiongrasp-grasps/1"
-# Optional per-grasp arrays the synthesiser writes: the target's index in the object's
-# 2048-point sample and the grasp type it was initialised as.
-OPTIONAL = {"region_anchor": (), "grasp_type": ()}
-REQUIRED = {
-    "object_id": None, "global_orient": (3,), "hand_pose": (45,), "betas": (10,), "transl": (3,),
-    "region_center": (3,), "region_size": (),
-}
+from regiongrasp_cli.grasps.dataset import GraspArrays, read_grasp_dataset
 
 # region_fn(points (N,3), normals (N,3), center_idx (G,), patch_idx (G,S), region_center (3,), R)
 #   -> patch ids (R,) of the condition region
 RegionFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int], np.ndarray]
 # object_loader(object_id) -> (points (N,3), normals (N,3)) already resampled to N points
 ObjectLoader = Callable[[str], tuple[np.ndarray, np.ndarray]]
-
-
-@dataclass(frozen=True)
-class GraspArrays:
-    """All grasps of a dataset in memory (arrays as in the shards, concatenated)."""
-
-    arrays: dict[str, np.ndarray]
-    manifest: dict
-    dataset_hash: str
-
-    @property
-    def num_grasps(self) -> int:
-        return len(self.arrays["object_id"])
-
-
-def write_grasp_dataset(
-    root: str | os.PathLike,
-    arrays: dict[str, np.ndarray],
-    *,
-    hand_id: str,
-    how_made: dict,
-    shard_size: int = 10000,
-    object_clouds: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
-    objects: dict[str, str] | None = None,
-) -> Path:
-    """Write a dataset folder atomically (a temporary folder renamed into place)."""
-    root = Path(root)
-    if root.exists():
-        raise InputError(f"dataset folder {root} already exists")
-    _check_arrays(arrays, "arrays")
-    m = len(arrays["object_id"])
-    tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent if root.parent.exists() else None))
-    try:
-        shards = []
-        for i, start in enumerate(range(0, max(m, 1), shard_size)):
-            name = f"shard-{i:05d}.npz"
-            part = {k: _shard_value(k, v[start : start + shard_size]) for k, v in arrays.items()}
-            np.savez(tmp / name, **part)
-            shards.append(name)
-        manifest = {"format": FORMAT, "hand_id": hand_id, "num_grasps": m, "shards": shards, "how_made": how_made}
-        if object_clouds:
-            flat = {}
-            for oid, (pts, nrm) in object_clouds.items():
-                flat[f"{oid}/points"] = np.asarray(pts, np.float32)
-                flat[f"{oid}/normals"] = np.asarray(nrm, np.float32)
-            np.savez(tmp / "object_clouds.npz", **flat)
-            manifest["object_clouds"] = "object_clouds.npz"
-        if objects:
-            manifest["objects"] = dict(objects)
-        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2))
-        root.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(tmp, root)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return root
-
-
-def _shard_value(key: str, v: np.ndarray) -> np.ndarray:
-    if key == "object_id":
-        return np.asarray(v).astype(str)
-    if key == "region_size":
-        return np.asarray(v, np.int64)
-    return np.asarray(v, np.float32)
-
-
-def _check_arrays(arrays: dict[str, np.ndarray], where: str) -> None:
-    missing = sorted(set(REQUIRED) - set(arrays))
-    if missing:
-        raise InputError(f"{where}: missing arrays {', '.join(missing)}")
-    m = len(arrays["object_id"])
-    for key, value in arrays.items():
-        if key not in REQUIRED and key not in OPTIONAL and not key.startswith("q_"):
-            raise InputError(f"{where}: unexpected array {key!r} (quality values are named q_<name>)")
-        value = np.asarray(value)
-        if len(value) != m:
-            raise InputError(f"{where}: {key} has {len(value)} rows, object_id has {m}")
-        shape = REQUIRED.get(key, OPTIONAL.get(key, ()))
-        if shape is not None and value.shape[1:] != shape:
-            raise InputError(f"{where}: {key} must be (M, {', '.join(map(str, shape))}), got {value.shape}")
-        if value.dtype.kind == "f" and not np.isfinite(value).all():
-            raise InputError(f"{where}: {key} has non-finite values")
-
-
-def read_grasp_dataset(root: str | os.PathLike) -> GraspArrays:
-    """Read and validate a dataset folder; the hash covers the manifest and every shard."""
-    root = Path(root)
-    manifest_path = root / "manifest.json"
-    if not manifest_path.is_file():
-        raise InputError(f"{root} is not a grasp dataset (no manifest.json)")
-    try:
-        manifest = json.loads(manifest_path.read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{manifest_path}: not valid JSON ({exc})") from None
-    if manifest.get("format") != FORMAT:
-        raise InputError(f"{manifest_path}: format {manifest.get('format')!r}, expected {FORMAT!r}")
-    digest = hashlib.sha256(manifest_path.read_bytes())
-    parts: dict[str, list[np.ndarray]] = {}
-    for entry in manifest.get("shards", []):
-        # The synthesiser lists shards as {"file", "num_grasps", "objects"}; plain names work too.
-        name = entry.get("file", "") if isinstance(entry, dict) else str(entry)
-        path = root / name
-        if not path.is_file() or Path(name).name != name:
-            raise InputError(f"{root}: shard {name!r} is missing")
-        digest.update(path.read_bytes())
-        with np.load(path, allow_pickle=False) as shard:
-            data = {k: shard[k] for k in shard.files}
-        _check_arrays(data, str(path))
-        for k, v in data.items():
-            parts.setdefault(k, []).append(v)
-    if not parts:
-        raise InputError(f"{root}: the dataset has no shards")
-    arrays = {k: np.concatenate(v) for k, v in parts.items()}
-    if len(arrays["object_id"]) != manifest.get("num_grasps"):
-        raise InputError(f"{manifest_path}: num_grasps {manifest.get('num_grasps')} but shards hold {len(arrays['object_id'])}")
-    return GraspArrays(arrays, manifest, digest.hexdigest()[:16])
 
 
 def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: int, seed: int = 0) -> ObjectLoader:
