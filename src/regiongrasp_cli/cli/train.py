@@ -1,4 +1,4 @@
-"""`regiongrasp train`: train RegionGrasp-CVAE on a grasp dataset folder."""
+"""`regiongrasp train`: train RegionGrasp-CVAE on a grasp dataset folder, ObMan or GRAB."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from regiongrasp_cli.cli._common import guarded, print_json
 @guarded
 def train(
     *,
-    dataset: Annotated[Path, typer.Option("--dataset", help="Grasp dataset folder (manifest.json + shards).")],
+    dataset: Annotated[str, typer.Option("--dataset", help="Grasp dataset folder (manifest.json + shards), or `obman` (with --obman-root) or `grab` (with --grab-root); these two need --hand mano.")],
     out: Annotated[Path, typer.Option("--out", help="Run folder: checkpoints, log.csv, config.toml, model.safetensors.")],
     config: Annotated[str, typer.Option("--config", help="Bundled config name (cpu, paper) or a TOML file.")] = "cpu",
     overrides: Annotated[Optional[list[str]], typer.Option("--set", help="Override a config key, e.g. --set model.o_enc.width=192 (repeatable).")] = None,
@@ -22,6 +22,11 @@ def train(
     max_steps: Annotated[Optional[int], typer.Option("--max-steps", help="Stop after this many steps in total.")] = None,
     hand: Annotated[Optional[str], typer.Option("--hand", help="Hand model: open (bundled) or mano.")] = None,
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (with --hand mano).")] = None,
+    obman_root: Annotated[Optional[Path], typer.Option("--obman-root", help="With --dataset obman: the folder holding train/ val/ test/ (each with meta/*.pkl).")] = None,
+    obman_split: Annotated[str, typer.Option("--obman-split", help="With --dataset obman: train, val or test.")] = "train",
+    shapenet_root: Annotated[Optional[Path], typer.Option("--shapenet-root", help="With --dataset obman: ShapeNetCore.v2 (CLASS/MODEL/models/model_normalized.obj); default: each meta file's obj_path.")] = None,
+    grab_root: Annotated[Optional[Path], typer.Option("--grab-root", help="With --dataset grab: the folder holding grab/s1..s10/*.npz and tools/.")] = None,
+    grab_frame_step: Annotated[int, typer.Option("--grab-frame-step", help="With --dataset grab: take every n-th frame of each sequence.")] = 10,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     threads: Annotated[Optional[int], typer.Option("--threads", help="CPU threads for torch (1 is often fastest on a busy shared machine).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")] = False,
@@ -61,8 +66,10 @@ def train(
     dev = resolve_device(device)
     if cfg.train.hand == "mano" and mano_model is None:
         raise InputError("--hand mano needs --mano-model PATH")
+    folder = _dataset_folder(dataset, cfg, mano_model, obman_root=obman_root, obman_split=obman_split,
+                             shapenet_root=shapenet_root, grab_root=grab_root, grab_frame_step=grab_frame_step)
     hand_spec = load_hand_spec(cfg.train.hand, cfg.model.h_enc.num_points, str(mano_model) if mano_model else None)
-    result = run_training(cfg, dataset, out, resume=resume, hand=hand_spec, device=dev)
+    result = run_training(cfg, folder, out, resume=resume, hand=hand_spec, device=dev)
     facts = {"run_dir": str(result.run_dir), "step": result.step, "interrupted": result.interrupted,
              "best_val_cr": round(result.best_val_cr, 4) if result.best_val_cr >= 0 else None,
              "model": str(result.run_dir / "model.safetensors") if (result.run_dir / "model.safetensors").is_file() else None}
@@ -71,3 +78,37 @@ def train(
     else:
         state = "interrupted, resume with --resume" if result.interrupted else "done"
         typer.echo(f"{result.run_dir}: step {result.step} ({state}); best validation CR rate {facts['best_val_cr']}")
+
+
+def _dataset_folder(dataset: str, cfg, mano_model: Optional[Path], **opts) -> Path:
+    """The grasp dataset folder to train on: `dataset` itself, or ObMan / GRAB imported into
+    the user cache (reused when the sources and settings are unchanged)."""
+    from regiongrasp_cli.errors import InputError
+
+    kind = dataset.lower()
+    if kind not in ("obman", "grab"):
+        for name in ("obman_root", "shapenet_root", "grab_root"):
+            if opts[name] is not None:
+                raise InputError(f"--{name.replace('_', '-')} goes with --dataset {name.split('_')[0]}")
+        return Path(dataset)
+    root = opts[f"{kind}_root"]
+    if root is None:
+        raise InputError(f"--dataset {kind} needs --{kind}-root DIR")
+    if cfg.train.hand != "mano":
+        raise InputError(f"--dataset {kind} holds MANO hands: add --hand mano --mano-model PATH")
+    from regiongrasp_cli.hand import load_hand
+
+    asset = load_hand("mano", mano_model=mano_model)
+    common = dict(num_points=cfg.model.num_points, region_size=cfg.model.region_size, seed=cfg.train.object_seed)
+    if kind == "obman":
+        from regiongrasp_cli.train.obman import import_obman
+
+        report = import_obman(root, asset, split=opts["obman_split"], shapenet_root=opts["shapenet_root"], **common)
+    else:
+        from regiongrasp_cli.train.grab import import_grab
+
+        report = import_grab(root, asset, frame_step=opts["grab_frame_step"], **common)
+    how = "reused" if report.reused else "imported"
+    typer.echo(f"{kind}: {report.kept} grasps on {report.objects} objects from {report.read} files "
+               f"({how}: {report.folder})", err=True)
+    return report.folder
