@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import pickle
 import sys
 from pathlib import Path
@@ -221,3 +222,33 @@ def test_open_hand_is_refused():
 
     with pytest.raises(InputError, match="--hand mano"):
         external.require_mano_layout(load_hand("open"), "ObMan")
+
+
+def test_train_command_on_obman_and_its_errors(tmp_path, mano, tiny_config, capsys):
+    from typer.testing import CliRunner
+
+    from regiongrasp_cli.cli import app, main
+    from regiongrasp_cli.train.config import to_toml
+
+    path, asset, model = mano
+    obman, shapenet, _ = make_obman(tmp_path, model, asset, np.random.default_rng(4))
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(to_toml(tiny_config))
+    base = ["train", "--out", str(tmp_path / "run"), "--config", str(toml)]
+    mano_args = ["--hand", "mano", "--mano-model", str(path)]
+    r = CliRunner().invoke(app, base + ["--dataset", "obman", "--obman-root", str(obman), "--shapenet-root", str(shapenet)]
+                           + mano_args + ["--max-steps", "1", "--set", "train.batch_size=2", "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["step"] == 1
+    assert "obman: 2 grasps on 1 objects from 3 files (imported" in r.stderr
+    for args, message in [
+        (["--dataset", "obman"] + mano_args, "--dataset obman needs --obman-root DIR"),
+        (["--dataset", "obman", "--obman-root", str(obman)], "--hand mano"),
+        (["--dataset", "grab", "--grab-root", str(tmp_path / "missing")] + mano_args, "is not a folder"),
+        (["--dataset", "grab", "--grab-root", str(obman)] + mano_args, "no grab/s*/*.npz"),
+    ]:
+        with pytest.raises(SystemExit) as exc:
+            main(base[:2] + [str(tmp_path / "other")] + base[3:] + args)
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "other").exists()

@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -137,27 +136,22 @@ def _model(asset):
     return HandModel(asset)
 
 
-def _betas10(betas: np.ndarray) -> np.ndarray:
-    out = np.zeros((len(betas), 10), np.float32)
-    k = min(10, betas.shape[1])
-    out[:, :k] = betas[:, :k]
-    return out
-
-
-def pose_hands(model, global_orient, hand_pose, betas, transl) -> np.ndarray:
-    """(B, 3), (B, 45), (B, 10), (B, 3) numpy -> vertices (B, V, 3) float64, in chunks."""
+def pose_hands(model, global_orient, hand_pose, betas, transl, vertex_ids=None) -> np.ndarray:
+    """(B, 3), (B, 45), (B, 10), (B, 3) numpy -> vertices (B, V, 3) float64 (only
+    `vertex_ids` when given: (B, len(vertex_ids), 3)), posed in chunks of 256."""
     import torch
 
     out = []
-    nb = model.num_betas if hasattr(model, "num_betas") else 10
+    nb = model.num_betas
     with torch.no_grad():
         for s in range(0, len(hand_pose), 256):
             sl = slice(s, s + 256)
             f = lambda x: torch.as_tensor(np.asarray(x[sl], np.float32))  # noqa: E731
             b = f(betas)[:, :nb] if nb else None
-            out.append(model(global_orient=f(global_orient), hand_pose=f(hand_pose), betas=b, transl=f(transl))
-                       .vertices.double().numpy())
-    return np.concatenate(out) if out else np.zeros((0, 0, 3))
+            v = model(global_orient=f(global_orient), hand_pose=f(hand_pose), betas=b, transl=f(transl)).vertices
+            out.append((v if vertex_ids is None else v[:, vertex_ids]).double().numpy())
+    n = model.num_vertices if vertex_ids is None else len(vertex_ids)
+    return np.concatenate(out) if out else np.zeros((0, n, 3))
 
 
 def wrist_rest(model, betas: np.ndarray) -> np.ndarray:
@@ -256,7 +250,7 @@ def import_grasps(
         mesh = meshes(oid)
         cloud = sample_surface(mesh, num_points=num_points, seed=seed)
         verts = pose_hands(model, grasps.global_orient[rows], grasps.hand_pose[rows], grasps.betas[rows],
-                           grasps.transl[rows])[:, pulp]  # (b, P, 3)
+                           grasps.transl[rows], vertex_ids=pulp)  # (b, P, 3)
         sd, closest = _surface_distance(mesh, verts.reshape(-1, 3))
         sd, closest = sd.reshape(len(rows), -1), closest.reshape(len(rows), -1, 3)
         inside = (sd >= CONTACT_WINDOW_M[0]) & (sd <= CONTACT_WINDOW_M[1])

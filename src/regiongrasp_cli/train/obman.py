@@ -27,7 +27,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.train.external import (
-    HandInObject, ImportReport, _betas10, _model, cached_import, fit_rigid, import_grasps, read_pickle_file,
+    HandInObject, ImportReport, _model, cached_import, fit_rigid, import_grasps, read_pickle_file,
     require_mano_layout, source_key,
 )
 
@@ -92,7 +92,15 @@ def obman_grasps(files: list[Path], asset, *, max_fit_mm: float = 5.0) -> tuple[
     model = _model(asset)
     rest = asset.poses.get("rest")
     mean = np.zeros(45) if rest is None else np.asarray(rest, np.float64)[3:]
-    ids, poses, betas, targets, kept, objects = [], [], [], [], [], {}
+    ids, kept, objects, fits = [], [], {}, []
+    chunk: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (pose, shape, target): fitted 512 at a time
+
+    def flush():
+        if chunk:
+            hp, sh, target = (np.stack(x) for x in zip(*chunk))
+            fits.append(_best_fit(model, hp, sh, target, mean))
+            chunk.clear()
+
     for path in files:
         meta = read_meta(path)
         if _text(meta.get("side", "right")) != "right":
@@ -102,28 +110,21 @@ def obman_grasps(files: list[Path], asset, *, max_fit_mm: float = 5.0) -> tuple[
         if verts.shape != (778, 3) or affine.shape != (4, 4) or np.asarray(meta["hand_pose"]).size != 45:
             raise InputError(f"{path}: verts_3d {verts.shape}, affine_transform {affine.shape}: not ObMan's layout")
         inv = np.linalg.inv(affine)
-        targets.append(verts @ inv[:3, :3].T + inv[:3, 3])  # the hand in the (scaled) mesh frame
-        poses.append(np.asarray(meta["hand_pose"], np.float64).reshape(45))
-        betas.append(np.asarray(meta.get("shape", np.zeros(10)), np.float64).reshape(-1)[:10])
+        shape = np.zeros(10)
+        given = np.asarray(meta.get("shape", shape), np.float64).reshape(-1)[:10]
+        shape[: len(given)] = given
+        # the hand taken into the (scaled) mesh frame
+        chunk.append((np.asarray(meta["hand_pose"], np.float64).reshape(45), shape, verts @ inv[:3, :3].T + inv[:3, 3]))
         oid = object_id(meta)
         ids.append(oid)
         objects.setdefault(oid, (meta, path))
         kept.append(path)
+        if len(chunk) == 512:
+            flush()
+    flush()
     if not ids:
         raise InputError("the ObMan files hold no right-hand sample")
-    target = np.stack(targets)
-    hp, sh = np.stack(poses), _betas10(np.stack([np.pad(b, (0, 10 - len(b))) for b in betas]))
-    best = None
-    for pose in (hp, hp + mean):
-        for shape in (sh, np.zeros_like(sh)):
-            go, tr, err = fit_rigid(model, pose, shape, target)
-            cand = (err, go, tr, pose, shape)
-            if best is None:
-                best = cand
-            else:
-                better = err < best[0]
-                best = tuple(np.where(better.reshape((-1,) + (1,) * (a.ndim - 1)), a, b) for a, b in zip(cand, best))
-    err, go, tr, pose, shape = best
+    err, go, tr, pose, shape = (np.concatenate([f[i] for f in fits]) for i in range(5))
     ok = err * 1000.0 <= max_fit_mm
     if not ok.any():
         raise InputError(f"no ObMan sample fits the MANO hand within {max_fit_mm} mm (best {err.min() * 1000:.1f} mm): "
@@ -132,6 +133,23 @@ def obman_grasps(files: list[Path], asset, *, max_fit_mm: float = 5.0) -> tuple[
     grasps = HandInObject([ids[i] for i in sel], go[sel].astype(np.float32), pose[sel].astype(np.float32),
                           shape[sel].astype(np.float32), tr[sel].astype(np.float32), (err[sel] * 1000.0).astype(np.float32))
     return grasps, objects, [kept[i] for i in sel]
+
+
+def _best_fit(model, hp, sh, target, mean):
+    """The rigid fit under each reading of the stored pose (as given / relative to MANO's
+    mean) and shape (as given / zero); per sample the one with the least vertex error.
+    Returns (err (B,), global_orient, transl, hand_pose, betas)."""
+    best = None
+    for pose in (hp, hp + mean):
+        for shape in (sh, np.zeros_like(sh)):
+            go, tr, err = fit_rigid(model, pose, shape, target)
+            cand = (err, go, tr, pose, shape)
+            if best is None:
+                best = cand
+                continue
+            better = err < best[0]
+            best = tuple(np.where(better.reshape((-1,) + (1,) * (a.ndim - 1)), a, b) for a, b in zip(cand, best))
+    return best
 
 
 def import_obman(
