@@ -45,10 +45,11 @@ def cache(tmp_path, monkeypatch):
 RADIUS = 0.4  # ShapeNet-normalised units; ObMan scales by obj_scale. A sphere: one contact region
 
 
-def pose(model, go, hp, transl):
+def pose(model, go, hp, transl, betas=None):
     f = lambda x: torch.as_tensor(np.asarray(x, np.float32))[None]  # noqa: E731
     with torch.no_grad():
-        return model(global_orient=f(go), hand_pose=f(hp), transl=f(transl)).vertices[0].double().numpy()
+        b = None if betas is None else f(betas)
+        return model(global_orient=f(go), hand_pose=f(hp), transl=f(transl), betas=b).vertices[0].double().numpy()
 
 
 def touching(model, asset, mesh, rng, gap=0.0):
@@ -140,9 +141,17 @@ def test_obman_bad_inputs_are_one_line_errors(tmp_path, mano):
         import_obman(obman, asset, num_points=64, region_size=4, shapenet_root=shapenet)
 
 
-def make_grab(root: Path, model, asset, rng, frames=6):
+def make_grab(root: Path, model, asset, rng, frames=6, template=None):
     """One GRAB sequence: the object moves every frame; even frames hold the grasp, odd
-    frames have the hand 30 cm away. Returns the object-frame truths of the even frames."""
+    frames have the hand 30 cm away. Returns the object-frame truths of the even frames.
+    `template`: the subject's hand template (default MANO's own); the sequence is then posed
+    as GRAB poses it, with that template in place of MANO's."""
+    import dataclasses
+
+    if template is not None:
+        model = HandModel(dataclasses.replace(asset, v_template=template.astype(np.float32)))
+    else:
+        template = asset.v_template
     (root / "grab" / "s1").mkdir(parents=True)
     mesh_dir = root / "tools" / "object_meshes" / "contact_meshes"
     mesh_dir.mkdir(parents=True)
@@ -150,7 +159,7 @@ def make_grab(root: Path, model, asset, rng, frames=6):
     obj.export(mesh_dir / "mug.ply")
     subj = root / "tools" / "subject_meshes" / "male"
     subj.mkdir(parents=True)
-    trimesh.Trimesh(asset.v_template, asset.faces, process=False).export(subj / "s1_rhand.ply")
+    trimesh.Trimesh(template, asset.faces, process=False).export(subj / "s1_rhand.ply")
     go, hp, transl, q = touching(model, asset, obj, rng)
     rows = {k: [] for k in ("go", "pose", "transl", "ogo", "otr")}
     truths = []
@@ -195,6 +204,22 @@ def test_grab_import_takes_contact_frames_into_the_object_frame(tmp_path, mano):
     assert step2.kept == 3 and not step2.reused  # other settings: another import
 
 
+def test_grab_subject_template_off_the_shape_space(tmp_path, mano):
+    _, asset, model = mano
+    rng = np.random.default_rng(5)
+    true = rng.normal(0, 1.0, 10)
+    template = (asset.v_template + np.einsum("vck,k->vc", asset.shapedirs.astype(np.float64), true)
+                + rng.normal(0, 0.0003, asset.v_template.shape))  # 0.3 mm that no betas explain
+    root, truths, _ = make_grab(tmp_path, model, asset, rng, template=template)
+    report = import_grab(root, asset, num_points=256, region_size=4, frame_step=1)
+    a = read_grasp_dataset(report.folder).arrays
+    assert report.kept == 3
+    # betas absorb the noise differently (the shape space is ill-conditioned); the hands must agree
+    for k, v_obj in enumerate(truths):
+        err = np.linalg.norm(pose(model, a["global_orient"][k], a["hand_pose"][k], a["transl"][k], a["betas"][k]) - v_obj, axis=1)
+        assert err.mean() < 0.0006 and err.max() < 0.002, (err.mean(), err.max())
+
+
 def test_grab_restricted_reader_and_bad_roots(tmp_path, mano):
     _, asset, model = mano
     with pytest.raises(InputError, match="grab/s"):
@@ -215,6 +240,17 @@ def test_grab_restricted_reader_and_bad_roots(tmp_path, mano):
     (root / "tools" / "object_meshes" / "contact_meshes" / "mug.ply").unlink()
     with pytest.raises(InputError, match="mug.ply not found"):
         import_grab(root, asset, num_points=64, region_size=4)
+
+
+def test_subject_template_becomes_betas(mano):
+    from regiongrasp_cli.train.grab import fit_betas
+
+    _, asset, _ = mano
+    true = np.linspace(-1.5, 1.5, 10)
+    template = asset.v_template + np.einsum("vck,k->vc", asset.shapedirs.astype(np.float64), true)
+    betas, err = fit_betas(asset, template)
+    np.testing.assert_allclose(betas, true, atol=1e-4)
+    assert err < 1e-6
 
 
 def test_open_hand_is_refused():

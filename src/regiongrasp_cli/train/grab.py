@@ -12,7 +12,8 @@ A sequence npz holds pickled dicts (read with the restricted unpickler of `train
 {"params": {"global_orient" (T, 3), "transl" (T, 3)}, "object_mesh": path relative to GRAB_ROOT}.
 GRAB poses MANO with `flat_hand_mean=True` (fullpose is our hand_pose as it is) and a
 subject template instead of betas: the betas here are the least-squares fit of the template
-to MANO's shape space (its error is recorded as `q_fit_mm`). GRAB's object model places
+to MANO's shape space (its mean vertex error is recorded as `q_fit_mm`), and transl is
+corrected for the shift of the wrist joint between the template and the fitted shape. GRAB's object model places
 the mesh as v_world = v_mesh @ R(global_orient) + transl (row vectors), so the object frame
 is v = R (v_world - transl). Every `frame_step`-th frame is taken; `import_grasps` then keeps
 the frames where the thumb pulp is on the object.
@@ -28,7 +29,7 @@ import numpy as np
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.train.external import (
     HandInObject, ImportReport, _model, cached_import, change_frame, import_grasps, read_npz_objects,
-    require_mano_layout, source_key,
+    require_mano_layout, source_key, wrist_rest,
 )
 
 
@@ -121,8 +122,12 @@ def grab_grasps(root: Path, files: list[Path], asset, *, frame_step: int = 10) -
             template = _load_ply_vertices(vt, str(path))
             if template.shape != (778, 3):
                 raise InputError(f"{vt}: {template.shape[0]} vertices, a MANO template has 778")
-            shapes[seq["vtemp"]] = fit_betas(asset, template)
-        betas, shape_err = shapes[seq["vtemp"]]
+            betas, err = fit_betas(asset, template)
+            # GRAB turns the hand about the template's own wrist; ours turns about the wrist of the
+            # fitted shape: their offset, rotated, is added to transl so the wrists coincide
+            offset = np.asarray(asset.j_regressor, np.float64)[0] @ template - wrist_rest(model, betas[None])[0]
+            shapes[seq["vtemp"]] = (betas, err, offset)
+        betas, shape_err, offset = shapes[seq["vtemp"]]
         mesh = root / seq["mesh"]
         if not mesh.is_file():
             raise InputError(f"{path}: object mesh {mesh} not found (expected GRAB's tools/ folder beside grab/)")
@@ -132,7 +137,9 @@ def grab_grasps(root: Path, files: list[Path], asset, *, frame_step: int = 10) -
         b = np.tile(betas, (len(rows), 1))
         r_o = axis_angle_to_matrix(torch.as_tensor(seq["obj_go"][rows])).numpy()  # (b, 3, 3)
         shift = -np.einsum("bij,bj->bi", r_o, seq["obj_transl"][rows])
-        go, tr = change_frame(model, seq["go"][rows], b, seq["transl"][rows], r_o, shift)
+        r_h = axis_angle_to_matrix(torch.as_tensor(seq["go"][rows])).numpy()
+        transl = seq["transl"][rows] + offset - np.einsum("bij,j->bi", r_h, offset)  # + (I - R_h) offset
+        go, tr = change_frame(model, seq["go"][rows], b, transl, r_o, shift)
         parts.append((oid, go, seq["pose"][rows], b, tr, np.full(len(rows), shape_err * 1000.0)))
     ids = [p[0] for p in parts for _ in range(len(p[1]))]
     cat = lambda i: np.concatenate([p[i] for p in parts]).astype(np.float32)  # noqa: E731
