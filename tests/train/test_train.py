@@ -167,3 +167,21 @@ def test_load_trained_rebuilds_the_model(tiny_config, tiny_dataset, hand_spec, t
     save_weights(tmp_path / "mae.safetensors", {"x": torch.zeros(1)}, {"holds": "PointMAE"})
     with pytest.raises(InputError, match="does not hold RegionGrasp-CVAE"):
         load_trained(tmp_path / "mae.safetensors")
+
+
+def test_penetration_term_is_logged_and_trains(hand_spec, tmp_path):
+    from .conftest import make_dataset
+
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=3", "loss.penetration=100", "train.log_every=1"])
+    trainer = Trainer(cfg, _data(cfg, root), hand_spec, tmp_path / "run", progress=False)
+    parts = trainer.losses(trainer._batch(trainer.epoch_batches(0)[0]))
+    assert "penetration" in parts and parts["penetration"] >= 0
+    result = run_training(cfg, root, tmp_path / "run2", hand=hand_spec, region_fn=euclidean_region, progress=False)
+    rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
+    assert rows and all(r["penetration"] != "" for r in rows)
+
+
+def test_negative_penetration_weight_is_refused():
+    with pytest.raises(InputError, match="penetration"):
+        load_config("cpu", ["loss.penetration=-1"])

@@ -1,4 +1,5 @@
-"""Loss functions as pure tensor maths: Chamfer-L2, KL to N(0, I), vertex and edge L1.
+"""Loss functions as pure tensor maths: Chamfer-L2, KL to N(0, I), vertex and edge L1, and a
+point-cloud penetration depth.
 
 Shapes: B batch, P / Q points, V hand vertices, E edges, L latent size.
 """
@@ -51,3 +52,23 @@ def vertex_l1(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 def edge_l1(pred: torch.Tensor, target: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
     """Mean absolute error of edge vectors: (B, V, 3) x 2, (E, 2) -> scalar (metres)."""
     return (edge_vectors(pred, edges) - edge_vectors(target, edges)).abs().mean()
+
+
+def point_penetration(vertices: torch.Tensor, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
+    """How deep each hand point lies inside the object, judged against the object's cloud.
+
+    vertices (B, V, 3), points (B, N, 3), normals (B, N, 3) outward unit -> (B, V) metres >= 0.
+    Each vertex is compared with its nearest cloud point p (normal n): depth = max(0, -(v - p).n).
+    The nearest point is picked without gradient; the depth is differentiable in the vertices.
+    """
+    with torch.no_grad():
+        nearest = torch.cdist(vertices, points).argmin(dim=-1)  # (B, V)
+    index = nearest[..., None].expand(-1, -1, 3)
+    p = torch.gather(points, 1, index)
+    n = torch.gather(normals, 1, index)
+    return torch.relu(-((vertices - p) * n).sum(dim=-1))
+
+
+def penetration_loss(vertices: torch.Tensor, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
+    """Mean penetration depth over hand points and batch (metres): (B,V,3), (B,N,3) x 2 -> scalar."""
+    return point_penetration(vertices, points, normals).mean()

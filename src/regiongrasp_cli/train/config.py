@@ -28,7 +28,7 @@ class LossConfig:
     verts: float = 35.0
     edges: float = 30.0
     kl: float = 0.005
-    penetration: float = 0.0  # not implemented yet: must stay 0
+    penetration: float = 0.0  # x mean depth (m) of the H-Enc hand points inside the object cloud
 
 
 @dataclass(frozen=True)
@@ -272,8 +272,8 @@ def validate(config: RunConfig) -> None:
         raise InputError("config pretrain.num_patches exceeds model.num_points")
     if m.o_enc.width % config.pretrain.decoder_heads:
         raise InputError("config model.o_enc.width must be divisible by pretrain.decoder_heads")
-    if config.loss.penetration != 0.0:
-        raise InputError("config loss.penetration is not implemented yet; leave it 0")
+    if config.loss.penetration < 0.0:
+        raise InputError("config loss.penetration must be >= 0")
     if config.train.batch_size < 1 or config.pretrain.batch_size < 1:
         raise InputError("config batch sizes must be positive")
     if not 0.0 <= config.train.val_fraction < 1.0:

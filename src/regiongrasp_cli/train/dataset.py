@@ -257,7 +257,8 @@ class TrainingSet:
         o = self.object_index[rows]
         t = self.objects
         return {
-            "obj_points": t.points[o], "neighborhoods": t.neighborhoods[o], "centers": t.centers[o],
+            "obj_points": t.points[o], "obj_normals": t.normals[o], "neighborhoods": t.neighborhoods[o],
+            "centers": t.centers[o],
             "object_index": o, "region_mask": self.region_mask[rows], "region_points": self.region_points[rows],
             "global_orient": self.global_orient[rows], "hand_pose": self.hand_pose[rows],
             "betas": self.betas[rows], "transl": self.transl[rows],

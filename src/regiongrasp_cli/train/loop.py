@@ -26,13 +26,13 @@ from torch import nn
 
 from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
-from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, vertex_l1
+from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, penetration_loss, vertex_l1
 from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_checkpoint, load_weights, save_checkpoint, save_weights
 from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
 
-LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "val_cr", "seconds"]
+LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "val_cr", "seconds"]
 VAL_SEED = 1234
 
 
@@ -226,7 +226,13 @@ class Trainer:
         verts = vertex_l1(pred, b["gt_vertices"])
         edges = edge_l1(pred, b["gt_vertices"], self.edges)
         kl = kl_standard_normal(out.mean, out.logvar)
-        return {"loss": lc.verts * verts + lc.edges * edges + lc.kl * kl, "verts": verts, "edges": edges, "kl": kl}
+        parts = {"verts": verts, "edges": edges, "kl": kl}
+        loss = lc.verts * verts + lc.edges * edges + lc.kl * kl
+        if lc.penetration > 0:
+            idx = self.hand.point_idx.to(self.device)
+            parts["penetration"] = penetration_loss(pred[:, idx], b["obj_points"], b["obj_normals"])
+            loss = loss + lc.penetration * parts["penetration"]
+        return {"loss": loss, **parts}
 
     def train_step(self, rows: torch.Tensor) -> dict[str, float]:
         self.model.train()
@@ -336,6 +342,7 @@ class Trainer:
                     if log and (self.step % tc.log_every == 0 or val_cr):
                         log.write({"step": self.step, "epoch": epoch, "lr": f"{parts['lr']:.3e}", "loss": f"{parts['loss']:.6f}",
                                    "verts": f"{parts['verts']:.6f}", "edges": f"{parts['edges']:.6f}", "kl": f"{parts['kl']:.4f}",
+                                   "penetration": f"{parts['penetration']:.6f}" if "penetration" in parts else "",
                                    "val_cr": val_cr, "seconds": f"{time.perf_counter() - t0:.1f}"})
                     bar(self.step, parts["loss"], self.best_val_cr)
                     if tc.checkpoint_every and self.step % tc.checkpoint_every == 0:
