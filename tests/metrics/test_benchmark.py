@@ -34,13 +34,13 @@ def _private_cache(module_cache, monkeypatch):  # replaces the per-test cache of
 @pytest.fixture(scope="module")
 def tiny_gt(tmp_path_factory):
     """The first two ground-truth grasps of bottle-0004 (regions at sample points 0 and 1)."""
-    from regiongrasp_cli.train.dataset import read_grasp_dataset, write_grasp_dataset
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset, write_grasp_dataset
 
     data = read_grasp_dataset(DATA)
     rows = np.flatnonzero(data.arrays["object_id"] == OBJECT)[:2]
     arrays = {k: v[rows] for k, v in data.arrays.items()}
     root = tmp_path_factory.mktemp("gt") / "tiny-gt"
-    return write_grasp_dataset(root, arrays, hand_id=data.manifest["hand_id"], how_made={"from": str(DATA)})
+    return write_grasp_dataset(root, arrays, hand_id=data.manifest["hand_id"], made={"from": str(DATA)})
 
 
 def _finite(x) -> bool:
@@ -120,7 +120,7 @@ def test_bad_benchmark_options_exit_2_with_one_line(args, needle, capsys):
 
 
 def test_dataset_folder_is_measured_on_its_library_objects(tiny_gt, tmp_path):
-    from regiongrasp_cli.train.dataset import read_grasp_dataset
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 
     result = CliRunner().invoke(app, ["metrics", str(tiny_gt), "--json"])
     assert result.exit_code == 0, result.output

@@ -272,7 +272,7 @@ def run_benchmark(
         notes = [n for n in [warn_once_about_parts(metrics)] if n]
         gt_folders: list[Path] = []
         if options.ground_truth is not None:
-            from regiongrasp_cli.train.dataset import read_grasp_dataset
+            from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 
             have = set(np.asarray(read_grasp_dataset(options.ground_truth).arrays["object_id"]).astype(str))
             covered = [o for o in object_ids if o in have]

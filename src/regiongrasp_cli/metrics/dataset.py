@@ -22,8 +22,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-
-DATASET_FORMAT = "regiongrasp-grasps/1"
+from regiongrasp_cli.grasps.dataset import FORMAT as DATASET_FORMAT
 
 
 def is_grasp_dataset(path: str | Path) -> bool:
@@ -133,7 +132,7 @@ def write_dataset_runs(
     not a dataset, for a hand other than the bundled open hand, and when no grasp is left."""
     from regiongrasp_cli.grasps.write import write_grasp_set
     from regiongrasp_cli.hand import HandModel, load_hand
-    from regiongrasp_cli.train.dataset import read_grasp_dataset
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 
     dataset = Path(dataset)
     data = read_grasp_dataset(dataset)
