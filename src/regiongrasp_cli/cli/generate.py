@@ -11,6 +11,8 @@ import typer
 
 from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
 
+REFINE_STEPS = 40  # = grasps.refine.DEFAULT_STEPS (not imported: --help must not load torch)
+
 
 def _read_lines(path: Path, what: str) -> list[str]:
     from regiongrasp_cli.errors import InputError
@@ -60,6 +62,9 @@ def generate(
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     metrics: Annotated[bool, typer.Option("--metrics/--no-metrics", help="Measure the grasps and write report.json/report.md.")] = True,
     simulate: Annotated[bool, typer.Option("--simulate/--no-simulate", help="Include the pybullet displacement test in the metrics.")] = True,
+    refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation (the synthesiser's energy: penetration out, finger pads onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). The report gives the metrics before and after.")] = False,
+    refine_steps: Annotated[int, typer.Option("--refine-steps", help="Adam steps of --refine.", show_default=True)] = REFINE_STEPS,
+    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K by the quality score (contact - penetration - instability, see metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. The N grasps are measured even with --no-metrics; with --no-simulate the score has no stability term.", show_default=False)] = None,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:
@@ -80,6 +85,11 @@ def generate(
         raise InputError(f"--hand must be open or mano, got {hand!r}")
     if weights is not None and not weights.is_file():
         raise InputError(f"--weights file not found: {weights}")
+    from regiongrasp_cli.grasps.rank import check_top_k
+    from regiongrasp_cli.grasps.refine import RefineConfig
+
+    check_top_k(top_k, num_grasps)
+    refine_config = RefineConfig(steps=refine_steps)  # checks --refine-steps even without --refine
 
     mesh_paths = list(meshes or [])
     if mesh_list is not None:
@@ -118,9 +128,13 @@ def generate(
     from regiongrasp_cli.grasps.write import write_grasp_set
 
     sampler = GraspSampler.load(weights, hand=hand, mano_model=str(mano_model) if mano_model else None, device=device)
+    from regiongrasp_cli.metrics.run import MetricsOptions
+
     options = GenerateOptions(
         num_grasps=num_grasps, seed=seed, region_size=region_size, units=units,
         command=shlex.join(["regiongrasp", *sys.argv[1:]]),
+        refine=refine_config if refine else None,
+        top_k=top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed),
     )
     if not single:
         root.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,12 @@
 """`generate` end to end, as one library call:
 
     mesh -> N resampled points -> region (centre or vertex index) -> ConditionNet once ->
-    K latent samples decoded in one batch -> hand layer -> (refinement) -> metrics -> files
+    K latent samples decoded in one batch -> hand layer -> (refinement) -> (best K of N) ->
+    metrics -> files
+
+Refinement (`GenerateOptions.refine`, `grasps.refine`) runs in the model frame on each
+object's mesh; ranking (`GenerateOptions.top_k`, `grasps.rank`) measures all N grasps and
+keeps the K best by `metrics.score.quality_score`, in rank order.
 
 Several meshes and several centres run in one call with the model loaded once.
 """
@@ -9,9 +14,9 @@ Several meshes and several centres run in one call with the model loaded once.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -19,6 +24,10 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
+
+if TYPE_CHECKING:
+    from regiongrasp_cli.grasps.refine import RefineConfig
+    from regiongrasp_cli.metrics.run import MetricsOptions
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,9 @@ class GenerateOptions:
     command: str = ""
     mask_region: bool = False  # the region-agnostic baseline
     extra_meta: dict = field(default_factory=dict)
+    refine: "RefineConfig | None" = None  # test-time refinement; None: the sampled hands as they are
+    top_k: int | None = None  # keep the best K of num_grasps; None: keep all
+    rank_metrics: "MetricsOptions | None" = None  # how --top-k measures (default: MetricsOptions())
 
 
 def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
@@ -95,9 +107,15 @@ def grasp_set_for(
     )
     if refine is not None:
         grasps = refine(grasps)
-    if measure is not None:
-        from dataclasses import replace
+    if options.top_k is not None:
+        from regiongrasp_cli.grasps.rank import select_top_k
+        from regiongrasp_cli.metrics.run import MetricsOptions
 
+        start = time.perf_counter()
+        grasps = select_top_k(grasps, options.top_k, options.rank_metrics or MetricsOptions(seed=options.seed))
+        grasps = replace(grasps, meta={**grasps.meta, "timing_s": {**grasps.meta["timing_s"],
+                                                                   "rank": round(time.perf_counter() - start, 4)}})
+    if measure is not None:
         grasps = replace(grasps, metrics=measure(grasps))
     return grasps
 
@@ -120,6 +138,9 @@ def generate(
         raise InputError("give at least one mesh")
     if not regions:
         raise InputError("give a region: --center, --point-index or --centers-csv")
+    from regiongrasp_cli.grasps.rank import check_top_k
+
+    check_top_k(options.top_k, options.num_grasps)
     m = sampler.config.model
     # Load, resample and place every region first: bad input fails before any output exists.
     jobs = []
@@ -133,6 +154,8 @@ def generate(
             except InputError as exc:
                 raise InputError(f"{Path(mesh).name}, {request.label()}: {exc}") from None
             jobs.append((Path(mesh), request, obj, region))
+    if refine is None and options.refine is not None:
+        refine = refiner(sampler, options.refine)
     results = []
     for run, (mesh, request, obj, region) in enumerate(jobs):
         grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure)
@@ -140,3 +163,26 @@ def generate(
         if on_result is not None:
             on_result(mesh, request, grasps)
     return results
+
+
+def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet], GraspSet]:
+    """A refine step for `grasp_set_for`: the synthesiser's hand built once for the sampler's
+    hand asset, each object's scene (SDF grid) once for all its regions."""
+    from regiongrasp_cli.grasps.refine import object_scene, refine_grasps
+    from regiongrasp_cli.synth.hand import SynthHand
+
+    hand = SynthHand.from_asset(sampler.asset)
+    scenes: dict[int, object] = {}
+
+    def refine(grasps: GraspSet) -> GraspSet:
+        key = id(grasps.obj)
+        scene_s = 0.0
+        if key not in scenes:
+            start = time.perf_counter()
+            scenes[key] = object_scene(grasps)
+            scene_s = time.perf_counter() - start
+        refined, _ = refine_grasps(grasps, hand, config, scene=scenes[key])
+        timing = {**refined.meta["timing_s"], "refine_sdf": round(scene_s, 4)}
+        return replace(refined, meta={**refined.meta, "timing_s": timing})
+
+    return refine

@@ -21,6 +21,9 @@ class GraspSet:
     vertex_sets   : named hand vertex-id sets (thumb_pulp, tip_*, finger_*, palm, ...)
     metrics       : one dict of values per grasp (may be empty dicts)
     meta          : run facts (version, command, seed, ...) written to grasps.json
+    unrefined     : the same grasps before `--refine` (a GraspSet of the sampled hands), or None
+    ranking       : with `--top-k`, per grasp {"sample_index": its index among the N sampled,
+                    "score": its quality score} (rank order); else empty
     """
 
     obj: ObjectInput
@@ -36,6 +39,8 @@ class GraspSet:
     vertex_sets: dict[str, np.ndarray]
     metrics: list[dict] = field(default_factory=list)
     meta: dict = field(default_factory=dict)
+    unrefined: "GraspSet | None" = None
+    ranking: list[dict] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         k = len(self.vertices)
@@ -47,9 +52,27 @@ class GraspSet:
             raise ValueError(f"vertices must be (K, V, 3), got {self.vertices.shape}")
         if self.metrics and len(self.metrics) != k:
             raise ValueError(f"{len(self.metrics)} metric rows for {k} grasps")
+        if self.ranking and len(self.ranking) != k:
+            raise ValueError(f"{len(self.ranking)} ranking rows for {k} grasps")
+        if self.unrefined is not None and len(self.unrefined) != k:
+            raise ValueError(f"{len(self.unrefined)} unrefined grasps for {k} grasps")
 
     def __len__(self) -> int:
         return len(self.vertices)
+
+    def subset(self, ids) -> "GraspSet":
+        """The grasps at `ids` (K',) in that order (metrics, ranking and unrefined follow)."""
+        from dataclasses import replace
+
+        ids = [int(i) for i in ids]
+        return replace(
+            self,
+            global_orient=self.global_orient[ids], hand_pose=self.hand_pose[ids], betas=self.betas[ids],
+            transl=self.transl[ids], vertices=self.vertices[ids],
+            metrics=[self.metrics[i] for i in ids] if self.metrics else [],
+            ranking=[self.ranking[i] for i in ids] if self.ranking else [],
+            unrefined=None if self.unrefined is None else self.unrefined.subset(ids),
+        )
 
     def vertices_file(self) -> np.ndarray:
         """(K, V, 3) hand vertices in the input file's own frame and units."""

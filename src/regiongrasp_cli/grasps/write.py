@@ -4,7 +4,9 @@ Layout (in the input mesh's frame; meshes in its units, hand parameters in metre
 
     grasps.json       tool version, command, seed, mesh path + sha256, units, hand model,
                       the region, and per grasp its parameters and metrics
-    grasps.npz        the same arrays stacked (K, ...) plus vertices, faces, object points
+    grasps.npz        the same arrays stacked (K, ...) plus vertices, faces, object points;
+                      with --refine also before_refine_{vertices,global_orient,hand_pose,transl}
+                      (the sampled hands); with --top-k also sample_index and score (K,)
     hands/grasp_000.obj ...   one hand mesh per grasp, vertex order of the hand model
     object.obj        the mesh used;  region.ply  the resampled cloud, region coloured
     scene.glb         object (region coloured) and every grasp as a named node
@@ -33,6 +35,7 @@ ANCHOR_RGB = (20, 90, 230)
 OBJECT_RGB = (170, 170, 170)
 HAND_RGB = (224, 172, 140)
 FORMAT = "regiongrasp-generate/1"
+BEFORE_REFINE = "before_refine"  # npz prefix of the unrefined hands' arrays (with --refine)
 
 
 def check_output_dir(path: str | Path, overwrite: bool) -> Path:
@@ -106,6 +109,7 @@ def _json_doc(grasps: GraspSet) -> dict:
                 "hand_pose": grasps.hand_pose[i].round(7).tolist(),
                 "betas": grasps.betas[i].round(7).tolist(),
                 "transl": transl[i].round(9).tolist(),
+                **(grasps.ranking[i] if grasps.ranking else {}),
                 "metrics": grasps.metrics[i] if grasps.metrics else {},
             }
             for i in range(len(grasps))
@@ -145,6 +149,27 @@ def _write_all(grasps: GraspSet, folder: Path) -> None:
         scene.add_geometry(hand, node_name=f"grasp_{i:03d}", geom_name=f"grasp_{i:03d}")
     scene.export(folder / "scene.glb")
 
+    np.savez_compressed(folder / "grasps.npz", **_arrays(grasps))
+    (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
+
+
+def write_measurable(grasps: GraspSet, folder: str | Path) -> Path:
+    """Only what `metrics.run.load_run` reads (grasps.npz, object.obj, grasps.json) into an
+    existing empty folder: `--top-k` measures all N samples this way before choosing."""
+    folder = Path(folder)
+    obj = grasps.obj
+    if not obj.mesh.is_point_cloud:
+        (folder / "object.obj").write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
+    np.savez(folder / "grasps.npz", **_arrays(grasps))
+    (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
+    return folder
+
+
+def _arrays(grasps: GraspSet) -> dict[str, np.ndarray]:
+    """The grasps.npz arrays (input mesh frame; see the module doc)."""
+    obj = grasps.obj
+    hands_file = grasps.vertices_file()
+    points_file = obj.sample.points / obj.mesh.scale
     arrays = {
         "global_orient": grasps.global_orient.astype(np.float32),
         "hand_pose": grasps.hand_pose.astype(np.float32),
@@ -161,8 +186,18 @@ def _write_all(grasps: GraspSet, folder: Path) -> None:
         "unit_scale": np.float64(obj.mesh.scale),
         **{f"vs_{name}": np.asarray(ids, dtype=np.int64) for name, ids in grasps.vertex_sets.items()},
     }
-    np.savez_compressed(folder / "grasps.npz", **arrays)
-    (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
+    if grasps.unrefined is not None:  # the sampled hands, for the before/after metrics
+        before = grasps.unrefined
+        arrays.update({
+            f"{BEFORE_REFINE}_global_orient": before.global_orient.astype(np.float32),
+            f"{BEFORE_REFINE}_hand_pose": before.hand_pose.astype(np.float32),
+            f"{BEFORE_REFINE}_transl": before.transl_mesh_frame().astype(np.float32),
+            f"{BEFORE_REFINE}_vertices": before.vertices_file().astype(np.float32),
+        })
+    if grasps.ranking:
+        arrays["sample_index"] = np.array([r["sample_index"] for r in grasps.ranking], dtype=np.int64)
+        arrays["score"] = np.array([r["score"] for r in grasps.ranking], dtype=np.float64)
+    return arrays
 
 
 def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = False,

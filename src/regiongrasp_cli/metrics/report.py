@@ -51,6 +51,28 @@ def headline(summary: dict) -> dict:
     }
 
 
+REFINE_KEYS = (("iv_cm3", "mean"), ("depth_cm", "mean"), ("contact_area_cm2", "mean"), ("gd_cm", "median"),
+               ("joint_limit_violation", "mean"))
+
+
+def refinement_lines(report: dict) -> list[str]:
+    """report.md lines comparing the sampled hands with the refined ones (`generate --refine`)."""
+    before, after = report["before_refine"]["summary"], report["summary"]
+    info = report["before_refine"].get("refine", {})
+    lines = ["", "## Before refinement and after", "",
+             f"{info.get('steps', '?')} refinement steps ({_fmt(info.get('seconds'), 2)} s); mean refinement energy "
+             f"{_fmt(info.get('energy_mean_before'))} before, {_fmt(info.get('energy_mean_after'))} after.", "",
+             "| | " + " | ".join(headline(after)) + " |", "|---|" + "---|" * len(headline(after))]
+    for label, s in (("sampled", before), ("refined", after)):
+        lines.append(f"| {label} | " + " | ".join(_fmt(v) for v in headline(s).values()) + " |")
+    lines += ["", "| value | sampled | refined |", "|---|---|---|"]
+    for key, stat in REFINE_KEYS:
+        b, a = before["numbers"].get(key, {}), after["numbers"].get(key, {})
+        if a.get("n"):
+            lines.append(f"| {key} ({stat}) | {_fmt(b.get(stat))} | {_fmt(a.get(stat))} |")
+    return lines
+
+
 def markdown(report: dict, histogram_file: str | None) -> str:
     """report.md: headline table, every figure with mean and median, finger rates, definitions."""
     s = report["summary"]
@@ -62,6 +84,8 @@ def markdown(report: dict, histogram_file: str | None) -> str:
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))
     lines.append("| " + " | ".join(_fmt(v) for v in head.values()) + " |")
+    if "before_refine" in report:
+        lines += refinement_lines(report)
     lines += ["", "## Per-grasp values", "", "| value | mean | median | min | max | grasps |", "|---|---|---|---|---|---|"]
     for key, st in s["numbers"].items():
         if st["n"]:

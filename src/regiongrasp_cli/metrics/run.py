@@ -55,7 +55,9 @@ class RunInput:
     vertices : (K, V, 3); faces : (F, 3); sealed_faces : (F', 3); vertex_sets : name -> ids;
     points : (N, 3); region_point_ids : (P,); object_vertices : (Vo, 3) or None (point cloud);
     object_faces : (Fo, 3) or None; hand_pose : (K, 45) or None; joint_limit_violation : (K,)
-    or None; object_key : sha256 of the object file and its unit scale (or of the cloud).
+    or None; object_key : sha256 of the object file and its unit scale (or of the cloud);
+    variant : "" for the folder's grasps, or the npz prefix of another set of hands of the
+    same run (`before_refine`: the sampled hands of a `generate --refine` run).
     """
 
     folder: Path
@@ -72,6 +74,7 @@ class RunInput:
     hand_pose: np.ndarray | None
     joint_limit_violation: np.ndarray | None
     object_key: str
+    variant: str = ""
 
     @property
     def num_grasps(self) -> int:
@@ -94,8 +97,11 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(loaded.vertices, dtype=np.float64), faces
 
 
-def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
-    """Read and check one generate output folder; raise InputError naming what is wrong."""
+def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") -> RunInput:
+    """Read and check one generate output folder; raise InputError naming what is wrong.
+
+    variant: read the hands stored under that npz prefix (`<variant>_vertices`,
+    `<variant>_hand_pose`) instead of the folder's grasps; the object and region are shared."""
     folder = Path(folder)
     npz_path = folder / "grasps.npz"
     if not folder.is_dir():
@@ -107,7 +113,8 @@ def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
             data = {k: z[k] for k in z.files}
     except Exception as exc:
         raise InputError(f"{npz_path}: cannot read ({type(exc).__name__}: {exc})") from None
-    for key in ("vertices", "faces", "sealed_faces", "object_points", "region_point_ids", "vs_thumb_pulp"):
+    vkey = f"{variant}_vertices" if variant else "vertices"
+    for key in (vkey, "faces", "sealed_faces", "object_points", "region_point_ids", "vs_thumb_pulp"):
         if key not in data:
             raise InputError(f"{npz_path} lacks the array '{key}'")
     meta = {}
@@ -119,7 +126,7 @@ def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
     scale = float(data.get("unit_scale", 1.0))
     if not np.isfinite(scale) or scale <= 0:
         raise InputError(f"{npz_path}: unit_scale must be a positive number, got {scale}")
-    verts = np.asarray(data["vertices"], dtype=np.float64) * scale
+    verts = np.asarray(data[vkey], dtype=np.float64) * scale
     if verts.ndim != 3 or verts.shape[2] != 3 or len(verts) == 0:
         raise InputError(f"{npz_path}: vertices must be (K, V, 3) with K >= 1, got {verts.shape}")
     if not np.isfinite(verts).all():
@@ -159,11 +166,13 @@ def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
                 f"{folder}: the object is a point cloud (no triangle faces in object.obj): contact, "
                 "penetration and simulation need a triangle mesh; pass --cloud-only for CR and diversity only"
             )
-    hand_pose = np.asarray(data["hand_pose"], dtype=np.float64) if "hand_pose" in data else None
-    jlv = np.asarray(data["joint_limit_violation"], dtype=np.float64) if "joint_limit_violation" in data else None
+    pkey = f"{variant}_hand_pose" if variant else "hand_pose"
+    hand_pose = np.asarray(data[pkey], dtype=np.float64) if pkey in data else None
+    jkey = f"{variant}_joint_limit_violation" if variant else "joint_limit_violation"
+    jlv = np.asarray(data[jkey], dtype=np.float64) if jkey in data else None
     hand_id = str(meta.get("hand", {}).get("id", data.get("hand_id", "unknown")))
     return RunInput(folder, folder.name, verts, faces.astype(np.int64), sealed.astype(np.int64), sets, points,
-                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key)
+                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key, variant)
 
 
 def find_runs(paths: Sequence[str | Path]) -> list[Path]:
@@ -266,11 +275,11 @@ def convex_decomposition_available() -> bool:
     return True
 
 
-def _state(folder: str, cloud_only: bool) -> tuple[RunInput, ObjectGeometry | None]:
+def _state(folder: str, cloud_only: bool, variant: str = "") -> tuple[RunInput, ObjectGeometry | None]:
     """The run and its object geometry, loaded once per process (keyed by path and mtime)."""
-    key = f"{folder}|{os.stat(Path(folder) / 'grasps.npz').st_mtime_ns}|{cloud_only}"
+    key = f"{folder}|{os.stat(Path(folder) / 'grasps.npz').st_mtime_ns}|{cloud_only}|{variant}"
     if key not in _RUNS:
-        run = load_run(folder, cloud_only=cloud_only)
+        run = load_run(folder, cloud_only=cloud_only, variant=variant)
         geom = None
         if not run.is_point_cloud:
             geom = ObjectGeometry.build(run.object_vertices, run.object_faces, run.points, run.region_point_ids)
@@ -286,13 +295,14 @@ def occupancy_cache_file(run: RunInput) -> str:
 
 
 def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOptions,
-                     jlv: Sequence[float | None] | None = None) -> list[dict]:
-    """Metrics of some grasps of one run folder, as dicts (runs in a worker or in-process)."""
+                     jlv: Sequence[float | None] | None = None, variant: str = "") -> list[dict]:
+    """Metrics of some grasps of one run folder, as dicts (runs in a worker or in-process);
+    `variant` as in `load_run`."""
     from scipy.spatial import cKDTree
 
     from regiongrasp_cli.physics.simulate import get_simulator
 
-    run, geom = _state(folder, options.cloud_only)
+    run, geom = _state(folder, options.cloud_only, variant)
     simulator = parts = None
     if geom is not None and options.simulate:
         simulator = get_simulator(options.sim)
@@ -332,11 +342,11 @@ def evaluate_runs(
         jlv, _ = joint_limit_violations(run)
         for start in range(0, run.num_grasps, CHUNK):
             idx = list(range(start, min(start + CHUNK, run.num_grasps)))
-            tasks.append((str(run.folder), idx, None if jlv is None else [float(jlv[i]) for i in idx]))
+            tasks.append((str(run.folder), idx, None if jlv is None else [float(jlv[i]) for i in idx], run.variant))
     results: dict[int, list[dict]] = {}
     if workers <= 1 or len(tasks) <= 1:
-        for t, (folder, idx, jl) in enumerate(tasks):
-            results[t] = evaluate_indices(folder, idx, options, jl)
+        for t, (folder, idx, jl, variant) in enumerate(tasks):
+            results[t] = evaluate_indices(folder, idx, options, jl, variant)
             if progress:
                 progress(len(idx))
     else:
@@ -345,7 +355,7 @@ def evaluate_runs(
         # Build each object's occupancy grid and convex parts once, here, so that the workers
         # read them from the disk caches instead of building them side by side.
         for run in runs:
-            _, geom = _state(str(run.folder), options.cloud_only)
+            _, geom = _state(str(run.folder), options.cloud_only, run.variant)
             if geom is not None:
                 geom.occupancy(cache_file=occupancy_cache_file(run))
                 if options.simulate:
@@ -358,8 +368,8 @@ def evaluate_runs(
         round_size = workers * TASKS_PER_WORKER
         for first in range(0, len(tasks), round_size):
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = {pool.submit(evaluate_indices, folder, idx, options, jl): t
-                           for t, (folder, idx, jl) in enumerate(tasks) if first <= t < first + round_size}
+                futures = {pool.submit(evaluate_indices, folder, idx, options, jl, variant): t
+                           for t, (folder, idx, jl, variant) in enumerate(tasks) if first <= t < first + round_size}
                 for fut in as_completed(futures):
                     results[futures[fut]] = fut.result()
                     if progress:

@@ -43,26 +43,41 @@ class Scene:
         from pathlib import Path
 
         from regiongrasp_cli.mesh.load import LoadedMesh
-        from regiongrasp_cli.ops.fps import farthest_point_sample
         from regiongrasp_cli.points.prepare import prepare_object
 
         v = np.asarray(mesh.vertices, dtype=np.float64)
         f = np.asarray(mesh.faces, dtype=np.int64)
         loaded = LoadedMesh(path=Path(f"{object_id}.obj"), sha256="", vertices=v, faces=f, units="m", scale=1.0)
         prepared = prepare_object(loaded, num_points=num_points, seed=0)
-        sample = prepared.sample
-        pts = torch.from_numpy(np.ascontiguousarray(sample.points))
-        sub = farthest_point_sample(pts[None], min(penetration_points, num_points))[0]
+        return cls.from_arrays(object_id, v, f, prepared.sample.points, prepared.sample.normals,
+                               np.asarray(prepared.center_idx), penetration_points, prepared=prepared)
+
+    @classmethod
+    def from_arrays(cls, object_id: str, vertices: np.ndarray, faces: np.ndarray, sample_points: np.ndarray,
+                    sample_normals: np.ndarray, center_idx: np.ndarray | None = None,
+                    penetration_points: int = 256, prepared=None) -> "Scene":
+        """A scene from a mesh and a surface sample already made, in any one frame (metres):
+        vertices (Vo, 3), faces (Fo, 3), sample_points / sample_normals (N, 3). `generate
+        --refine` builds its scene this way in the model frame, from the sample it drew."""
+        import trimesh
+
+        from regiongrasp_cli.ops.fps import farthest_point_sample
+
+        v = np.asarray(vertices, dtype=np.float64)
+        f = np.asarray(faces, dtype=np.int64)
+        pts = torch.from_numpy(np.ascontiguousarray(sample_points))
+        sub = farthest_point_sample(pts[None], min(penetration_points, len(pts)))[0]
+        centre = trimesh.Trimesh(v, f, process=False).center_mass
         return cls(
             object_id=object_id,
             vertices=v,
             faces=f,
             sdf=build_sdf_grid(v, f),
-            sample_points=sample.points,
-            sample_normals=sample.normals,
-            center_idx=np.asarray(prepared.center_idx),
+            sample_points=np.asarray(sample_points),
+            sample_normals=np.asarray(sample_normals),
+            center_idx=np.zeros(0, np.int64) if center_idx is None else np.asarray(center_idx),
             points=pts[sub].clone(),
-            centre=torch.tensor(np.asarray(mesh.center_mass), dtype=torch.float32),
+            centre=torch.tensor(np.asarray(centre), dtype=torch.float32),
             scale=float((v.max(0) - v.min(0)).max() / 2),
             prepared=prepared,
         )
