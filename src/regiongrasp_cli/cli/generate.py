@@ -64,7 +64,7 @@ def generate(
     simulate: Annotated[bool, typer.Option("--simulate/--no-simulate", help="Include the pybullet displacement test in the metrics.")] = True,
     refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation (the synthesiser's energy: penetration out, finger pads onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). The report gives the metrics before and after.")] = False,
     refine_steps: Annotated[int, typer.Option("--refine-steps", help="Adam steps of --refine.", show_default=True)] = REFINE_STEPS,
-    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K by the quality score (contact - penetration - instability, see metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. The N grasps are measured even with --no-metrics; with --no-simulate the score has no stability term.", show_default=False)] = None,
+    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by score = [region contact] + CR + fingers in contact/5 - IV/2 cm^3 - depth/0.5 cm - min(GD, 10 cm)/3 cm (src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured even with --no-metrics; with --no-simulate the score has no GD term.", show_default=False)] = None,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:

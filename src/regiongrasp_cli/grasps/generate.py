@@ -147,6 +147,8 @@ def generate(
     for mesh in meshes:
         obj = prepare_object(Path(mesh), units=options.units, num_points=m.num_points, seed=options.seed,
                              num_patches=m.o_enc.num_patches, patch_size=m.o_enc.patch_size)
+        if options.refine is not None and obj.mesh.is_point_cloud:
+            raise InputError(f"{Path(mesh).name}: --refine needs a triangle mesh, this is a point cloud")
         for request in regions:
             try:
                 region = select_region(obj, center=request.center, point_index=request.point_index,
