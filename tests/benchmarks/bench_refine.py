@@ -68,8 +68,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, default=40)
     args = ap.parse_args()
+    import os
+
+    print(f"load average at start: {os.getloadavg()[0]:.1f} (2 cores, shared)")
     in_process(args.repeats, args.steps)
     whole_process(args.repeats, args.steps)
+    print(f"load average at end: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -36,9 +36,13 @@ DEFAULT_STEPS = 40
 
 
 def _default_weights() -> EnergyWeights:
-    # Synthesis weights, with a pose prior that holds the hand near the sampled pose: the
-    # synthesiser's prior is a loose pull to a pre-shape, here it keeps the network's pose.
-    return EnergyWeights(prior=1.0)
+    # Synthesis weights with penetration, pad contact and thumb target each about 3x, and a
+    # pose prior 50x that holds the hand near the sampled pose (the synthesiser's prior is a
+    # loose pull to a pre-shape). Chosen on the mug, 20 grasps, 40 steps (IV, depth, region
+    # contact measured with metrics.grasp): synthesis weights left IV at 4.5 cm^3 (sampled
+    # 8.9); penetration alone at 1000 gave 1.7 cm^3 but pushed thumbs off (region contact 75
+    # -> 50 %); these give 2.6 cm^3 with region contact at the sampled level.
+    return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=1000.0, contact=500.0, thumb=1000.0)
 
 
 @dataclass(frozen=True)
@@ -48,9 +52,9 @@ class RefineConfig:
 
     steps: int = DEFAULT_STEPS
     weights: EnergyWeights = field(default_factory=_default_weights)
-    lr_rot: float = 0.01
-    lr_transl: float = 0.002
-    lr_pose: float = 0.03
+    lr_rot: float = 0.02
+    lr_transl: float = 0.004
+    lr_pose: float = 0.05
 
     def __post_init__(self) -> None:
         if self.steps < 0:
