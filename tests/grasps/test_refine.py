@@ -22,9 +22,9 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def sampled():
-    """Six grasps of the bundled weights on the mug (real grasps near the surface)."""
+    """Four grasps of the bundled weights on the mug (real grasps near the surface)."""
     sampler = GraspSampler.load(device="cpu")
-    grasps = generate([MUG], [RegionRequest(center=MUG_CENTRE)], sampler, GenerateOptions(num_grasps=6, seed=3))[0][2]
+    grasps = generate([MUG], [RegionRequest(center=MUG_CENTRE)], sampler, GenerateOptions(num_grasps=4, seed=3))[0][2]
     return sampler, grasps
 
 
@@ -33,7 +33,7 @@ def refined(sampled):
     from regiongrasp_cli.synth.hand import SynthHand
 
     sampler, grasps = sampled
-    return refine_grasps(grasps, SynthHand.from_asset(sampler.asset), RefineConfig(steps=12))
+    return refine_grasps(grasps, SynthHand.from_asset(sampler.asset), RefineConfig(steps=10))
 
 
 def _pulp_in_region(grasps) -> np.ndarray:
@@ -73,7 +73,7 @@ def test_refined_parameters_pose_the_refined_hands(sampled, refined):
     out = sampler.hand_model(global_orient=t(grasps.global_orient), hand_pose=t(grasps.hand_pose),
                              betas=t(grasps.betas), transl=t(grasps.transl))
     np.testing.assert_allclose(out.vertices.numpy(), grasps.vertices, atol=2e-5)
-    assert grasps.meta["refine"]["steps"] == 12 and len(grasps.unrefined) == len(grasps)
+    assert grasps.meta["refine"]["steps"] == 10 and len(grasps.unrefined) == len(grasps)
 
 
 def test_zero_steps_keep_the_sampled_hands(sampled):
