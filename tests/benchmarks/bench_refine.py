@@ -6,6 +6,11 @@ on this 2-core machine), medians of several runs with the baseline measured in t
 In-process: the SDF grid build (once per object) and the refinement of 20 grasps (first call
 in the process, then the median of the following calls). Whole process: `generate -n 20
 --no-metrics` with and without --refine, interleaved.
+
+Measured 2026-12-13 (load average 12-16 from other jobs, 3 repeats): SDF grid 6.1 s; refine
+first call 245 s (two other refinements running), then 46 s median; whole process 14.9 s
+baseline, 58.7 s with --refine (+43.7 s). Earlier the same day at load ~9: 7.0 s a refine
+call (second in the process) and 1.0 s for the SDF grid.
 """
 
 from __future__ import annotations
