@@ -47,7 +47,7 @@ def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
         except RegionGraspError as exc:
             if STATE.debug:
                 raise
-            print(f"error: {exc}", file=sys.stderr)
+            print(f"error: {one_line(str(exc))}", file=sys.stderr)
             raise typer.Exit(exc.exit_code) from None
         except MemoryError:
             if STATE.debug:
@@ -57,12 +57,18 @@ def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
         except Exception as exc:  # an unexpected failure: still one line, traceback on --debug
             if STATE.debug:
                 raise
-            print(f"error: internal error: {type(exc).__name__}: {exc} (rerun with --debug)", file=sys.stderr)
+            print(f"error: internal error: {type(exc).__name__}: {one_line(str(exc))} (rerun with --debug)", file=sys.stderr)
             raise typer.Exit(1) from None
         finally:
             warnings.showwarning = previous
 
     return wrapper
+
+
+def one_line(message: str, limit: int = 400) -> str:
+    """A message as one line: whitespace runs (newlines, tabs) collapsed, long ones cut."""
+    text = " ".join(message.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def print_json(data: Any) -> None:

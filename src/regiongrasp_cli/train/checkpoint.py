@@ -104,5 +104,23 @@ def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:
 def load_checkpoint(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, str], dict]:
     path = Path(path)
     weights, meta = load_weights(path / "weights.safetensors")
-    state = torch.load(path / "trainer.pt", map_location="cpu", weights_only=True)
+    state = load_trainer_state(path / "trainer.pt")
     return weights, meta, state
+
+
+def load_trainer_state(path: Path) -> dict:
+    """trainer.pt through `torch.load(weights_only=True)`: tensors, numbers and strings only,
+    so a pickle that names any other callable is refused (InputError), never run."""
+    import pickle
+    import zipfile
+
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        first = str(exc).split(".")[0]
+        raise InputError(f"{path} is not a plain trainer state: refused by the safe loader ({first})") from None
+    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise InputError(f"{path} is truncated or not a checkpoint ({type(exc).__name__})") from None
+    if not isinstance(state, dict) or "step" not in state:
+        raise InputError(f"{path} is not a trainer state (no 'step')")
+    return state

@@ -295,8 +295,13 @@ class Trainer:
             raise InputError(f"{path}: checkpoint was trained on dataset {state.get('dataset_hash')}, this one is {self.data.dataset_hash}")
         if state.get("world_size", 1) != self.world:
             raise InputError(f"{path}: checkpoint ran on {state.get('world_size')} processes, this run has {self.world}")
-        self.model.load_state_dict(weights)
-        self.optimizer.load_state_dict(state["optimizer"])
+        try:
+            self.model.load_state_dict(weights)
+            self.optimizer.load_state_dict(state["optimizer"])
+        except (RuntimeError, KeyError, ValueError) as exc:
+            first = " ".join(str(exc).split())[:200]
+            raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser "
+                             f"(another config or hand model?): {first}") from None
         self.step = int(state["step"])
         self.best_val_cr = float(state["best_val_cr"])
         torch.set_rng_state(state["torch_rng"])

@@ -189,8 +189,13 @@ class Pretrainer:
         weights, _, state = load_checkpoint(path)
         if state.get("objects_hash") != self.source_hash:
             raise InputError(f"{path}: checkpoint was pretrained on other objects")
-        self.model.load_state_dict(weights)
-        self.optimizer.load_state_dict(state["optimizer"])
+        try:
+            self.model.load_state_dict(weights)
+            self.optimizer.load_state_dict(state["optimizer"])
+        except (RuntimeError, KeyError, ValueError) as exc:
+            first = " ".join(str(exc).split())[:200]
+            raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser "
+                             f"(another config?): {first}") from None
         self.step = int(state["step"])
         torch.set_rng_state(state["torch_rng"])
         self.gen.set_state(state["gen_rng"])

@@ -107,11 +107,16 @@ def _read_npz(folder: Path) -> dict[str, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path} is not a readable npz file: {exc}") from None
+    except Exception as exc:  # zipfile, zlib and numpy each raise their own types
+        raise InputError(f"{path} is not a readable npz file ({type(exc).__name__}: {exc})") from None
     missing = [k for k in NPZ_KEYS if k not in arrays]
     if missing:
         raise InputError(f"{path} lacks {', '.join(missing)}")
+    for name, values in arrays.items():
+        if values.dtype.kind == "O":
+            raise InputError(f"{path}: {name} holds Python objects, not numbers")
+        if values.dtype.kind == "f" and not np.isfinite(values).all():
+            raise InputError(f"{path}: {name} contains NaN or infinity")
     return arrays
 
 
