@@ -37,6 +37,8 @@ class Env:
     train_run: Path  # a tiny training run with one checkpoint
     dataset: Path  # the tiny grasp dataset that run trained on
     tiny_toml: Path
+    monkeypatch: pytest.MonkeyPatch
+    cleanups: list
 
     def file(self, name: str, data: bytes | str) -> Path:
         path = self.inputs / name
@@ -168,6 +170,7 @@ def _run_with(env, key, value, command):
     data[key] = data[key].copy()
     data[key].reshape(-1)[:5] = value
     np.savez(path, **data)
+    (env.outs / "m").mkdir()
     extra = {"metrics": ["--no-sim", "--out", str(env.outs / "m")],
              "render": ["--out", str(env.outs / "sheet.png")],
              "view": []}[command]
@@ -197,6 +200,7 @@ def pickled_npz_metrics(env):
         data = {k: z[k] for k in z.files}
     data["vertices"] = np.array([Boom()], dtype=object)
     np.savez(run / "grasps.npz", **data)
+    (env.outs / "m").mkdir()
     return ["metrics", str(run), "--no-sim", "--out", str(env.outs / "m")]
 
 
@@ -400,14 +404,17 @@ def pretrain_empty(env):
 def metrics_not_a_run(env):
     (env.inputs / "notrun").mkdir()
     (env.inputs / "notrun" / "x.txt").write_text("hi")
+    (env.outs / "m").mkdir()
     return ["metrics", str(env.inputs / "notrun"), "--out", str(env.outs / "m")]
 
 
 def metrics_bad_workers(env):
+    (env.outs / "m").mkdir()
     return ["metrics", str(env.copy_run()), "--workers", "0", "--out", str(env.outs / "m")]
 
 
 def metrics_bad_gravity(env):
+    (env.outs / "m").mkdir()
     return ["metrics", str(env.copy_run()), "--gravity-axis", "up", "--out", str(env.outs / "m")]
 
 
@@ -474,6 +481,72 @@ def face_index_out_of_range(env):
     return region(env, env.file("faces.off", "OFF\n3 1 0\n0 0 0\n0.05 0 0\n0 0.05 0\n3 0 1 7\n"))
 
 
+def small_fs(env: Env, size: str, read_only: bool = False) -> Path:
+    """A real tiny filesystem under env.outs: a tmpfs of `size` when we may mount (root),
+    else (read_only only) a folder without write permission; skip when neither works."""
+    where = env.outs / "fs"
+    where.mkdir()
+    if os.geteuid() == 0 and shutil.which("mount"):
+        opts = f"size={size}" + (",ro" if read_only else "")
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(where)], capture_output=True)
+        if done.returncode == 0:
+            env.cleanups.append(lambda: subprocess.run(["umount", "-l", str(where)], check=False))
+            return where
+    if read_only and os.geteuid() != 0:
+        where.chmod(0o555)
+        env.cleanups.append(lambda: where.chmod(0o755))
+        return where
+    pytest.skip("cannot make a small or read-only filesystem here (needs root for mount)")
+
+
+def gen_full_disk(env):
+    fs = small_fs(env, "192k")
+    args = gen(env, env.file("box.obj", mesh_bytes(".obj")))
+    args[args.index("--out") + 1] = str(fs / "g")
+    return args
+
+
+def region_full_disk(env):
+    fs = small_fs(env, "8k")
+    (fs / "filler").write_bytes(b"x" * 4096)  # leave less room than the PLY needs
+    args = region(env, env.file("box.obj", mesh_bytes(".obj")))
+    args[args.index("--out") + 1] = str(fs / "r.ply")
+    return args
+
+
+def gen_read_only(env):
+    fs = small_fs(env, "64k", read_only=True)
+    args = gen(env, env.file("box.obj", mesh_bytes(".obj")))
+    args[args.index("--out") + 1] = str(fs / "g")
+    return args
+
+
+def region_read_only(env):
+    fs = small_fs(env, "64k", read_only=True)
+    args = region(env, env.file("box.obj", mesh_bytes(".obj")))
+    args[args.index("--out") + 1] = str(fs / "r.ply")
+    return args
+
+
+def _enospc(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def gen_enospc_in_process(env):
+    """The disk fills while grasps.npz is written (the last big file before the rename)."""
+    import regiongrasp_cli.grasps.write as write
+
+    env.monkeypatch.setattr(write.np, "savez_compressed", _enospc)
+    return gen(env, env.file("box.obj", mesh_bytes(".obj")))
+
+
+def render_enospc_in_process(env):
+    import regiongrasp_cli.outputs as outputs
+
+    env.monkeypatch.setattr(outputs.os, "fsync", _enospc)
+    return ["render", str(env.copy_run()), "--out", str(env.outs / "sheet.png")]
+
+
 # (kind, command, setup); the kind is the row's name in the table.
 OK = "ok"  # accepted on purpose: the run completes and its output is whole
 CASES: list[tuple] = [
@@ -536,6 +609,12 @@ CASES: list[tuple] = [
     ("--num-points 0", "region", region_bad_num_points),
     ("--out is an existing file", "generate", gen_out_is_file),
     ("unknown option", "info", info_extra_arg),
+    ("full disk (192 KiB tmpfs)", "generate", gen_full_disk),
+    ("full disk (8 KiB tmpfs)", "region", region_full_disk),
+    ("read-only output folder", "generate", gen_read_only),
+    ("read-only output folder", "region", region_read_only),
+    ("ENOSPC while writing grasps.npz", "generate", gen_enospc_in_process),
+    ("ENOSPC while writing the PNG", "render", render_enospc_in_process),
 ]
 
 
@@ -612,10 +691,13 @@ def snapshot(root: Path) -> dict[str, int]:
 
 
 @pytest.fixture
-def env(shared, tmp_path):
+def env(shared, tmp_path, monkeypatch):
     (tmp_path / "in").mkdir()
     (tmp_path / "out").mkdir()
-    return Env(inputs=tmp_path / "in", outs=tmp_path / "out", **shared)
+    e = Env(inputs=tmp_path / "in", outs=tmp_path / "out", monkeypatch=monkeypatch, cleanups=[], **shared)
+    yield e
+    for undo in reversed(e.cleanups):
+        undo()
 
 
 def check_one_line(code: int, err: str, out_before, out_after, kind: str) -> str:
@@ -651,7 +733,8 @@ def test_bad_input_gives_one_line(kind, command, setup, expect, env, capsys):
         RESULTS.append((kind, command, "exit 0, complete folder" + (f"; warns `{warned[0][:90]}`" if warned else "")))
         return
     line = check_one_line(code, err, before, snapshot(env.outs), kind)
-    RESULTS.append((kind, command, f"exit {code}: `{line[7:][:120]}`"))
+    short = line[7:].replace(str(env.inputs.parent) + "/", "")
+    RESULTS.append((kind, command, f"exit {code}: `{short[:120]}`"))
 
 
 RESULTS: list[tuple[str, str, str]] = []

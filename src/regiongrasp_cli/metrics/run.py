@@ -137,6 +137,9 @@ def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
     region = np.asarray(data["region_point_ids"]).reshape(-1)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
         raise InputError(f"{npz_path}: object_points must be (N, 3), got {points.shape}")
+    for name in ("object_points", "object_normals", "global_orient", "hand_pose", "betas", "transl"):
+        if name in data and data[name].dtype.kind == "f" and not np.isfinite(data[name]).all():
+            raise InputError(f"{npz_path}: {name} contains NaN or infinity")
     if region.size and (not np.issubdtype(region.dtype, np.integer) or region.min() < 0 or region.max() >= len(points)):
         raise InputError(f"{npz_path}: region_point_ids must be integers in 0..{len(points) - 1}")
 
@@ -146,6 +149,8 @@ def load_run(folder: str | Path, cloud_only: bool = False) -> RunInput:
     if obj_path.is_file() and not is_cloud:
         ov, of = _read_obj(obj_path)
         ov = ov * scale
+        if not np.isfinite(ov).all():
+            raise InputError(f"{obj_path}: object vertices contain NaN or infinity")
         key = hashlib.sha256(obj_path.read_bytes() + f"|scale={scale!r}".encode()).hexdigest()
         if len(of) == 0:
             is_cloud = True
