@@ -1,14 +1,20 @@
 """Writing results safely: checks before work starts, atomic writes, coloured point clouds.
 
-Nothing is written in place: a file is written next to its target under a temporary name and
-renamed over it, so an interrupted run never leaves a half-written file.
+Nothing is written in place: a file (`atomic_path`, `atomic_write_bytes`, `atomic_savez`) or a
+folder (`atomic_folder`) is written next to its target under a temporary name and renamed
+over it, so an interrupted run never leaves a half-written file and a concurrent one never
+sees one. A full disk or unwritable folder is one InputError line; nothing is left behind.
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -38,25 +44,118 @@ def default_mode(directory: bool = False) -> int:
     return (0o777 if directory else 0o666) & ~umask
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write `data` to `path` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+def _cannot_write(path: Path, exc: OSError) -> InputError:
+    return InputError(f"cannot write {path}: {exc.strerror or exc}")
+
+
+def _fsync_path(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
     try:
-        with os.fdopen(fd, "wb") as f:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def atomic_path(path: str | Path, suffix: str = ".tmp", mode: int | None = None) -> Iterator[Path]:
+    """A temporary file name next to `path` for a writer that wants a path (np.savez,
+    torch.save, safetensors); on success it is flushed to disk and renamed over `path`.
+
+    On any failure the temporary file is removed and `path` is untouched; an OSError (full
+    disk, read-only folder) becomes a one-line InputError. `suffix` keeps writers that add
+    their own extension (np.savez adds .npz) from writing elsewhere."""
+    path = Path(path)
+    tmp: Path | None = None
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent if str(path.parent) else ".")
+        os.close(fd)
+        tmp = Path(name)
+        yield tmp
+        _fsync_path(tmp)
+        os.chmod(tmp, default_mode() if mode is None else mode)
+        os.replace(tmp, path)
+        tmp = None
+    except OSError as exc:
+        raise _cannot_write(path, exc) from exc
+    finally:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes, mode: int | None = None) -> None:
+    """Write `data` to `path` via a temporary file in the same folder and a rename."""
+    with atomic_path(path, mode=mode) as tmp:
+        with open(tmp, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, default_mode())
-        os.replace(tmp, path)
-    except BaseException as exc:
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_savez(path: str | Path, arrays: dict, compressed: bool = True, mode: int | None = None) -> None:
+    """np.savez(_compressed) of `arrays` to `path`, atomically (no pickled objects allowed)."""
+    import numpy as np
+
+    for name, value in arrays.items():
+        if np.asarray(value).dtype.kind == "O":
+            raise ValueError(f"{name}: object arrays would be pickled; store numbers or strings")
+    with atomic_path(path, suffix=".npz", mode=mode) as tmp:
+        with open(tmp, "wb") as f:
+            (np.savez_compressed if compressed else np.savez)(f, **arrays)
+
+
+class FolderTaken(InputError):
+    """The target folder appeared (complete) while this one was being written."""
+
+
+def publish_folder(tmp: str | Path, path: str | Path, overwrite: bool = False) -> None:
+    """Rename the complete folder `tmp` to `path` in one step.
+
+    - `path` absent (or an empty folder): renamed into place.
+    - `path` non-empty and overwrite: the old folder is moved aside first, then removed.
+    - `path` non-empty without overwrite, or filled by a concurrent writer in between:
+      FolderTaken; `tmp` is left for the caller to remove. Readers never see a partial folder.
+    """
+    tmp, path = Path(tmp), Path(path)
+    old = None
+    try:
+        if overwrite and path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.resolve().parent))
+            try:
+                os.replace(path, old / "previous")
+            except FileNotFoundError:  # a concurrent overwrite moved it first
+                pass
         try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(exc, OSError):
-            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from exc
-        raise
+            os.replace(tmp, path)
+        except OSError as exc:
+            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST):
+                raise FolderTaken(f"{path} was written by another run meanwhile; this run's result was not kept") from None
+            raise
+    finally:
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+@contextmanager
+def atomic_folder(path: str | Path, overwrite: bool = False, *, prefix: str | None = None) -> Iterator[Path]:
+    """A temporary sibling folder to fill; published with `publish_folder` when the block
+    ends without error, removed otherwise. OSError -> one-line InputError."""
+    path = Path(path)
+    tmp: Path | None = None
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=prefix or f".{path.name}.", suffix=".partial", dir=path.resolve().parent))
+        os.chmod(tmp, default_mode(directory=True))
+        yield tmp
+        publish_folder(tmp, path, overwrite)
+        tmp = None
+    except OSError as exc:
+        raise _cannot_write(path, exc) from exc
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def point_cloud_ply(points: np.ndarray, normals: np.ndarray, colors: np.ndarray) -> bytes:

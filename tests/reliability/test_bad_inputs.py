@@ -13,11 +13,9 @@ import json
 import os
 import pickle
 import shutil
-import struct
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest

@@ -10,15 +10,14 @@ Layout (in the input mesh's frame; meshes in its units, hand parameters in metre
     scene.glb         object (region coloured) and every grasp as a named node
 
 Everything is written into a temporary sibling folder that is renamed into place at the end,
-so a crash or a concurrent run never leaves a half-written folder.
+so a crash or a concurrent run never leaves a half-written folder (outputs.atomic_folder). Two
+runs racing for the same new folder: the first rename wins, the other fails with one line.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Callable
 
@@ -26,7 +25,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
-from regiongrasp_cli.outputs import default_mode, point_cloud_ply
+from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply
 
 REGION_RGB = (230, 80, 30)
 ANCHOR_RGB = (20, 90, 230)
@@ -172,24 +171,8 @@ def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = Fal
     `finalize(folder)` runs on the complete temporary folder before it is published (the
     metrics report is written there)."""
     out_dir = check_output_dir(out_dir, overwrite)
-    parent = out_dir.resolve().parent
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".partial", dir=parent))
-    try:
-        os.chmod(tmp, default_mode(directory=True))
+    with atomic_folder(out_dir, overwrite=overwrite) as tmp:
         _write_all(grasps, tmp)
         if finalize is not None:
             finalize(tmp)
-        if out_dir.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".old", dir=parent))
-            os.replace(out_dir, old / "run")
-            os.replace(tmp, out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out_dir)
-    except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise InputError(f"cannot write {out_dir}: {exc.strerror or exc}") from exc
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return out_dir

@@ -136,27 +136,18 @@ def read_asset(path: str | os.PathLike) -> HandAsset:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise InputError(f"cannot read hand asset {path}: {exc}") from None
+    except Exception as exc:  # zipfile, zlib and numpy raise their own types; pickles are refused
+        raise InputError(f"cannot read hand asset {path}: {type(exc).__name__}: {exc}") from None
     return HandAsset.from_arrays(arrays)
 
 
 def write_asset(asset: HandAsset, path: str | os.PathLike) -> Path:
     """Write an asset npz atomically (temp file + rename)."""
-    import tempfile
+    from regiongrasp_cli.outputs import atomic_savez
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **asset.to_arrays())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_savez(path, asset.to_arrays(), mode=0o644)
     return path
 
 

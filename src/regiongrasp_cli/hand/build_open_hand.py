@@ -30,9 +30,7 @@ version gives the same file):
 from __future__ import annotations
 
 import hashlib
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -323,17 +321,10 @@ def relaxed_pose(relax: np.ndarray, labels: list[str], parents: list[int]) -> np
 
 def write(arrays: dict, path: Path = ASSET) -> str:
     """Write the npz atomically; return its sha256."""
+    from regiongrasp_cli.outputs import atomic_savez
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_savez(path, arrays, mode=0o644)
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 

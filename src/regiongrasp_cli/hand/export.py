@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.outputs import atomic_write_text
 
 PARAM_SIZES = {"global_orient": 3, "hand_pose": 45, "betas": None, "transl": 3}
 
@@ -67,14 +67,7 @@ def write_obj(path: str | os.PathLike, vertices: np.ndarray, faces: np.ndarray, 
     lines = [f"# {line}" for line in header.splitlines()]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    fd, tmp = tempfile.mkstemp(suffix=".obj.tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write("\n".join(lines) + "\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 
 

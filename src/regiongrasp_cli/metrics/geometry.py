@@ -14,7 +14,6 @@ of two inside tests, both libigl:
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -93,18 +92,13 @@ def inside(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, sign: st
 
 def _save_npz_atomic(path, arrays: dict) -> None:
     """Write an npz via a temporary file and a rename; a cache that cannot be written is skipped."""
-    folder = os.path.dirname(os.path.abspath(path))
+    from regiongrasp_cli.outputs import atomic_savez
+
     try:
-        os.makedirs(folder, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".occupancy.", suffix=".npz", dir=folder)
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            os.unlink(tmp)
-        except (OSError, UnboundLocalError):
-            pass
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        atomic_savez(path, arrays)
+    except (OSError, InputError):
+        pass
 
 
 @dataclass(frozen=True)
@@ -166,8 +160,8 @@ class ObjectGeometry:
                     occ = ObjectOccupancy.from_arrays({k: z[k] for k in z.files})
                 if occ.pitch != pitch:
                     occ = None
-            except (OSError, ValueError, KeyError):
-                occ = None  # a damaged cache file is rebuilt
+            except Exception:  # zipfile/zlib/numpy errors, a refused pickle: a damaged cache is rebuilt
+                occ = None
         if occ is None:
             occ = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign)
             if cache_file is not None:

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
@@ -32,6 +30,7 @@ import numpy as np
 import trimesh
 
 from regiongrasp_cli.errors import RegionGraspError
+from regiongrasp_cli.outputs import FolderTaken, atomic_folder
 
 FORMAT_VERSION = 1
 NUM_POINTS = 2048
@@ -140,23 +139,13 @@ def ensure_geometry(mesh: trimesh.Trimesh, what: str = "mesh") -> Path:
     if all((final / f).is_file() for f in FILES):
         return final
     root.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".build-{key[:16]}-", dir=root))
     try:
-        _build_into(tmp, mesh, what, key)
-        os.chmod(tmp, 0o755)
-        try:
-            os.rename(tmp, final)
-        except OSError:
-            if not all((final / f).is_file() for f in FILES):
-                # a broken leftover (not something a builder makes): replace it
-                shutil.rmtree(final, ignore_errors=True)
-                try:
-                    os.rename(tmp, final)
-                except OSError:
-                    pass
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+        with atomic_folder(final, prefix=f".build-{key[:16]}-") as tmp:
+            _build_into(tmp, mesh, what, key)
+            if final.exists() and not all((final / f).is_file() for f in FILES):
+                shutil.rmtree(final, ignore_errors=True)  # a broken leftover (no builder makes one)
+    except FolderTaken:
+        pass  # a concurrent builder published first: use theirs
     if not all((final / f).is_file() for f in FILES):
         raise RegionGraspError(f"could not write the object cache at {final}")
     return final

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import trimesh
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.outputs import atomic_write_bytes
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".off")
 
@@ -29,16 +29,5 @@ def export_mesh(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:
     else:
         payload = mesh.export(file_type=suffix[1:])
         payload = payload.encode("utf-8") if isinstance(payload, str) else payload
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_bytes(path, payload)
     return path

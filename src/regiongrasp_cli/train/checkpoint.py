@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import torch
 
 from regiongrasp_cli import __version__
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.outputs import atomic_folder, atomic_path, atomic_write_text
 
 WEIGHTS_FORMAT = "regiongrasp-weights/1"
 
@@ -29,14 +29,8 @@ def save_weights(path: str | os.PathLike, state: dict[str, torch.Tensor], metada
     path = Path(path)
     meta = {"format": WEIGHTS_FORMAT, "version": __version__, **{k: str(v) for k, v in metadata.items()}}
     tensors = {k: v.detach().contiguous().cpu() for k, v in state.items()}
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        save_file(tensors, tmp, metadata=meta)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        save_file(tensors, str(tmp), metadata=meta)
 
 
 def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
@@ -56,14 +50,8 @@ def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict
 
 
 def _atomic_torch_save(obj: dict, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_checkpoint(run_dir: str | os.PathLike, step: int, weights: dict[str, torch.Tensor],
@@ -73,20 +61,11 @@ def save_checkpoint(run_dir: str | os.PathLike, step: int, weights: dict[str, to
     ckpt_root = Path(run_dir) / "checkpoints"
     ckpt_root.mkdir(parents=True, exist_ok=True)
     name = f"step-{step:08d}"
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=ckpt_root))
-    try:
+    final = ckpt_root / name
+    with atomic_folder(final, overwrite=True) as tmp:
         save_weights(tmp / "weights.safetensors", weights, metadata)
         _atomic_torch_save(trainer_state, tmp / "trainer.pt")
-        final = ckpt_root / name
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    latest_tmp = ckpt_root / ".latest.tmp"
-    latest_tmp.write_text(name + "\n")
-    os.replace(latest_tmp, ckpt_root / "latest")
+    atomic_write_text(ckpt_root / "latest", name + "\n")
     old = sorted(p for p in ckpt_root.glob("step-*") if p.is_dir())
     for p in old[:-keep]:
         shutil.rmtree(p, ignore_errors=True)
