@@ -175,7 +175,13 @@ def read_geometry(folder: Path) -> ObjectGeometry:
 
 
 def geometry(mesh: trimesh.Trimesh, what: str = "mesh") -> ObjectGeometry:
-    """Cached geometry of any mesh in metres (built on first use)."""
+    """Cached geometry of any mesh in metres (built on first use; a damaged or tampered cache
+    folder, e.g. a geometry.safetensors that is not one, is removed and rebuilt once)."""
+    folder = ensure_geometry(mesh, what)
+    try:
+        return read_geometry(folder)
+    except Exception:  # safetensors/json errors of a damaged folder
+        shutil.rmtree(folder, ignore_errors=True)
     return read_geometry(ensure_geometry(mesh, what))
 
 

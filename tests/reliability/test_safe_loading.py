@@ -1,0 +1,135 @@
+"""A pickle that would run a command is refused on every path that reads files, and no
+source file reads with an unrestricted unpickler."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from regiongrasp_cli.errors import InputError
+from tests.reliability.test_bad_inputs import Boom, evil_pickle
+
+SRC = Path(__file__).resolve().parents[2] / "src" / "regiongrasp_cli"
+
+
+@pytest.fixture(autouse=True)
+def no_marker():
+    Path(Boom.marker).unlink(missing_ok=True)
+    yield
+    assert not Path(Boom.marker).exists(), "the pickle ran a command"
+
+
+def evil_npz(path: Path, **arrays) -> Path:
+    """An npz whose `vertices` (or given key) is an object array: np.savez pickles it."""
+    np.savez(path, **{**arrays, "evil": np.array([Boom()], dtype=object)})
+    return path
+
+
+def test_no_unrestricted_unpickler_in_the_source():
+    bad = []
+    for path in SRC.rglob("*.py"):
+        text = path.read_text()
+        for pattern in (r"pickle\.loads?\(", r"allow_pickle\s*=\s*True", r"torch\.load\((?![^)]*weights_only=True)",
+                        r"import dill|import joblib|import cloudpickle", r"np\.load\((?![^)]*allow_pickle=False)"):
+            bad += [f"{path.relative_to(SRC)}: {m.group(0)}" for m in re.finditer(pattern, text)]
+    assert bad == []
+
+
+@pytest.mark.parametrize("suffix", [".pt", ".pkl", ".safetensors"])
+def test_weights(tmp_path, suffix):
+    from regiongrasp_cli.train.checkpoint import load_weights
+
+    path = tmp_path / f"w{suffix}"
+    path.write_bytes(evil_pickle())
+    with pytest.raises(InputError, match="not a readable safetensors file"):
+        load_weights(path)
+
+
+def test_trainer_state(tmp_path):
+    """--resume of train and pretrain read trainer.pt through load_trainer_state."""
+    from regiongrasp_cli.train.checkpoint import load_trainer_state
+
+    path = tmp_path / "trainer.pt"
+    path.write_bytes(evil_pickle())
+    with pytest.raises(InputError, match="refused by the safe loader"):
+        load_trainer_state(path)
+    import torch
+
+    torch.save({"step": 3, "rng": torch.zeros(2)}, path)  # a plain state still loads
+    assert load_trainer_state(path)["step"] == 3
+
+
+def test_mano_file():
+    from regiongrasp_cli.hand.mano import read_mano_pickle
+
+    with pytest.raises(InputError, match="not an array type"):
+        read_mano_pickle(evil_pickle())
+
+
+def test_hand_asset_cache(tmp_path):
+    from regiongrasp_cli.hand.asset import read_asset
+
+    with pytest.raises(InputError, match="cannot read hand asset"):
+        read_asset(evil_npz(tmp_path / "mano-12345678.npz", v_template=np.zeros((3, 3))))
+
+
+def test_grasps_file_metrics_and_viewer(tmp_path):
+    from regiongrasp_cli.metrics.run import load_run
+    from regiongrasp_cli.view.scene import _read_npz
+
+    run = tmp_path / "run"
+    run.mkdir()
+    evil_npz(run / "grasps.npz", vertices=np.zeros((1, 3, 3)))
+    (run / "grasps.json").write_text(json.dumps({"format": "regiongrasp-generate/1", "grasps": [{}]}))
+    with pytest.raises(InputError, match="allow_pickle=False|Python objects"):
+        load_run(run)
+    with pytest.raises(InputError, match="allow_pickle=False|Python objects"):
+        _read_npz(run)
+
+
+def test_training_dataset_shard(tmp_path):
+    """train reads shards with allow_pickle=False: refused (the message is numpy's ValueError
+    until train/dataset.py wraps it; see the report)."""
+    from regiongrasp_cli.train.dataset import read_grasp_dataset
+
+    root = tmp_path / "ds"
+    root.mkdir()
+    evil_npz(root / "shard-00000.npz", object_id=np.array(["a"]))
+    (root / "manifest.json").write_text(json.dumps({"format": "regiongrasp-grasps/1", "num_grasps": 1,
+                                                    "shards": [{"file": "shard-00000.npz", "num_grasps": 1}]}))
+    with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
+        read_grasp_dataset(root)
+
+
+def test_synth_resume_shard(tmp_path):
+    from regiongrasp_cli.synth.dataset import read_npz
+
+    with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
+        read_npz(evil_npz(tmp_path / "shard-00000.npz", object_id=np.array(["a"])))
+
+
+def test_occupancy_cache_is_rebuilt_not_unpickled(tmp_path):
+    from regiongrasp_cli.metrics.geometry import ObjectGeometry
+
+    box = trimesh.creation.box(extents=(0.04, 0.04, 0.04))
+    cache = evil_npz(tmp_path / "occupancy.npz", pitch=np.float64(2e-3))
+    geom = ObjectGeometry(np.asarray(box.vertices), np.asarray(box.faces), np.zeros((1, 3)), np.zeros(1, np.int64))
+    occ = geom.occupancy(pitch=2e-3, cache_file=str(cache))
+    assert occ.pitch == 2e-3
+    with np.load(cache, allow_pickle=False) as z:  # and the tampered file was replaced
+        assert "evil" not in z.files
+
+
+def test_object_cache_is_rebuilt_not_unpickled(tmp_path, monkeypatch):
+    from regiongrasp_cli.objects import cache
+
+    monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path))
+    box = trimesh.creation.box(extents=(0.04, 0.05, 0.06))
+    folder = cache.ensure_geometry(box)
+    (folder / "geometry.safetensors").write_bytes(evil_pickle())
+    assert len(cache.geometry(box).mesh.faces) > 0
