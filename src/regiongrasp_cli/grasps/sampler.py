@@ -3,8 +3,8 @@
     sampler = GraspSampler.load(weights_path)           # safetensors + config in its metadata
     grasps = sampler.sample(obj, region, num_grasps=20, seed=0)
 
-The condition z_c is computed once per object and region; the K latent samples decode in one
-batch, and the hand layer turns the decoded rotations (fed in as matrices) into vertices.
+The condition z_c is computed once per object and region; the K latent samples decode in
+batches of `GraspSampler.decode_batch`, and the hand layer turns the decoded rotations (fed in as matrices) into vertices.
 """
 
 from __future__ import annotations
@@ -43,8 +43,22 @@ class SampledHands:
     vertices: np.ndarray
 
 
+def _to_numpy(rotmats, transl, betas, vertices) -> tuple[np.ndarray, ...]:
+    """One decoded batch as SampledHands' arrays (betas zero-padded to NUM_BETAS_OUT)."""
+    betas_out = np.zeros((len(transl), NUM_BETAS_OUT), dtype=np.float32)
+    if betas is not None:
+        betas_out[:, : betas.shape[1]] = betas.cpu().numpy()
+    return rotmats.cpu().numpy(), transl.cpu().numpy(), betas_out, vertices.cpu().numpy()
+
+
 class GraspSampler:
-    """Holds the network (eval mode), its config, and the hand layer it was trained with."""
+    """Holds the network (eval mode), its config, and the hand layer it was trained with.
+
+    `decode_batch` latent samples are decoded (and posed) at a time, so `-n 1000` needs the
+    working memory of one batch; the noise is drawn for all K at once, so the grasps do not
+    depend on the batch size."""
+
+    decode_batch = 128
 
     def __init__(self, model, config, hand_model, asset, metadata: dict, device: str = "cpu"):
         self.model = model
@@ -104,19 +118,15 @@ class GraspSampler:
         if mask_region:
             mask, region_points = torch.zeros_like(mask), torch.zeros_like(region_points)
         gen = torch.Generator().manual_seed(int(seed))
-        noise = torch.randn(num_grasps, self.model.latent_dim, generator=gen).to(self.device)
+        noise = torch.randn(num_grasps, self.model.latent_dim, generator=gen).to(self.device)  # (K, L)
+        nb = self.asset.num_betas
+        chunks = []
         with torch.no_grad():
             z_c, _ = self.model.condition(points, neigh, centers, mask, region_points)
-            decoded = self.model.decode(noise, z_c.expand(num_grasps, -1))
-            nb = self.asset.num_betas
-            betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
-            out = self.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
-        betas_out = np.zeros((num_grasps, NUM_BETAS_OUT), dtype=np.float32)
-        if betas is not None:
-            betas_out[:, : betas.shape[1]] = betas.cpu().numpy()
-        return SampledHands(
-            rotmats=decoded.rotmats.cpu().numpy(),
-            transl=decoded.transl.cpu().numpy(),
-            betas=betas_out,
-            vertices=out.vertices.cpu().numpy(),
-        )
+            for start in range(0, num_grasps, self.decode_batch):
+                part = noise[start:start + self.decode_batch]  # (B, L): memory is bounded by B, not K
+                decoded = self.model.decode(part, z_c.expand(len(part), -1))
+                betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
+                out = self.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
+                chunks.append(_to_numpy(decoded.rotmats, decoded.transl, betas, out.vertices))
+        return SampledHands(*(np.concatenate(parts) for parts in zip(*chunks)))
