@@ -112,11 +112,20 @@ def _json_doc(grasps: GraspSet) -> dict:
     }
 
 
+def _rows(fmt: str, values: np.ndarray, chunk: int = 65536) -> str:
+    """`fmt` (one row, ending in a newline) applied to every row of (R, C) values, formatted
+    a chunk at a time by one %-operation each (no Python loop per row: 1M-vertex meshes)."""
+    parts = []
+    for start in range(0, len(values), chunk):
+        block = values[start:start + chunk]
+        parts.append((fmt * len(block)) % tuple(block.ravel().tolist()))
+    return "".join(parts)
+
+
 def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str) -> str:
-    lines = [f"# {name}, written by regiongrasp", f"o {name}"]
-    lines += [f"v {x:.7g} {y:.7g} {z:.7g}" for x, y, z in vertices]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    return "\n".join(lines) + "\n"
+    head = f"# {name}, written by regiongrasp\no {name}\n"
+    return (head + _rows("v %.7g %.7g %.7g\n", np.asarray(vertices, dtype=np.float64))
+            + _rows("f %d %d %d\n", np.asarray(faces, dtype=np.int64) + 1))
 
 
 def _write_all(grasps: GraspSet, folder: Path) -> None:

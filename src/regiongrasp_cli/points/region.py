@@ -105,12 +105,31 @@ def nearest_point(points: np.ndarray, query: np.ndarray) -> tuple[int, float]:
 def distance_to_surface(loaded, point_m: np.ndarray) -> float:
     """Distance in metres from a point (mesh frame, metres) to the loaded mesh's surface
     (to its nearest vertex for a point cloud)."""
+    vertices = loaded.vertices_m
+    nearest_vertex = float(np.linalg.norm(vertices - point_m[None, :], axis=1).min())
     if loaded.is_point_cloud:
-        return float(np.linalg.norm(loaded.vertices_m - point_m[None, :], axis=1).min())
+        return nearest_vertex
+    return point_to_triangles_distance(vertices, loaded.faces, point_m, upper=nearest_vertex)
+
+
+def point_to_triangles_distance(vertices: np.ndarray, faces: np.ndarray, point: np.ndarray,
+                                upper: float | None = None) -> float:
+    """Exact distance from (3,) `point` to the surface of (V, 3) vertices / (F, 3) faces.
+
+    Only triangles whose bounding box is within `upper` (a known upper bound, e.g. the
+    nearest vertex's distance) are measured exactly, so one query on a 2M-face mesh costs a
+    few vectorised passes instead of building a spatial tree of every triangle."""
     import trimesh
 
-    _, distance, _ = trimesh.proximity.closest_point(loaded.trimesh, point_m[None, :])
-    return float(distance[0])
+    lo = vertices[faces].min(axis=1)  # (F, 3)
+    hi = vertices[faces].max(axis=1)
+    box_gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi)), axis=1)  # (F,)
+    if upper is None:  # the nearest vertex bounds the distance from above
+        upper = float(np.linalg.norm(vertices - point[None, :], axis=1).min())
+    candidates = np.flatnonzero(box_gap <= upper + 1e-12)
+    tri = vertices[faces[candidates]]  # (C, 3, 3)
+    closest = trimesh.triangles.closest_point(tri, np.tile(point, (len(tri), 1)))  # (C, 3); not a broadcast view
+    return float(np.linalg.norm(closest - point[None, :], axis=1).min())
 
 
 def select_region(

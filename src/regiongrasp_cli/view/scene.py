@@ -189,10 +189,18 @@ def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in
     tree = cKDTree(region_pts)
     # A face is near when any corner or its centroid is within the margin of a region point.
     corners = vertices[faces]  # (F, 3, 3)
-    probe = np.concatenate([corners, corners.mean(axis=1, keepdims=True)], axis=1).reshape(-1, 3)
-    near_probe = tree.query(probe, k=1)[0].reshape(len(faces), 4)
-    edge = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
-    near = (near_probe.min(axis=1) <= PATCH_MARGIN_SPACING * spacing + 0.5 * edge)
+    edge = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)  # (F,)
+    reach = PATCH_MARGIN_SPACING * spacing + 0.5 * edge
+    # Only faces whose box comes within reach of the region's box can be near (on a
+    # million-face mesh this skips the kNN query for almost every face).
+    gap = np.maximum(0.0, np.maximum(region_pts.min(axis=0) - corners.max(axis=1),
+                                     corners.min(axis=1) - region_pts.max(axis=0)))  # (F, 3)
+    maybe = np.flatnonzero(np.linalg.norm(gap, axis=1) <= reach)
+    c = corners[maybe]
+    probe = np.concatenate([c, c.mean(axis=1, keepdims=True)], axis=1).reshape(-1, 3)
+    near_probe = tree.query(probe, k=1)[0].reshape(len(maybe), 4)
+    near = np.zeros(len(faces), dtype=bool)
+    near[maybe] = near_probe.min(axis=1) <= reach[maybe]
     sub_faces = faces[near]
     if len(sub_faces) == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.float32), near
@@ -216,11 +224,15 @@ def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in
 
 def _is_closed(faces: np.ndarray) -> bool:
     """True when every edge of (F, 3) faces is shared by exactly two faces, once each way."""
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    if len(np.unique(directed, axis=0)) != len(directed):
+    faces = np.asarray(faces, dtype=np.int64)
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])  # (3F, 2)
+    base = int(faces.max()) + 1 if faces.size else 1
+    key = np.sort(directed[:, 0] * base + directed[:, 1])  # one int64 per edge: a 1-D sort, not axis=0
+    if (key[1:] == key[:-1]).any():
         return False
-    undirected = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)[1]
-    return bool((undirected == 2).all())
+    lo, hi = directed.min(axis=1), directed.max(axis=1)
+    _, counts = np.unique(lo * base + hi, return_counts=True)
+    return bool((counts == 2).all())
 
 
 def load_view_scene(folder: str | Path) -> ViewScene:
