@@ -120,10 +120,36 @@ def _read_npz(folder: Path) -> dict[str, np.ndarray]:
     return arrays
 
 
+OWN_OBJ_HEAD = "# object, written by regiongrasp\no object\n"
+
+
+def _read_own_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """object.obj as generate writes it (header, then only 'v x y z' and 'f a b c' lines),
+    parsed by numpy in one pass; None when the file is anything else (trimesh reads it)."""
+    text = path.read_text(errors="replace")
+    if not text.startswith(OWN_OBJ_HEAD):
+        return None
+    body = text[len(OWN_OBJ_HEAD):]
+    num_v, num_f = body.count("v "), body.count("f ")
+    if num_v + num_f != body.count("\n") or (num_v and not body.startswith("v ")):
+        return None
+    numbers = np.fromstring(body.replace("v ", " ").replace("f ", " "), sep=" ")  # text mode: C parser
+    if numbers.size != 3 * (num_v + num_f):
+        return None
+    vertices = numbers[: 3 * num_v].reshape(num_v, 3)
+    faces = numbers[3 * num_v:].reshape(num_f, 3).astype(np.int64) - 1
+    if num_f and (faces.min() < 0 or faces.max() >= num_v):
+        return None
+    return vertices, faces
+
+
 def _read_object(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
     path = folder / "object.obj"
     if not path.is_file():
         return None
+    own = _read_own_obj(path)
+    if own is not None:
+        return own if len(own[1]) else None
     import trimesh
 
     try:
