@@ -3,7 +3,9 @@ nothing new (or half written) on disk.
 
 Each row of CASES is one kind of bad input: (kind, command, setup). `setup(env)` writes the
 bad files under env.inputs and returns the argv; the run's outputs would go under env.outs.
-The table in tests/reliability/BAD_INPUTS.md lists what each row gives.
+The table in tests/reliability/BAD_INPUTS.md lists what each row gives (regenerate it with
+BAD_INPUTS_TABLE=tests/reliability/BAD_INPUTS.md python -m pytest tests/reliability/test_bad_inputs.py).
+The million-face meshes are in tests/benchmarks/bench_bounds.py (too slow for a unit test).
 """
 
 from __future__ import annotations
@@ -200,6 +202,15 @@ def pickled_npz_metrics(env):
     np.savez(run / "grasps.npz", **data)
     (env.outs / "m").mkdir()
     return ["metrics", str(run), "--no-sim", "--out", str(env.outs / "m")]
+
+
+def pickled_npz_view(env):
+    run = env.copy_run()
+    with np.load(run / "grasps.npz", allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    data["object_points"] = np.array([Boom()], dtype=object)
+    np.savez(run / "grasps.npz", **data)
+    return ["view", str(run)]
 
 
 def truncated_npz_view(env):
@@ -568,6 +579,7 @@ CASES: list[tuple] = [
     ("inf transl in grasps.npz", "view", inf_params_view),
     ("NaN hand vertices in grasps.npz", "render", nan_params_render),
     ("grasps.npz with a pickled object array", "metrics", pickled_npz_metrics),
+    ("grasps.npz with a pickled object array", "view", pickled_npz_view),
     ("truncated grasps.npz", "view", truncated_npz_view),
     ("truncated grasps.json", "render", broken_json_render),
     ("--weights is a malicious .pt pickle", "generate", pickle_weights_pt),

@@ -328,7 +328,9 @@ def split_long_edges(vertices: np.ndarray, faces: np.ndarray, max_edge: float,
     v, f = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
     for _ in range(rounds):
         edges = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1).reshape(-1, 2), axis=1)
-        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        base = len(v) + 1  # one int64 key per edge: a 1-D unique, same (lexicographic) order as axis=0
+        keys, inverse = np.unique(edges[:, 0] * base + edges[:, 1], return_inverse=True)
+        unique = np.stack([keys // base, keys % base], axis=1)
         inverse = inverse.reshape(-1)
         long_edge = np.linalg.norm(v[unique[:, 0]] - v[unique[:, 1]], axis=1) > max_edge
         if refine is not None:
