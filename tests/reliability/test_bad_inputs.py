@@ -366,8 +366,8 @@ def resume_other_config(env):
     return train_args(env, run) + ["--resume"]
 
 
-def resume_other_hand(env):
-    """A run whose config names another hand model than the checkpoint was trained on."""
+def resume_other_data(env):
+    """A checkpoint that says it was trained on another dataset."""
     run = env.copy_train_run()
     import torch
 
@@ -600,7 +600,7 @@ CASES: list[tuple] = [
     ("config file with an unknown section", "train", config_file_unknown_key),
     ("config file that is not TOML", "train", config_file_broken_toml),
     ("--resume: checkpoint from another config", "train", resume_other_config),
-    ("--resume: checkpoint from other data", "train", resume_other_hand),
+    ("--resume: checkpoint from other data", "train", resume_other_data),
     ("--resume: truncated trainer.pt", "train", resume_truncated_trainer),
     ("--resume: truncated weights.safetensors", "train", resume_truncated_weights),
     ("--resume: malicious trainer.pt", "train", resume_malicious_trainer),
@@ -640,7 +640,8 @@ def shared(tmp_path_factory):
     from regiongrasp_cli.train.handspec import make_hand_spec
 
     root = tmp_path_factory.mktemp("shared")
-    os.environ["REGIONGRASP_CACHE"] = str(root / "cache")
+    saved_cache = os.environ.get("REGIONGRASP_CACHE")
+    os.environ["REGIONGRASP_CACHE"] = str(root / "cache")  # keep caches out of the user's folder
     weights = tiny_weights(root / "tiny.safetensors")
     mesh = root / "box.obj"
     box().export(mesh)
@@ -659,6 +660,10 @@ def shared(tmp_path_factory):
         yield dict(weights=weights, run=run, train_run=root / "trainrun", dataset=dataset, tiny_toml=tiny_toml)
     finally:
         handspec.load_hand_spec = original
+        if saved_cache is None:
+            os.environ.pop("REGIONGRASP_CACHE", None)
+        else:
+            os.environ["REGIONGRASP_CACHE"] = saved_cache
 
 
 def tiny_weights(path: Path) -> Path:
