@@ -761,7 +761,12 @@ def write_table():
     yield
     target = os.environ.get("BAD_INPUTS_TABLE")
     if target and RESULTS:
-        rows = ["| kind | command | what it gave |", "|---|---|---|"]
+        rows = ["# Bad inputs tried, and what each gave", "",
+                "Written by `BAD_INPUTS_TABLE=tests/reliability/BAD_INPUTS.md python -m pytest "
+                "tests/reliability/test_bad_inputs.py`. Every error row also checks: exactly one "
+                "`error:` line on stderr, no traceback, nothing new under the output folder. "
+                "Million-face meshes: tests/benchmarks/bench_bounds.py.", "",
+                "| kind | command | what it gave |", "|---|---|---|"]
         rows += [f"| {k} | {c} | {g.replace('|', '/')} |" for k, c, g in RESULTS]
         Path(target).write_text("\n".join(rows) + "\n")
 

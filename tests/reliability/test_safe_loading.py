@@ -92,10 +92,9 @@ def test_grasps_file_metrics_and_viewer(tmp_path):
         _read_npz(run)
 
 
-def test_training_dataset_shard(tmp_path):
-    """train reads shards with allow_pickle=False: refused (the message is numpy's ValueError
-    until train/dataset.py wraps it; see the report)."""
-    from regiongrasp_cli.train.dataset import read_grasp_dataset
+def test_grasp_dataset_shard(tmp_path):
+    """train and synth --resume read shards through grasps.dataset (allow_pickle=False)."""
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset, read_npz
 
     root = tmp_path / "ds"
     root.mkdir()
@@ -103,14 +102,21 @@ def test_training_dataset_shard(tmp_path):
     (root / "manifest.json").write_text(json.dumps({"format": "regiongrasp-grasps/1", "num_grasps": 1,
                                                     "shards": [{"file": "shard-00000.npz", "num_grasps": 1}]}))
     with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
+        read_npz(root / "shard-00000.npz")
+    with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
         read_grasp_dataset(root)
 
 
-def test_synth_resume_shard(tmp_path):
-    from regiongrasp_cli.synth.dataset import read_npz
+def test_obman_and_grab_files(tmp_path):
+    """ObMan's pickles and GRAB's object arrays go through the restricted unpickler."""
+    from regiongrasp_cli.train.external import read_npz_objects, read_pickle_file
 
-    with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
-        read_npz(evil_npz(tmp_path / "shard-00000.npz", object_id=np.array(["a"])))
+    pkl = tmp_path / "00000.pkl"
+    pkl.write_bytes(evil_pickle())
+    with pytest.raises(InputError):
+        read_pickle_file(pkl)
+    with pytest.raises(InputError):
+        read_npz_objects(evil_npz(tmp_path / "s1_mug.npz", transl=np.zeros(3)))
 
 
 def test_occupancy_cache_is_rebuilt_not_unpickled(tmp_path):
