@@ -107,18 +107,49 @@ def _read_npz(folder: Path) -> dict[str, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path} is not a readable npz file: {exc}") from None
+    except Exception as exc:  # zipfile, zlib and numpy each raise their own types
+        raise InputError(f"{path} is not a readable npz file ({type(exc).__name__}: {exc})") from None
     missing = [k for k in NPZ_KEYS if k not in arrays]
     if missing:
         raise InputError(f"{path} lacks {', '.join(missing)}")
+    for name, values in arrays.items():
+        if values.dtype.kind == "O":
+            raise InputError(f"{path}: {name} holds Python objects, not numbers")
+        if values.dtype.kind == "f" and not np.isfinite(values).all():
+            raise InputError(f"{path}: {name} contains NaN or infinity")
     return arrays
+
+
+OWN_OBJ_HEAD = "# object, written by regiongrasp\no object\n"
+
+
+def _read_own_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """object.obj as generate writes it (header, then only 'v x y z' and 'f a b c' lines),
+    parsed by numpy in one pass; None when the file is anything else (trimesh reads it)."""
+    text = path.read_text(errors="replace")
+    if not text.startswith(OWN_OBJ_HEAD):
+        return None
+    body = text[len(OWN_OBJ_HEAD):]
+    num_v, num_f = body.count("v "), body.count("f ")
+    if num_v + num_f != body.count("\n") or (num_v and not body.startswith("v ")):
+        return None
+    numbers = np.fromstring(body.replace("v ", " ").replace("f ", " "), sep=" ")  # text mode: C parser
+    if numbers.size != 3 * (num_v + num_f):
+        return None
+    vertices = numbers[: 3 * num_v].reshape(num_v, 3)
+    faces = numbers[3 * num_v:].reshape(num_f, 3).astype(np.int64) - 1
+    if num_f and (faces.min() < 0 or faces.max() >= num_v):
+        return None
+    return vertices, faces
 
 
 def _read_object(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
     path = folder / "object.obj"
     if not path.is_file():
         return None
+    own = _read_own_obj(path)
+    if own is not None:
+        return own if len(own[1]) else None
     import trimesh
 
     try:
@@ -184,10 +215,18 @@ def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in
     tree = cKDTree(region_pts)
     # A face is near when any corner or its centroid is within the margin of a region point.
     corners = vertices[faces]  # (F, 3, 3)
-    probe = np.concatenate([corners, corners.mean(axis=1, keepdims=True)], axis=1).reshape(-1, 3)
-    near_probe = tree.query(probe, k=1)[0].reshape(len(faces), 4)
-    edge = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
-    near = (near_probe.min(axis=1) <= PATCH_MARGIN_SPACING * spacing + 0.5 * edge)
+    edge = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)  # (F,)
+    reach = PATCH_MARGIN_SPACING * spacing + 0.5 * edge
+    # Only faces whose box comes within reach of the region's box can be near (on a
+    # million-face mesh this skips the kNN query for almost every face).
+    gap = np.maximum(0.0, np.maximum(region_pts.min(axis=0) - corners.max(axis=1),
+                                     corners.min(axis=1) - region_pts.max(axis=0)))  # (F, 3)
+    maybe = np.flatnonzero(np.linalg.norm(gap, axis=1) <= reach)
+    c = corners[maybe]
+    probe = np.concatenate([c, c.mean(axis=1, keepdims=True)], axis=1).reshape(-1, 3)
+    near_probe = tree.query(probe, k=1)[0].reshape(len(maybe), 4)
+    near = np.zeros(len(faces), dtype=bool)
+    near[maybe] = near_probe.min(axis=1) <= reach[maybe]
     sub_faces = faces[near]
     if len(sub_faces) == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.float32), near
@@ -211,11 +250,15 @@ def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in
 
 def _is_closed(faces: np.ndarray) -> bool:
     """True when every edge of (F, 3) faces is shared by exactly two faces, once each way."""
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    if len(np.unique(directed, axis=0)) != len(directed):
+    faces = np.asarray(faces, dtype=np.int64)
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])  # (3F, 2)
+    base = int(faces.max()) + 1 if faces.size else 1
+    key = np.sort(directed[:, 0] * base + directed[:, 1])  # one int64 per edge: a 1-D sort, not axis=0
+    if (key[1:] == key[:-1]).any():
         return False
-    undirected = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)[1]
-    return bool((undirected == 2).all())
+    lo, hi = directed.min(axis=1), directed.max(axis=1)
+    _, counts = np.unique(lo * base + hi, return_counts=True)
+    return bool((counts == 2).all())
 
 
 def load_view_scene(folder: str | Path) -> ViewScene:
@@ -285,7 +328,9 @@ def split_long_edges(vertices: np.ndarray, faces: np.ndarray, max_edge: float,
     v, f = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
     for _ in range(rounds):
         edges = np.sort(np.stack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]], axis=1).reshape(-1, 2), axis=1)
-        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        base = len(v) + 1  # one int64 key per edge: a 1-D unique, same (lexicographic) order as axis=0
+        keys, inverse = np.unique(edges[:, 0] * base + edges[:, 1], return_inverse=True)
+        unique = np.stack([keys // base, keys % base], axis=1)
         inverse = inverse.reshape(-1)
         long_edge = np.linalg.norm(v[unique[:, 0]] - v[unique[:, 1]], axis=1) > max_edge
         if refine is not None:
