@@ -102,3 +102,31 @@ def test_fast_query_matches_the_reference_values_and_gradients(box_grid):
     torch.testing.assert_close(fast, ref, rtol=0, atol=1e-9)
     # gradients differ only on cell faces, where trilinear interpolation has a kink
     assert (grad_fast - grad_ref).abs().max(dim=1).values.lt(1e-6).float().mean() > 0.999
+
+
+def test_normal_channels_give_the_same_distance_and_outward_normals(sphere_grid):
+    from regiongrasp_cli.objects.sdf import query_sdf_normals
+
+    with pytest.raises(ValueError):
+        query_sdf_normals(sphere_grid, torch.zeros(1, 1, 3))
+    grid = sphere_grid.with_gradient()
+    assert grid.with_gradient() is grid and grid.gradient.shape == (3, *grid.values.shape)
+    p = _shell_points(3000, 0.04, 0.01, 3).reshape(3, 1000, 3).float()  # (B, Q, 3)
+    sd, normal = query_sdf_normals(grid, p)
+    assert sd.shape == (3, 1000) and normal.shape == (3, 1000, 3)
+    assert torch.allclose(sd, query_sdf(grid, p), atol=1e-6)
+    radial = p / p.norm(dim=-1, keepdim=True)
+    cos = (normal * radial).sum(-1)
+    assert cos.median() > 0.999 and cos.min() > 0.95
+    assert torch.allclose(normal.norm(dim=-1), torch.ones(3, 1000), atol=1e-5)
+
+
+def test_normal_query_beyond_the_grid_is_an_upper_bound_and_differentiable(sphere_grid):
+    from regiongrasp_cli.objects.sdf import query_sdf_normals
+
+    p = torch.tensor([[[0.5, 0.0, 0.0]]], requires_grad=True)
+    sd, normal = query_sdf_normals(sphere_grid.with_gradient(), p)
+    assert sd.item() >= 0.5 - 0.04 - 1e-3
+    assert normal[0, 0, 0] > 0.95  # the clamped point's normal still points away from the sphere
+    sd.sum().backward()
+    assert p.grad[0, 0, 0] > 0.5  # distance grows moving away

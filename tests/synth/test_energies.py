@@ -1,4 +1,4 @@
-"""Energy terms and the SDF grid on known geometry (sphere, box)."""
+"""Energy terms on known geometry (sphere, box); the SDF grid they query is tested in tests/objects."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import torch
 import trimesh
 
 from regiongrasp_cli.synth import energies as E
-from regiongrasp_cli.synth.sdf import build_sdf_grid
 
 
 @pytest.fixture(scope="module")
@@ -16,37 +15,40 @@ def sphere():
     return trimesh.creation.icosphere(subdivisions=4, radius=0.04)
 
 
-@pytest.fixture(scope="module")
-def sphere_grid(sphere):
-    return build_sdf_grid(sphere.vertices, sphere.faces, pitch=0.004)
-
-
-def test_sdf_grid_matches_sphere_distance_and_sign(sphere_grid):
-    g = torch.Generator().manual_seed(0)
-    pts = (torch.rand(1, 500, 3, generator=g) - 0.5) * 0.14  # inside, near and outside the box
-    sd, normal = sphere_grid.query(pts)
-    exact = pts.norm(dim=-1) - 0.04
-    near = exact.abs() < 0.05
-    assert (sd - exact)[near].abs().max() < 1.5e-3
-    assert ((sd < 0) == (exact < 0))[exact.abs() > 3e-3].all()  # negative inside
-    radial = torch.nn.functional.normalize(pts, dim=-1)
-    shell = (exact.abs() < 0.01) & (pts.norm(dim=-1) > 0.02)
-    assert ((normal * radial).sum(-1)[shell] > 0.95).all()  # outward normals
-
-
-def test_sdf_grid_outside_box_is_upper_bound_and_differentiable(sphere_grid):
-    p = torch.tensor([[[0.5, 0.0, 0.0]]], requires_grad=True)
-    sd, _ = sphere_grid.query(p)
-    assert sd.item() >= 0.5 - 0.04 - 1e-3
-    sd.sum().backward()
-    assert p.grad[0, 0, 0] > 0.5  # distance grows moving away
-
-
 def test_vertex_normals_point_outward_on_sphere(sphere):
     v = torch.tensor(sphere.vertices, dtype=torch.float32)[None]
     n = E.vertex_normals(v, torch.tensor(sphere.faces))
     cos = (n[0] * torch.nn.functional.normalize(v[0], dim=-1)).sum(-1)
     assert cos.min() > 0.99
+
+
+def test_vertex_normals_match_the_reference_values_and_gradients():
+    from regiongrasp_cli.hand import HandModel, load_hand
+
+    model = HandModel(load_hand("open"))
+    g = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        v0 = model(hand_pose=0.3 * torch.randn(3, 45, generator=g)).vertices.double()
+    w = torch.randn(v0.shape, generator=g, dtype=torch.float64)
+    grads = []
+    for fn in (E.vertex_normals, E.vertex_normals_reference):
+        v = v0.clone().requires_grad_(True)
+        out = fn(v, model.faces)
+        (out * w).sum().backward()
+        grads.append((out.detach(), v.grad))
+    assert torch.allclose(grads[0][0], grads[1][0], atol=1e-12)
+    assert torch.allclose(grads[0][1], grads[1][1], atol=1e-9)
+
+
+def test_object_penetration_nearest_vertex_as_cdist():
+    g = torch.Generator().manual_seed(1)
+    pts = 0.05 * torch.randn(2, 200, 3, generator=g, dtype=torch.float64)
+    hv = 0.05 * torch.randn(2, 300, 3, generator=g, dtype=torch.float64)
+    hn = torch.nn.functional.normalize(torch.randn(2, 300, 3, generator=g, dtype=torch.float64), dim=-1)
+    dmin, idx = torch.cdist(pts, hv).min(dim=2)
+    v, n = (torch.gather(x, 1, idx[..., None].expand(-1, -1, 3)) for x in (hv, hn))
+    expected = ((-((pts - v) * n).sum(-1)).clamp(min=0.0) * (dmin < 0.02)).sum(1)
+    assert torch.allclose(E.object_penetration(pts, hv, hn, radius=0.02), expected, atol=1e-12)
 
 
 def test_hand_penetration_counts_only_inside():

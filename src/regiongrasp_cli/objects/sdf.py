@@ -10,6 +10,11 @@ Grid values are exact point-to-mesh distances (libigl) at every grid node inside
 and within a band outside it (d below one coarse-cell diagonal, 4 * sqrt(3) * spacing);
 further out they are trilinear from a 4x coarser exact grid (positive, within that band of
 the truth), which keeps the build cheap where nothing touches the object.
+
+Outward normals: `SDFGrid.with_gradient()` adds the grid's central-difference gradient as
+three more channels, and `query_sdf_normals` interpolates distance and gradient in one
+`grid_sample` call (the grasp synthesiser's energies need both at every step). A query
+beyond the grid takes the normal at its clamped point.
 Shapes: N query points, (X, Y, Z) grid nodes.
 """
 
@@ -30,11 +35,13 @@ COARSE = 4  # fine nodes per coarse cell
 @dataclass(frozen=True, eq=False)
 class SDFGrid:
     """values : (X, Y, Z) signed distances at nodes origin + spacing * (i, j, k);
-    origin : (3,) metres; spacing : metres between nodes."""
+    origin : (3,) metres; spacing : metres between nodes; gradient : (3, X, Y, Z) the
+    distance's x, y, z derivatives at the nodes, or None (see `with_gradient`)."""
 
     values: torch.Tensor
     origin: torch.Tensor
     spacing: float
+    gradient: torch.Tensor | None = None
 
     @property
     def upper(self) -> torch.Tensor:
@@ -44,11 +51,23 @@ class SDFGrid:
         return self.origin + self.spacing * (torch.tensor(self.values.shape, dtype=self.origin.dtype) - 1)
 
     def to(self, device=None, dtype=None) -> "SDFGrid":
-        return SDFGrid(self.values.to(device=device, dtype=dtype), self.origin.to(device=device, dtype=dtype), self.spacing)
+        grad = None if self.gradient is None else self.gradient.to(device=device, dtype=dtype)
+        return SDFGrid(self.values.to(device=device, dtype=dtype), self.origin.to(device=device, dtype=dtype),
+                       self.spacing, grad)
+
+    def with_gradient(self) -> "SDFGrid":
+        """This grid with its `gradient` channels (central differences inside, one-sided at
+        the faces), for `query_sdf_normals`."""
+        import torch
+
+        if self.gradient is not None:
+            return self
+        grad = torch.stack(torch.gradient(self.values, spacing=self.spacing), 0)  # (3, X, Y, Z)
+        return SDFGrid(self.values, self.origin, self.spacing, grad.contiguous())
 
 
 def _prepare(grid: SDFGrid, points: "torch.Tensor"):
-    """Shared by both queries: grid in the points' dtype/device, clamped points (N, 3) and
+    """Shared by the queries: grid in the points' dtype/device, clamped points (N, 3) and
     the distance (N,) from each point to the grid box (0 inside it)."""
     import torch
 
@@ -80,6 +99,29 @@ def query_sdf(grid: SDFGrid, points: "torch.Tensor") -> "torch.Tensor":
     coords = u.flip(-1).reshape(1, 1, 1, -1, 3)
     d = F.grid_sample(values[None, None], coords, mode="bilinear", padding_mode="border", align_corners=True)
     return (d.reshape(-1) + gap).reshape(points.shape[:-1])
+
+
+def query_sdf_normals(grid: SDFGrid, points: "torch.Tensor") -> tuple["torch.Tensor", "torch.Tensor"]:
+    """Signed distance and outward unit normal at `points`: (B, Q, 3) -> ((B, Q), (B, Q, 3)).
+
+    The same distance as `query_sdf` (trilinear, plus the distance to the grid box beyond
+    it), differentiable in `points`; the normal is the trilinear gradient, normalised. The
+    grid must carry its gradient (`SDFGrid.with_gradient()`)."""
+    import torch
+    import torch.nn.functional as F
+
+    if grid.gradient is None:
+        raise ValueError("query_sdf_normals needs a grid with gradient channels (SDFGrid.with_gradient())")
+    values, origin, upper, _, inside, gap = _prepare(grid, points)
+    grad = grid.gradient.to(device=points.device, dtype=points.dtype)
+    vol = torch.cat([values[None], grad], 0)[None]  # (1, 4, X, Y, Z)
+    u = (inside - origin) / (upper - origin) * 2 - 1  # (N, 3) in [-1, 1]
+    coords = u.flip(-1).reshape(1, 1, 1, -1, 3)  # (z, y, x) order, as in `query_sdf`
+    out = F.grid_sample(vol, coords, mode="bilinear", padding_mode="border", align_corners=True).reshape(4, -1)
+    lead = points.shape[:-1]
+    sd = (out[0] + gap).reshape(lead)
+    normal = F.normalize(out[1:].T, dim=-1, eps=1e-9).reshape(*lead, 3)
+    return sd, normal
 
 
 def query_sdf_reference(grid: SDFGrid, points: "torch.Tensor") -> "torch.Tensor":

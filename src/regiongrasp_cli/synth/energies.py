@@ -33,6 +33,8 @@ from dataclasses import asdict, dataclass, field
 
 import torch
 
+from regiongrasp_cli.objects.sdf import query_sdf_normals
+
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 
 
@@ -89,7 +91,26 @@ class HandSets:
 
 
 def vertex_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """Area-weighted outward vertex normals. vertices (B, V, 3), faces (F, 3) -> (B, V, 3)."""
+    """Area-weighted outward vertex normals. vertices (B, V, 3), faces (F, 3) -> (B, V, 3).
+
+    Written for speed in the optimiser's inner loop (forward + backward at B = 32 measured
+    about 1.5x faster than gathering (B, F, 3, 3) triangles, `torch.cross` and three
+    scatters): the corners are gathered with `index_select` (its backward is one
+    `index_add`, not an accumulating `index_put`), the cross product is written out, and
+    the three corners are scattered in one `index_add`. `vertex_normals_reference` is the
+    plain version it is tested against."""
+    a = vertices.index_select(1, faces[:, 0])  # (B, F, 3)
+    e1 = vertices.index_select(1, faces[:, 1]) - a
+    e2 = vertices.index_select(1, faces[:, 2]) - a
+    x1, y1, z1 = e1.unbind(-1)
+    x2, y2, z2 = e2.unbind(-1)
+    fn = torch.stack([y1 * z2 - z1 * y2, z1 * x2 - x1 * z2, x1 * y2 - y1 * x2], dim=-1)  # (B, F, 3)
+    vn = torch.zeros_like(vertices).index_add(1, faces.T.reshape(-1), fn.repeat(1, 3, 1))
+    return torch.nn.functional.normalize(vn, dim=-1, eps=1e-12)
+
+
+def vertex_normals_reference(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
+    """The same as `vertex_normals`, written plainly: (B, V, 3), (F, 3) -> (B, V, 3)."""
     tri = vertices[:, faces]  # (B, F, 3, 3)
     fn = torch.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0], dim=-1)  # (B, F, 3)
     vn = torch.zeros_like(vertices)
@@ -141,11 +162,16 @@ def object_penetration(object_points: torch.Tensor, hand_vertices: torch.Tensor,
     bsz = hand_vertices.shape[0]
     pts = object_points if object_points.dim() == 3 else object_points[None].expand(bsz, -1, -1)
     with torch.no_grad():
-        dmin, idx = torch.cdist(pts, hand_vertices).min(dim=2)  # (B, N)
+        # squared distances |p|^2 - 2 p.v + |v|^2 (what cdist computes before its square root,
+        # which is not needed to find the nearest vertex or to compare with the radius)
+        hv = hand_vertices.detach()
+        d2 = torch.baddbmm((hv * hv).sum(-1)[:, None, :], pts, hv.transpose(1, 2), alpha=-2.0)
+        d2min, idx = d2.min(dim=2)  # (B, N)
+        d2min = d2min + (pts * pts).sum(-1)
     v = torch.gather(hand_vertices, 1, idx[..., None].expand(-1, -1, 3))
     n = torch.gather(hand_normals, 1, idx[..., None].expand(-1, -1, 3))
     depth = (-((pts - v) * n).sum(-1)).clamp(min=0.0)
-    return (depth * (dmin < radius)).sum(1)
+    return (depth * (d2min < radius * radius)).sum(1)
 
 
 def force_closure_energy(contact_points: torch.Tensor, contact_normals: torch.Tensor,
@@ -209,7 +235,8 @@ def grasp_energy(
     """All terms for a batch of posed hands on one object.
 
     vertices (B, V, 3); joints (B, 21, 3); hand_pose (B, 45);
-    faces (F, 3); sdf: an object with `.query(points (B, Q, 3)) -> (sd (B, Q), normal (B, Q, 3))`;
+    faces (F, 3); sdf: the object's `objects.sdf.SDFGrid` with gradient channels (queried
+    with `query_sdf_normals`: points (B, Q, 3) -> sd (B, Q), normal (B, Q, 3));
     object_points (N, 3) surface sample; object_centre (3,); object_scale: a length (m);
     target (B, 3), target_normal (B, 3) unit outward; limit_fn: hand_pose (B, 45) -> (B,)
     joint-limit violation (radians); self_pen_fn: joints (B, 21, 3) -> (B,) finger
@@ -218,7 +245,7 @@ def grasp_energy(
     w = weights
     normals = vertex_normals(vertices, faces)
     query = sets.query
-    sd, sdn = sdf.query(vertices[:, query])  # (B, Q), (B, Q, 3)
+    sd, sdn = query_sdf_normals(sdf, vertices[:, query])  # (B, Q), (B, Q, 3)
     pulp = sets.thumb_pulp
     thumb_dist, facing = thumb_energy(vertices[:, pulp], normals[:, pulp], target, target_normal)
     tips_q = [sets.positions(ids) for ids in sets.tips]

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import torch
 
+from regiongrasp_cli.objects.sdf import query_sdf
 from regiongrasp_cli.ops.rotations import axis_angle_to_matrix, matrix_to_axis_angle
 
 
@@ -112,7 +113,7 @@ def initial_grasps(
 ) -> InitialGrasps:
     """Initial parameters for B hands.
 
-    hand: a `synth.hand.SynthHand`; sdf: `.query((B, Q, 3)) -> (sd, normal)`; object_centre (3,);
+    hand: a `synth.hand.SynthHand`; sdf: an `objects.sdf.SDFGrid`; object_centre (3,);
     target (B, 3), target_normal (B, 3) unit outward; grasp_type (B,) long indices into
     `hand.grasp_types`.
     """
@@ -148,7 +149,7 @@ def initial_grasps(
                 root + transl).reshape(-1, *([1] * (p.dim() - 2)), 3)
 
         sub = hand.sets.sub
-        sd, _ = sdf.query(world(verts0[:, sub]))
+        sd = query_sdf(sdf, world(verts0[:, sub]))
         pen = (-sd).clamp(min=0.0).sum(1)  # (B K,)
         centre = object_centre.to(dtype)
         palm_w = world(palm_c)

@@ -1,8 +1,8 @@
 """Where the synthesiser gets objects: the object library (`regiongrasp_cli.objects`).
 
 `object_ids(split)` lists a split's ids in the library's fixed order; `object_geometry(id)`
-gives the object's mesh (repaired, metres, its own frame) and its convex parts for
-pybullet, both from the objects package's per-object cache.
+gives the object's mesh (repaired, metres, its own frame), its convex parts for pybullet
+and its signed-distance grid, all from the objects package's per-object cache.
 """
 
 from __future__ import annotations
@@ -25,11 +25,12 @@ def object_ids(split: str) -> list[str]:
 
 
 def object_geometry(object_id: str):
-    """(mesh: trimesh.Trimesh, parts: list of convex trimesh parts) for a library id."""
+    """(mesh: trimesh.Trimesh, parts: list of convex trimesh parts, sdf: objects.sdf.SDFGrid)
+    for a library id."""
     from regiongrasp_cli.objects.cache import object_geometry as cached
 
     geo = cached(object_id)
-    return geo.mesh, list(geo.convex)
+    return geo.mesh, list(geo.convex), geo.sdf
 
 
 def object_mesh(object_id: str):

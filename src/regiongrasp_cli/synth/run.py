@@ -239,7 +239,8 @@ def run_synth(
     """Synthesise the shard's objects into `out` (resumable), then write its shard file and
     the manifest.
 
-    object_ids: the full object list (all shards); geometry(id) -> (mesh, convex parts);
+    object_ids: the full object list (all shards); geometry(id) -> (mesh, convex parts) or
+    (mesh, convex parts, sdf grid) (without a grid, `Scene.build` makes one);
     progress(event, **info): optional callback ("object_start", "batch", "object_done").
     """
     import json
@@ -280,8 +281,8 @@ def run_synth(
             continue
         if progress:
             progress("object_start", object_id=oid, index=n, total=len(ids))
-        mesh, parts = geometry(oid)
-        scene = Scene.build(oid, mesh)
+        mesh, parts, *sdf = geometry(oid)
+        scene = Scene.build(oid, mesh, sdf=sdf[0] if sdf else None)
         res = synthesise_object(
             scene, hand, parts, config,
             on_batch=(lambda a, c, oid=oid: progress("batch", object_id=oid, accepted=a, tried=c)) if progress else None,

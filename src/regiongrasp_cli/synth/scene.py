@@ -10,13 +10,14 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from regiongrasp_cli.synth.sdf import SDFGrid, build_sdf_grid
+from regiongrasp_cli.objects.sdf import SDFGrid, build_sdf_grid
 
 
 @dataclass(frozen=True, eq=False)
 class Scene:
     """object_id : str; vertices (Vo, 3) float64 and faces (Fo, 3) of the mesh (object frame,
-    metres); sdf : SDFGrid; sample_points (N, 3) / sample_normals (N, 3): the 2048-point
+    metres); sdf : the object's `objects.sdf.SDFGrid` with gradient channels (the optimiser
+    queries distance and normal with `objects.sdf.query_sdf_normals`); sample_points (N, 3) / sample_normals (N, 3): the 2048-point
     sample the condition region is defined on (`points.sample.sample_surface`, seed 0);
     center_idx (G,), the patch centres (indices into N) the region code groups by;
     points (P, 3) torch: the FPS subset used for object-into-hand penetration; centre (3,)
@@ -36,10 +37,13 @@ class Scene:
     prepared: object = None
 
     @classmethod
-    def build(cls, object_id: str, mesh, num_points: int = 2048, penetration_points: int = 256) -> "Scene":
+    def build(cls, object_id: str, mesh, num_points: int = 2048, penetration_points: int = 256,
+              sdf: SDFGrid | None = None) -> "Scene":
         """mesh: a watertight trimesh in metres, in the object's own frame. The sample and
         patches come from `points.prepare.prepare_object` (seed 0), the code path training
-        and `generate` use, so region point ids agree with theirs."""
+        and `generate` use, so region point ids agree with theirs. sdf: the object's grid
+        when it is at hand (the object cache holds one for every library object); else it
+        is built here (`objects.sdf.build_sdf_grid`)."""
         from pathlib import Path
 
         from regiongrasp_cli.mesh.load import LoadedMesh
@@ -57,7 +61,7 @@ class Scene:
             object_id=object_id,
             vertices=v,
             faces=f,
-            sdf=build_sdf_grid(v, f),
+            sdf=(sdf if sdf is not None else build_sdf_grid(mesh)).with_gradient(),
             sample_points=sample.points,
             sample_normals=sample.normals,
             center_idx=np.asarray(prepared.center_idx),
