@@ -54,17 +54,22 @@ def geometry(object_id):
     return mesh, [mesh.convex_hull]
 
 
-@pytest.mark.parametrize("name", ["sphere", "box", "mug"])
-def test_energy_decreases_under_optimisation(hand, scenes, name):
-    scene = scenes[name]
-    bsz = 4
+def _optimise_some(hand, scene, bsz, seed, steps):
+    """Initialise and optimise bsz hands on a scene's first bsz targets (grasp types in turn)."""
     ids = scene.target_ids(bsz)
     target = torch.as_tensor(scene.sample_points[ids])
     normal = torch.as_tensor(scene.sample_normals[ids])
     gtype = torch.arange(bsz) % 3
-    ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, torch.Generator().manual_seed(1))
+    ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, torch.Generator().manual_seed(seed))
     res = optimise_grasps(hand, scene, ini.global_orient, ini.hand_pose, ini.transl, target, normal,
-                          hand.type_poses[gtype], config=OptimConfig(steps=30))
+                          hand.type_poses[gtype], config=OptimConfig(steps=steps))
+    return ini, res, target, normal, gtype
+
+
+@pytest.mark.parametrize("name", ["sphere", "box", "mug"])
+def test_energy_decreases_under_optimisation(hand, scenes, name):
+    scene = scenes[name]
+    ini, res, target, normal, gtype = _optimise_some(hand, scene, 4, seed=1, steps=30)
     start, end = res.history[0].item(), res.energy.mean().item()
     assert end < 0.6 * start
     assert res.history[-1] <= res.history[0]
@@ -243,3 +248,30 @@ def test_main_unknown_split_exits_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "split" in err[0]
     assert not (tmp_path / "d").exists()
+
+
+def test_stability_stops_early_only_when_the_verdict_is_known(hand, scenes):
+    """The filter's early stop (once too many gravity directions let go) gives the same
+    held / not-held verdict as simulating all six, and the same values when it holds."""
+    from regiongrasp_cli.physics import SimSettings, get_simulator
+    from regiongrasp_cli.synth.filters import segment_hulls, stability
+
+    scene, f = scenes["sphere"], FilterConfig()
+    bsz = 6
+    _, res, _, _, _ = _optimise_some(hand, scene, bsz, seed=3, steps=20)
+    with torch.no_grad():
+        verts = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, transl=res.transl).vertices
+    mesh = _sphere()
+    sim = get_simulator(SimSettings(strict_steps=f.sim_steps, strict_stop_cm=f.max_displacement_cm,
+                                    stable_cm=f.max_displacement_cm))
+    for i in range(bsz):
+        hv, hf = segment_hulls(verts[i].numpy().astype(np.float64), hand.segments)
+        early = stability(hv, hf, "sphere-early", [mesh.convex_hull], f)
+        full = list(sim.strict_displacement(hv, hf, "sphere-early", [mesh.convex_hull]).per_direction_cm.values())
+        held_early = sum(d < f.max_displacement_cm for d in early) >= f.min_held_directions
+        held_full = sum(d < f.max_displacement_cm for d in full) >= f.min_held_directions
+        assert held_early == held_full
+        assert early == full[: len(early)]
+        if held_full:
+            assert len(early) == 6
+    assert len(full) == 6

@@ -270,18 +270,28 @@ class Simulator:
             self._remove(*made)
 
     def strict_displacement(
-        self, hand_vertices: np.ndarray, hand_faces: np.ndarray, object_key: str, parts: Sequence
+        self, hand_vertices: np.ndarray, hand_faces: np.ndarray, object_key: str, parts: Sequence,
+        max_unheld: int | None = None,
     ) -> StrictSimResult:
-        """Six gravity directions, `strict_steps` each; the largest displacement decides."""
+        """Six gravity directions, `strict_steps` each; the largest displacement decides.
+
+        max_unheld: stop once more than this many directions have moved `stable_cm` or more
+        (a caller that needs only "held along at least 6 - max_unheld directions" knows the
+        answer then); the directions not simulated are left out of `per_direction_cm`, and
+        `stable` is False. Each direction is simulated from the same reset state either way,
+        so the directions that are run give the same values as without the stop.
+        """
         s = self.settings
         made = (None, None, None)
         try:
             hand, hand_shape, obj, com = self._add_bodies(hand_vertices, hand_faces, object_key, parts)
             made = (hand, hand_shape, obj)
-            per = {
-                name: self._run(obj, com, direction, s.strict_steps, s.strict_stop_cm)
-                for name, direction in GRAVITY_DIRECTIONS.items()
-            }
+            per, unheld = {}, 0
+            for name, direction in GRAVITY_DIRECTIONS.items():
+                per[name] = self._run(obj, com, direction, s.strict_steps, s.strict_stop_cm)
+                unheld += per[name] >= s.stable_cm
+                if max_unheld is not None and unheld > max_unheld:
+                    break
             worst = max(per.values())
             return StrictSimResult(worst, per, worst < s.stable_cm, False)
         except (self.p.error, RuntimeError, FloatingPointError):

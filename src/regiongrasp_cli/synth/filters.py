@@ -88,7 +88,9 @@ class GraspQuality:
     fingers: number of other fingers in contact; joint_violation_rad; self_pen_mm;
     depth_cm; volume_cm3; sim_held: gravity directions (of six) the object is held along;
     displacement_cm: the median over the six directions (a direction stopped early at
-    `max_displacement_cm` reports what it had moved by then);
+    `max_displacement_cm` reports what it had moved by then; a grasp that fails the
+    stability test may have been simulated along fewer directions, see `stability`: then
+    sim_held and the median count only those);
     passed: the first filter failed ("" when accepted).
     """
 
@@ -138,14 +140,12 @@ def check_grasp(
     values stay NaN and it counts as passed: for tests and quick looks, never for a dataset
     - `regiongrasp synth` always simulates).
     """
-    from scipy.spatial import cKDTree
-
     from regiongrasp_cli import metrics
 
     q: dict = {}
     sd = metrics.signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
     pulp = np.asarray(vertex_sets["thumb_pulp"])
-    tree = cKDTree(np.asarray(scene.sample_points, dtype=np.float64))
+    tree = scene.sample_tree
     mask = np.zeros(len(scene.sample_points), dtype=bool)
     mask[np.asarray(region_point_ids)] = True
     q["thumb_sd_mm"] = float(sd[pulp].min() * 1000.0)
@@ -168,7 +168,8 @@ def check_grasp(
     q["depth_cm"] = metrics.penetration_depth(sd)
     if q["depth_cm"] > config.max_depth_cm:
         return GraspQuality(**q, failed="depth")
-    q["volume_cm3"] = metrics.interpenetration_volume(vertices, sealed_faces, scene.vertices, scene.faces)
+    q["volume_cm3"] = metrics.interpenetration_volume(vertices, sealed_faces, scene.vertices, scene.faces,
+                                                      occupancy=scene.occupancy)
     if q["volume_cm3"] > config.max_volume_cm3:
         return GraspQuality(**q, failed="volume")
     if not simulate:
@@ -180,6 +181,8 @@ def check_grasp(
     per = stability(sim_v, sim_f, scene.object_id, parts, config)
     q["sim_held"] = float(sum(d < config.max_displacement_cm for d in per))
     q["displacement_cm"] = float(np.median(per)) if per else config_fail(config)
+    # (a grasp the stability test gave up on early has these over the directions it ran; an
+    # accepted grasp always has all six)
     if q["sim_held"] < config.min_held_directions:
         return GraspQuality(**q, failed="stable")
     return GraspQuality(**q)
@@ -230,11 +233,18 @@ def config_fail(config: FilterConfig) -> float:
 def stability(vertices: np.ndarray, faces: np.ndarray, object_key: str, parts, config: FilterConfig) -> list[float]:
     """Object displacement (cm) under gravity along each of +-x, +-y, +-z, hand static
     (`physics.Simulator.strict_displacement`, `sim_steps` per direction, a direction stopped
-    once the object has moved `max_displacement_cm`). [] when the simulation failed."""
-    from regiongrasp_cli.physics import SimSettings, get_simulator
+    once the object has moved `max_displacement_cm`). [] when the simulation failed.
 
-    sim = get_simulator(SimSettings(strict_steps=config.sim_steps, strict_stop_cm=config.max_displacement_cm))
-    res = sim.strict_displacement(vertices, faces, object_key, parts)
+    The test stops as soon as so many directions have let the object go that fewer than
+    `min_held_directions` could hold (the grasp fails whatever the rest do); then the list
+    holds only the directions run. The verdict is the same as with all six."""
+    from regiongrasp_cli.physics import SimSettings, get_simulator
+    from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS
+
+    sim = get_simulator(SimSettings(strict_steps=config.sim_steps, strict_stop_cm=config.max_displacement_cm,
+                                    stable_cm=config.max_displacement_cm))
+    res = sim.strict_displacement(vertices, faces, object_key, parts,
+                                  max_unheld=len(GRAVITY_DIRECTIONS) - config.min_held_directions)
     return [] if res.failed else [float(v) for v in res.per_direction_cm.values()]
 
 

@@ -6,6 +6,7 @@ Shape letters: N sample points (2048), G patches, P penetration points, T target
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import torch
@@ -70,6 +71,23 @@ class Scene:
             scale=float((v.max(0) - v.min(0)).max() / 2),
             prepared=prepared,
         )
+
+    @cached_property
+    def occupancy(self):
+        """The object's 1 mm lattice occupancy for the volume filter
+        (`metrics.penetration.ObjectOccupancy`, winding-number sign), built on first use and
+        kept: `interpenetration_volume` would otherwise rebuild it for every candidate
+        (about a second each), with the same count either way."""
+        from regiongrasp_cli.metrics.penetration import ObjectOccupancy
+
+        return ObjectOccupancy.build(self.vertices, self.faces, pitch=1e-3)
+
+    @cached_property
+    def sample_tree(self):
+        """scipy cKDTree over `sample_points` (float64), built once."""
+        from scipy.spatial import cKDTree
+
+        return cKDTree(np.asarray(self.sample_points, dtype=np.float64))
 
     def target_ids(self, count: int) -> np.ndarray:
         """`count` target points spread over the surface: FPS over the N-point sample,
