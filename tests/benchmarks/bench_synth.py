@@ -1,14 +1,18 @@
 """Benchmark the grasp synthesiser: accepted grasps per second and acceptance per filter.
 
     PYTHONPATH=src nice python tests/benchmarks/bench_synth.py [--objects 6] [--grasps 8] [--steps 100]
-        [--batch 32] [--threads 1] [--repeats 1]
+        [--batch 32] [--threads 1] [--repeats 1] [--first-seed 0] [--save accepted.npz]
 
 Runs `synth.run.synthesise_object` with the CLI's defaults (pybullet stability included) on
 the first K train objects in the synth order (families interleaved), after building each
 object's cached geometry (not timed: a one-off per object). Prints per object: accepted,
 candidates, seconds (optimiser / filters), accepted per second; then the median and pooled
-accepted/s and the acceptance rate of each filter over all candidates, and what the
-issue's 20 000-grasp dataset would take at the pooled rate.
+accepted/s and the acceptance rate of each filter over all candidates, the accepted grasps'
+mean quality (IV, depth, GD), and what the issue's 20 000-grasp dataset would take at the
+pooled rate. Rates are given per wall second and per CPU second of this process (on a
+machine shared with other jobs the CPU figure is what one free core would do; with
+--threads 1 the two agree on an idle machine). --save writes the accepted grasps'
+columns (all objects) to an npz, e.g. for rendering them.
 """
 
 from __future__ import annotations
@@ -30,7 +34,9 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=1, help="seeds per object")
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds run are first-seed .. first-seed + repeats - 1")
     ap.add_argument("--split", default="train")
+    ap.add_argument("--save", default=None, help="npz path for the accepted grasps' columns")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -43,37 +49,51 @@ def main() -> None:
 
     hand = SynthHand.from_asset(load_hand("open"))
     ids = library.object_ids(args.split)[: args.objects]
-    rates, fails, acc_total, sec_total = [], [], 0, 0.0
+    rates, fails, acc_total, sec_total, cpu_total, accepted = [], [], 0, 0.0, 0.0, []
     for oid in ids:
-        mesh, parts = library.object_geometry(oid)
-        t = time.perf_counter()
-        scene = Scene.build(oid, mesh)
-        scene_s = time.perf_counter() - t
-        for rep in range(args.repeats):
+        mesh, parts, *grid = library.object_geometry(oid)  # (older trees: no grid)
+        t, c = time.perf_counter(), time.process_time()
+        scene = Scene.build(oid, mesh, sdf=grid[0]) if grid else Scene.build(oid, mesh)
+        scene_s, scene_c = time.perf_counter() - t, time.process_time() - c
+        for rep in range(args.first_seed, args.first_seed + args.repeats):
             cfg = SynthConfig(grasps_per_object=args.grasps, batch_size=args.batch, seed=rep,
                               optim=OptimConfig(steps=args.steps))
+            c = time.process_time()
             res = synthesise_object(scene, hand, parts, cfg)
+            cpu = time.process_time() - c + scene_c
             n = len(res.accepted["object_id"])
             secs = res.seconds + scene_s
             rates.append(n / secs)
             fails.append(res.candidates["failed"])
+            accepted.append(res.accepted)
             acc_total += n
             sec_total += secs
+            cpu_total += cpu
             print(f"{oid:14s} seed {rep}: {n:3d} accepted of {len(res.candidates['failed']):3d} candidates in "
                   f"{secs:6.1f} s (scene {scene_s:.1f}, optimiser {res.optim_seconds:.1f}, filters "
-                  f"{res.seconds - res.optim_seconds:.1f}) -> {n / secs:.2f} accepted/s", flush=True)
+                  f"{res.seconds - res.optim_seconds:.1f}; CPU {cpu:.1f} s) -> {n / secs:.2f} accepted/s", flush=True)
     pooled = acc_total / sec_total
+    per_cpu = acc_total / cpu_total
     print(f"median accepted/s over objects: {statistics.median(rates):.2f}; pooled: {pooled:.2f} "
-          f"({acc_total} accepted in {sec_total:.0f} s, {args.threads} torch thread(s))")
-    table = acceptance_rates(np.concatenate(fails))
+          f"({acc_total} accepted in {sec_total:.0f} s, {args.threads} torch thread(s)); "
+          f"per CPU second: {per_cpu:.2f} ({cpu_total:.0f} CPU s)")
+    failed = np.concatenate(fails)
+    table = acceptance_rates(failed)
     for name, r in table.items():
         print(f"  {name:8s} {r['passed']:4d}/{r['reached']:4d} reaching it ({100 * r['rate_of_reached']:5.1f}%), "
               f"{100 * r['rate_of_all']:5.1f}% of all candidates")
+    cols = {k: np.concatenate([a[k] for a in accepted]) for k in accepted[0]}
+    quality = {name: float(np.mean(cols[f"q_{name}"])) if len(cols["object_id"]) else float("nan")
+               for name in ("volume_cm3", "depth_cm", "displacement_cm", "sim_held", "fingers", "cr")}
+    print("accepted means: " + ", ".join(f"{k} {v:.3f}" for k, v in quality.items()))
     hours = 20000 / pooled / 3600 if pooled > 0 else float("inf")
     print(f"20 000 accepted grasps at {pooled:.2f}/s: {hours:.1f} h on one process of this machine")
+    if args.save:
+        np.savez(args.save, **cols)
     print(json.dumps({"pooled_accepted_per_s": pooled, "median_accepted_per_s": statistics.median(rates),
-                      "acceptance": table}))
-
+                      "accepted_per_cpu_s": per_cpu, "candidates": int(len(failed)),
+                      "accepted": acc_total, "cpu_s": cpu_total, "wall_s": sec_total,
+                      "accepted_quality_means": quality, "acceptance": table}))
 
 if __name__ == "__main__":
     main()

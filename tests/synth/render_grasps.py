@@ -1,8 +1,9 @@
 """Dev tool: render synthesised grasps (hand + object, thumb pulp in red) to a PNG grid.
 
-    PYTHONPATH=src python tests/synth/render_grasps.py DATASET_DIR OUT.png [--count 16] [--seed 0]
+    PYTHONPATH=src python tests/synth/render_grasps.py DATASET_DIR|ACCEPTED.npz OUT.png [--count 16] [--seed 0]
 
-Reads a `regiongrasp synth` output folder, picks `count` random accepted grasps, rebuilds the
+Reads a `regiongrasp synth` output folder (or the npz of accepted grasps that
+tests/benchmarks/bench_synth.py --save writes), picks `count` random accepted grasps, rebuilds the
 objects from their ids (procedural family/seed or example file) and draws each from two
 views. Needs matplotlib (a dev tool, not a runtime dependency).
 """
@@ -78,7 +79,11 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    data = load_grasps(args.dataset)
+    if args.dataset.endswith(".npz"):
+        with np.load(args.dataset, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    else:
+        data = load_grasps(args.dataset)
     asset = load_hand("open")
     model = HandModel(asset)
     rng = np.random.default_rng(args.seed)
