@@ -275,3 +275,38 @@ def test_stability_stops_early_only_when_the_verdict_is_known(hand, scenes):
         if held_full:
             assert len(early) == 6
     assert len(full) == 6
+
+
+def test_betas_variation_draws_shapes_and_stores_them(hand, scenes):
+    from regiongrasp_cli.synth.run import candidate_betas
+
+    assert hand.num_betas == 10
+    assert candidate_betas(hand, SynthConfig(), "sphere", 0, 4) is None
+    cfg = replace(_small_config(), grasps_per_object=2, betas_std=1.0)
+    b = candidate_betas(hand, cfg, "sphere", 0, 4)
+    assert b.shape == (4, 10) and b.abs().max() <= 2.0 and torch.equal(b, candidate_betas(hand, cfg, "sphere", 0, 4))
+    res = synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], cfg)
+    acc = res.accepted
+    assert len(acc["object_id"]) >= 1, res.candidates["failed"]
+    assert (np.abs(acc["betas"]).sum(1) > 0).all()
+    # the stored shape is the one the filters measured: re-posed with it, the thumb pulp
+    # touches the sphere (within 5 mm)
+    with torch.no_grad():
+        v = hand.model(global_orient=torch.as_tensor(acc["global_orient"]), hand_pose=torch.as_tensor(acc["hand_pose"]),
+                       betas=torch.as_tensor(acc["betas"]), transl=torch.as_tensor(acc["transl"])).vertices
+    pulp = v[:, hand.vertex_sets["thumb_pulp"]]
+    assert (pulp.norm(dim=-1).min(dim=1).values - 0.035 <= 0.005).all()
+
+
+def test_run_folder_without_a_newer_option_still_resumes(tmp_path):
+    cfg = _small_config()
+    run_synth(tmp_path, ["sphere"], geometry, cfg)
+    path = tmp_path / "settings.json"
+    settings = json.loads(path.read_text())
+    del settings["config"]["betas_std"]  # as written before the option existed
+    path.write_text(json.dumps(settings))
+    assert run_synth(tmp_path, ["sphere"], geometry, cfg).done_before == 1
+    from regiongrasp_cli.errors import InputError
+
+    with pytest.raises(InputError):
+        run_synth(tmp_path, ["sphere"], geometry, replace(cfg, betas_std=0.5))

@@ -25,6 +25,7 @@ def synth(
     steps: Annotated[int, typer.Option("--steps", help="Optimiser steps per batch.")] = 100,
     targets_per_object: Annotated[int, typer.Option("--targets", help="Distinct thumb target points per object.")] = 32,
     max_candidates_factor: Annotated[int, typer.Option("--max-candidates-factor", help="Give up on an object after this many candidates per wanted grasp.")] = 4,
+    betas_std: Annotated[float, typer.Option("--betas-std", help="Hand shape variation: std of each shape coefficient drawn per candidate (0 = the template hand).")] = 0.0,
     threads: Annotated[int, typer.Option("--threads", help="Torch threads.")] = 1,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
 ) -> None:
@@ -43,6 +44,8 @@ def synth(
         raise InputError(f"--objects must be 0 (all) or positive, got {objects}")
     if seed < 0:
         raise InputError(f"--seed must be non-negative, got {seed}")
+    if not betas_std >= 0:
+        raise InputError(f"--betas-std must be non-negative, got {betas_std}")
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a folder")
 
@@ -65,7 +68,7 @@ def synth(
         ids = ids[:objects]
     config = SynthConfig(
         grasps_per_object=grasps_per_object, targets_per_object=targets_per_object, batch_size=batch_size,
-        max_candidates_factor=max_candidates_factor, seed=seed, optim=OptimConfig(steps=steps),
+        max_candidates_factor=max_candidates_factor, seed=seed, optim=OptimConfig(steps=steps), betas_std=betas_std,
     )
     made = {"command": "regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
             "split": split, "objects": ids, "seed": seed, "version": __version__,

@@ -42,7 +42,8 @@ class SynthHand:
     """model : HandModel; faces (F, 3) long; sealed_faces (F', 3); sets : HandSets;
     palm : (n,) long; axes (15, 3, 3) and limits (15, 3, 2) radians from the asset;
     type_poses (T, 45) the grasp pre-shapes; hand_id; vertex_sets: the asset's sets;
-    capsule_radii (15,) for self-penetration; segments (V,) each vertex's dominant joint."""
+    capsule_radii (15,) for self-penetration; segments (V,) each vertex's dominant joint;
+    num_betas: coefficients of the asset's shape space (0: none)."""
 
     model: torch.nn.Module
     faces: torch.Tensor
@@ -57,6 +58,7 @@ class SynthHand:
     capsule_radii: torch.Tensor = None
     segments: np.ndarray = None
     grasp_types: tuple[str, ...] = GRASP_TYPES
+    num_betas: int = 0
 
     @classmethod
     def from_asset(cls, asset, penetration_stride: int = 3) -> "SynthHand":
@@ -86,6 +88,7 @@ class SynthHand:
             vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
             capsule_radii=torch.as_tensor(np.asarray(asset.capsule_radii), dtype=torch.float32),
             segments=np.asarray(asset.weights).argmax(1),
+            num_betas=int(asset.num_betas),
         )
 
     def limit_fn(self, hand_pose: torch.Tensor) -> torch.Tensor:

@@ -110,8 +110,9 @@ def initial_grasps(
     grasp_type: torch.Tensor,
     generator: torch.Generator,
     config: InitConfig = InitConfig(),
+    betas: torch.Tensor | None = None,
 ) -> InitialGrasps:
-    """Initial parameters for B hands.
+    """Initial parameters for B hands (of shapes betas (B, K), or the template hand for None).
 
     hand: a `synth.hand.SynthHand`; sdf: an `objects.sdf.SDFGrid`; object_centre (3,);
     target (B, 3), target_normal (B, 3) unit outward; grasp_type (B,) long indices into
@@ -126,7 +127,8 @@ def initial_grasps(
     pose = base[:, None] * closure + config.pose_jitter * torch.randn((bsz, k, 45), generator=generator, dtype=dtype)
     pose = hand.clamp_pose(pose.reshape(bsz * k, 45))  # (B K, 45)
     with torch.no_grad():
-        rest = hand.model(hand_pose=pose)  # unrotated, untranslated pre-shapes
+        shape = None if betas is None else betas.to(dtype).repeat_interleave(k, 0)  # (B K, K')
+        rest = hand.model(hand_pose=pose, betas=shape)  # unrotated, untranslated pre-shapes
         verts0 = rest.vertices  # (B K, V, 3)
         vn = vertex_normals(verts0, hand.faces)
         pulp_c = verts0[:, hand.sets.thumb_pulp].mean(1)  # (B K, 3)

@@ -52,10 +52,11 @@ class OptimResult:
     seconds: float
 
 
-def evaluate(hand, scene, rot, hand_pose, transl, target, target_normal, prior_mean, weights):
-    """Energy of hands given rotation matrices rot (B, 3, 3), hand_pose (B, 45), transl (B, 3)."""
+def evaluate(hand, scene, rot, hand_pose, transl, target, target_normal, prior_mean, weights, betas=None):
+    """Energy of hands given rotation matrices rot (B, 3, 3), hand_pose (B, 45), transl (B, 3)
+    and hand shapes betas (B, K) or None (the template hand)."""
     rotmats = torch.cat([rot[:, None], axis_angle_to_matrix(hand_pose.reshape(-1, 15, 3))], dim=1)
-    out = hand.model(rotmats=rotmats, transl=transl)
+    out = hand.model(rotmats=rotmats, betas=betas, transl=transl)
     return grasp_energy(
         out.vertices,
         out.joints,
@@ -86,12 +87,14 @@ def optimise_grasps(
     prior_mean: torch.Tensor,
     weights: EnergyWeights = EnergyWeights(),
     config: OptimConfig = OptimConfig(),
+    betas: torch.Tensor | None = None,
 ) -> OptimResult:
     """Minimise `grasp_energy` for B hands from the given start.
 
     hand: `synth.hand.SynthHand`; scene: `synth.scene.Scene` (sdf, points, centre, scale);
     global_orient (B, 3), hand_pose (B, 45), transl (B, 3) start; target (B, 3),
-    target_normal (B, 3); prior_mean (B, 45).
+    target_normal (B, 3); prior_mean (B, 45); betas (B, K) hand shapes, held fixed (None:
+    the template hand).
     """
     t0 = time.perf_counter()
     r0 = axis_angle_to_matrix(global_orient.detach())
@@ -117,7 +120,7 @@ def optimise_grasps(
     for step in range(config.steps + 1):
         rot = axis_angle_to_matrix(w) @ r0
         hp = pose_from_angles(ang, hand.axes)
-        res = evaluate(hand, scene, rot, hp, tr, target, target_normal, prior_mean, weights)
+        res = evaluate(hand, scene, rot, hp, tr, target, target_normal, prior_mean, weights, betas)
         e = res.total.detach()
         better = e < best_e
         best_e = torch.where(better, e, best_e)
@@ -135,7 +138,7 @@ def optimise_grasps(
         res.total.sum().backward()
         opt.step()
     with torch.no_grad():
-        final = evaluate(hand, scene, best_rot, best_hp, best_tr, target, target_normal, prior_mean, weights)
+        final = evaluate(hand, scene, best_rot, best_hp, best_tr, target, target_normal, prior_mean, weights, betas)
     return OptimResult(
         global_orient=matrix_to_axis_angle(best_rot),
         hand_pose=best_hp,

@@ -19,6 +19,7 @@ file `shard-<i>.npz` and the manifest are written.
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,7 +40,10 @@ class SynthConfig:
     targets; batch_size : B; max_candidates_factor : give up on an object after this many
     candidates per wanted grasp; region_size : condition-region patches; seed; simulate :
     run the pybullet stability filter (False skips it and counts it passed: only for tests
-    and quick looks; the CLI always simulates)."""
+    and quick looks; the CLI always simulates); betas_std : hand shape variation: each
+    candidate's shape coefficients are drawn from N(0, betas_std^2), clipped to
+    +-2 betas_std, for every coefficient of the hand's shape space (kept fixed while it is
+    optimised, stored in the `betas` column); 0 keeps the template hand (betas all 0)."""
 
     grasps_per_object: int = 40
     targets_per_object: int = 32
@@ -48,6 +52,7 @@ class SynthConfig:
     region_size: int = 16
     seed: int = 0
     simulate: bool = True
+    betas_std: float = 0.0
     weights: EnergyWeights = field(default_factory=EnergyWeights)
     init: InitConfig = field(default_factory=InitConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
@@ -73,6 +78,28 @@ def object_seed(seed: int, object_id: str, batch: int) -> int:
     """A 63-bit seed from (run seed, object id, batch number), stable across machines."""
     h = hashlib.sha256(f"{seed}:{object_id}:{batch}".encode()).digest()
     return int.from_bytes(h[:8], "little") & ((1 << 63) - 1)
+
+
+def candidate_betas(hand, config: SynthConfig, object_id: str, batch: int, bsz: int) -> torch.Tensor | None:
+    """Shape coefficients (bsz, K) for a batch's candidates, or None (template hand) when
+    `config.betas_std` is 0 or the hand has no shape space. Drawn from a generator of their
+    own (seeded by run seed, object id and batch), so turning shape variation on leaves the
+    placements' random draws as they were."""
+    k = int(getattr(hand, "num_betas", 0))
+    if config.betas_std <= 0 or k == 0:
+        return None
+    gen = torch.Generator().manual_seed(object_seed(config.seed, f"{object_id}:betas", batch))
+    b = config.betas_std * torch.randn((bsz, k), generator=gen)
+    return b.clamp(-2 * config.betas_std, 2 * config.betas_std)
+
+
+def betas_column(betas: torch.Tensor | None, idx: list[int], width: int = 10) -> np.ndarray:
+    """The dataset's `betas (M, 10)` column for the kept candidates idx (zeros for None)."""
+    out = np.zeros((len(idx), width), np.float32)
+    if betas is not None:
+        b = betas[idx].numpy()
+        out[:, : b.shape[1]] = b[:, :width]
+    return out
 
 
 def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), on_batch=None) -> ObjectResult:
@@ -106,13 +133,15 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
         gtype = (k // len(targets)) % ntypes
         target = torch.as_tensor(scene.sample_points[tid])
         normal = torch.as_tensor(scene.sample_normals[tid])
-        ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, gen, config.init)
+        betas = candidate_betas(hand, config, scene.object_id, batch, bsz)  # (B, K) or None
+        ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, gen, config.init, betas)
         prior = hand.type_poses[gtype]
         res = optimise_grasps(hand, scene, ini.global_orient, ini.hand_pose, ini.transl, target, normal, prior,
-                              config.weights, config.optim)
+                              config.weights, config.optim, betas)
         optim_s += res.seconds
         with torch.no_grad():
-            out = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, transl=res.transl)
+            out = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, betas=betas,
+                             transl=res.transl)
             jv = hand.limit_fn(res.hand_pose).numpy()
             sp = hand.self_pen_fn(out.joints).numpy()
         verts = out.vertices.numpy().astype(np.float64)
@@ -135,7 +164,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
                 "object_id": np.array([scene.object_id] * len(idx), dtype="<U64"),
                 "global_orient": res.global_orient[idx].numpy().astype(np.float32),
                 "hand_pose": res.hand_pose[idx].numpy().astype(np.float32),
-                "betas": np.zeros((len(idx), 10), np.float32),
+                "betas": betas_column(betas, idx),
                 "transl": res.transl[idx].numpy().astype(np.float32),
                 "region_center": scene.sample_points[tid[idx]].astype(np.float32),
                 "region_anchor": tid[idx].astype(np.int64),
@@ -207,6 +236,18 @@ class RunSummary:
         return self.accepted / self.synth_seconds if self.synth_seconds > 0 else float("nan")
 
 
+def same_settings(before: dict, now: dict) -> bool:
+    """Whether a run folder's settings.json (`before`) matches this run's (`now`). A config
+    option that `before` lacks counts as matching when `now` has it at its default (options
+    added since that folder was made, left off, e.g. betas_std), so such folders still resume."""
+    defaults = json.loads(json.dumps(SynthConfig().as_dict()))
+    old = dict(before.get("config", {}))
+    for key, value in now.get("config", {}).items():
+        if key not in old and defaults.get(key) == value:
+            old[key] = value
+    return {**before, "config": old} == now
+
+
 def parse_shard(text: str) -> tuple[int, int]:
     """'i/n' -> (i, n) with 0 <= i < n; InputError otherwise."""
     from regiongrasp_cli.errors import InputError
@@ -243,7 +284,6 @@ def run_synth(
     (mesh, convex parts, sdf grid) (without a grid, `Scene.build` makes one);
     progress(event, **info): optional callback ("object_start", "batch", "object_done").
     """
-    import json
 
     from regiongrasp_cli.hand import load_hand
     from regiongrasp_cli.synth.dataset import FORMAT, write_manifest
@@ -261,7 +301,7 @@ def run_synth(
     settings = {"format": FORMAT, "hand_id": hand.hand_id, "config": config.as_dict()}
     if settings_path.exists():
         before = json.loads(settings_path.read_text())
-        if before != json.loads(json.dumps(settings)):
+        if not same_settings(before, json.loads(json.dumps(settings))):
             from regiongrasp_cli.errors import InputError
 
             raise InputError(f"{out} holds a run with other settings (see {settings_path}); use a new --out")
