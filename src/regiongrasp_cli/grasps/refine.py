@@ -16,7 +16,7 @@ with three choices of its inputs that make it a refinement rather than a new syn
 
 Everything runs in the model frame (metres, the resampled points' mean at the origin) on the
 object's mesh in that frame; the object's signed distance is the synthesiser's grid
-(`synth.sdf.build_sdf_grid`, built by `synth.scene.Scene.from_arrays`). As in synthesis, each
+(`objects.sdf.build_sdf_grid`, built by `synth.scene.Scene.from_arrays`). As in synthesis, each
 hand keeps the lowest-energy parameters seen, so refinement never raises a hand's energy.
 """
 
