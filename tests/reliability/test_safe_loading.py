@@ -139,3 +139,21 @@ def test_object_cache_is_rebuilt_not_unpickled(tmp_path, monkeypatch):
     folder = cache.ensure_geometry(box)
     (folder / "geometry.safetensors").write_bytes(evil_pickle())
     assert len(cache.geometry(box).mesh.faces) > 0
+
+
+def test_train_on_a_pickled_shard_is_one_line(tmp_path):
+    """The CLI path, not just the reader: one line, exit 2, no traceback."""
+    from typer.testing import CliRunner
+
+    from regiongrasp_cli.cli import app
+
+    root = tmp_path / "ds"
+    root.mkdir()
+    evil_npz(root / "shard-00000.npz", object_id=np.array(["a"]))
+    (root / "manifest.json").write_text(json.dumps({"format": "regiongrasp-grasps/1", "num_grasps": 1,
+                                                    "shards": [{"file": "shard-00000.npz", "num_grasps": 1}]}))
+    result = CliRunner().invoke(app, ["train", "--dataset", str(root), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and "error:" in lines[0] and "Traceback" not in result.output
+    assert not (tmp_path / "run").exists()

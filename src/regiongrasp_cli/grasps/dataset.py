@@ -126,9 +126,14 @@ def atomic_save_npz(path: Path, arrays: dict) -> None:
 
 
 def read_npz(path: Path) -> dict:
-    """Every array of an npz file, refusing pickled objects."""
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+    """Every array of an npz file, refusing pickled objects (one-line InputError)."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise InputError(f"{path}: not a readable npz file ({str(exc).splitlines()[0]})") from None
 
 
 def write_manifest(folder: Path, hand_id: str, made: dict, quality: dict, extra: dict | None = None) -> dict:
