@@ -22,6 +22,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
+from regiongrasp_cli.grasps.check import check_run_arrays, check_run_doc
 from regiongrasp_cli.metrics.diversity import cluster_diversity, div_dist
 from regiongrasp_cli.metrics.geometry import ObjectGeometry, as_mesh_arrays
 from regiongrasp_cli.metrics.grasp import evaluate_grasp
@@ -117,12 +118,14 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
     for key in (vkey, "faces", "sealed_faces", "object_points", "region_point_ids", "vs_thumb_pulp"):
         if key not in data:
             raise InputError(f"{npz_path} lacks the array '{key}'")
+    check_run_arrays(data, npz_path, vertices_key=vkey)
     meta = {}
     if (folder / "grasps.json").is_file():
         try:
             meta = json.loads((folder / "grasps.json").read_text())
         except (OSError, ValueError) as exc:
             raise InputError(f"{folder / 'grasps.json'}: not valid JSON ({exc})") from None
+        check_run_doc(meta, folder / "grasps.json")
     scale = float(data.get("unit_scale", 1.0))
     if not np.isfinite(scale) or scale <= 0:
         raise InputError(f"{npz_path}: unit_scale must be a positive number, got {scale}")

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.grasps.check import check_run_arrays, check_run_doc
 
 GENERATE_FORMAT = "regiongrasp-generate/1"
 NPZ_KEYS = ("vertices", "faces", "object_points", "object_normals", "region_point_ids")
@@ -97,6 +98,7 @@ def _read_json(folder: Path) -> dict:
         raise InputError(f"{path} is not a generate result (format {found!r}, expected {GENERATE_FORMAT!r})")
     if not isinstance(doc.get("grasps"), list):
         raise InputError(f"{path} has no 'grasps' list")
+    check_run_doc(doc, path)
     return doc
 
 
@@ -112,6 +114,7 @@ def _read_npz(folder: Path) -> dict[str, np.ndarray]:
     missing = [k for k in NPZ_KEYS if k not in arrays]
     if missing:
         raise InputError(f"{path} lacks {', '.join(missing)}")
+    check_run_arrays(arrays, path)
     for name, values in arrays.items():
         if values.dtype.kind == "O":
             raise InputError(f"{path}: {name} holds Python objects, not numbers")
