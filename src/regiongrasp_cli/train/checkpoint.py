@@ -103,3 +103,15 @@ def load_trainer_state(path: Path) -> dict:
     if not isinstance(state, dict) or "step" not in state:
         raise InputError(f"{path} is not a trainer state (no 'step')")
     return state
+
+
+def restore_model_and_optimizer(path: str | os.PathLike, model: torch.nn.Module, optimizer: torch.optim.Optimizer,
+                                weights: dict[str, torch.Tensor], state: dict, hint: str) -> None:
+    """Load a checkpoint's weights and optimiser state; a checkpoint of another shape is one
+    InputError (`hint` says what may differ, e.g. "another config or hand model?")."""
+    try:
+        model.load_state_dict(weights)
+        optimizer.load_state_dict(state["optimizer"])
+    except (RuntimeError, KeyError, ValueError) as exc:
+        first = " ".join(str(exc).split())[:200]
+        raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser ({hint}): {first}") from None

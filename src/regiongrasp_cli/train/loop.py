@@ -27,7 +27,9 @@ from torch import nn
 from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
 from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, penetration_loss, vertex_l1
-from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_checkpoint, load_weights, save_checkpoint, save_weights
+from regiongrasp_cli.train.checkpoint import (
+    latest_checkpoint, load_checkpoint, load_weights, restore_model_and_optimizer, save_checkpoint, save_weights,
+)
 from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
@@ -301,13 +303,7 @@ class Trainer:
             raise InputError(f"{path}: checkpoint was trained on dataset {state.get('dataset_hash')}, this one is {self.data.dataset_hash}")
         if state.get("world_size", 1) != self.world:
             raise InputError(f"{path}: checkpoint ran on {state.get('world_size')} processes, this run has {self.world}")
-        try:
-            self.model.load_state_dict(weights)
-            self.optimizer.load_state_dict(state["optimizer"])
-        except (RuntimeError, KeyError, ValueError) as exc:
-            first = " ".join(str(exc).split())[:200]
-            raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser "
-                             f"(another config or hand model?): {first}") from None
+        restore_model_and_optimizer(path, self.model, self.optimizer, weights, state, "another config or hand model?")
         self.step = int(state["step"])
         self.best_val_cr = float(state["best_val_cr"])
         torch.set_rng_state(state["torch_rng"])

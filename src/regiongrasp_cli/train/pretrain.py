@@ -25,7 +25,7 @@ from torch import nn
 from regiongrasp_cli.errors import InputError, RegionGraspError
 from regiongrasp_cli.model.mae import PointMAE, random_patch_mask
 from regiongrasp_cli.points.patches import group_patches
-from regiongrasp_cli.train.checkpoint import load_checkpoint, save_checkpoint, save_weights
+from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint, save_weights
 from regiongrasp_cli.train.config import RunConfig, to_toml
 from regiongrasp_cli.train.loop import _CsvLog, _dist_info, _progress, _Stopper, lr_factor, open_run
 
@@ -190,13 +190,7 @@ class Pretrainer:
         weights, _, state = load_checkpoint(path)
         if state.get("objects_hash") != self.source_hash:
             raise InputError(f"{path}: checkpoint was pretrained on other objects")
-        try:
-            self.model.load_state_dict(weights)
-            self.optimizer.load_state_dict(state["optimizer"])
-        except (RuntimeError, KeyError, ValueError) as exc:
-            first = " ".join(str(exc).split())[:200]
-            raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser "
-                             f"(another config?): {first}") from None
+        restore_model_and_optimizer(path, self.model, self.optimizer, weights, state, "another config?")
         self.step = int(state["step"])
         torch.set_rng_state(state["torch_rng"])
         self.gen.set_state(state["gen_rng"])
