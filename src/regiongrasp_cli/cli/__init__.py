@@ -19,11 +19,10 @@ from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.pretrain import pretrain
 from regiongrasp_cli.cli.region import region
-from regiongrasp_cli.cli.train import train
 from regiongrasp_cli.cli.render import render
+from regiongrasp_cli.cli.synth import synth
 from regiongrasp_cli.cli.train import train
 from regiongrasp_cli.cli.view import view
-from regiongrasp_cli.cli.synth import synth
 
 
 app = typer.Typer(

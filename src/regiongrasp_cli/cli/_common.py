@@ -100,3 +100,23 @@ def require_positive(value: int | float | None, name: str) -> None:
 
     if value is not None and value <= 0:
         raise InputError(f"{name} must be positive, got {value}")
+
+
+def set_torch_threads(threads: int | None) -> None:
+    """--threads N: torch's intra-op threads (None leaves torch's default)."""
+    if threads is None:
+        return
+    import torch
+
+    require_positive(threads, "--threads")
+    torch.set_num_threads(threads)
+
+
+def config_overrides(section: str, overrides: list[str] | None, seed: int | None, max_steps: int | None) -> list[str]:
+    """The --set list plus --seed / --max-steps as `<section>.seed=N` / `<section>.max_steps=N`."""
+    sets = list(overrides or [])
+    if seed is not None:
+        sets.append(f"{section}.seed={seed}")
+    if max_steps is not None:
+        sets.append(f"{section}.max_steps={max_steps}")
+    return sets

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import guarded, print_json
+from regiongrasp_cli.cli._common import config_overrides, guarded, print_json, set_torch_threads
 
 
 @guarded
@@ -29,18 +29,8 @@ def pretrain(
     from regiongrasp_cli.train.config import load_config
     from regiongrasp_cli.train.pretrain import run_pretraining
 
-    if threads is not None:
-        import torch
-
-        from regiongrasp_cli.cli._common import require_positive
-
-        require_positive(threads, "--threads")
-        torch.set_num_threads(threads)
-    sets = list(overrides or [])
-    if seed is not None:
-        sets.append(f"pretrain.seed={seed}")
-    if max_steps is not None:
-        sets.append(f"pretrain.max_steps={max_steps}")
+    set_torch_threads(threads)
+    sets = config_overrides("pretrain", overrides, seed, max_steps)
     if resume and sets:
         raise InputError("--resume continues with the run's own config; drop --set/--seed/--max-steps")
     cfg = load_config(config, sets)

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import guarded, print_json
+from regiongrasp_cli.cli._common import config_overrides, guarded, print_json, set_torch_threads
 
 
 @guarded
@@ -37,18 +37,8 @@ def train(
     from regiongrasp_cli.train.handspec import load_hand_spec
     from regiongrasp_cli.train.loop import run_training
 
-    if threads is not None:
-        import torch
-
-        from regiongrasp_cli.cli._common import require_positive
-
-        require_positive(threads, "--threads")
-        torch.set_num_threads(threads)
-    sets = list(overrides or [])
-    if seed is not None:
-        sets.append(f"train.seed={seed}")
-    if max_steps is not None:
-        sets.append(f"train.max_steps={max_steps}")
+    set_torch_threads(threads)
+    sets = config_overrides("train", overrides, seed, max_steps)
     if hand is not None:
         sets.append(f'train.hand="{hand}"')
     if resume and sets:
