@@ -24,6 +24,7 @@ import pytest
 import trimesh
 
 from regiongrasp_cli.cli import main
+from tests.grasps.tiny import tiny_weights
 
 pytestmark = pytest.mark.filterwarnings("ignore")
 
@@ -664,29 +665,6 @@ def shared(tmp_path_factory):
             os.environ.pop("REGIONGRASP_CACHE", None)
         else:
             os.environ["REGIONGRASP_CACHE"] = saved_cache
-
-
-def tiny_weights(path: Path) -> Path:
-    """A small randomly initialised CVAE for the open hand, saved like trained weights."""
-    import torch
-
-    from regiongrasp_cli.hand import load_hand
-    from regiongrasp_cli.model.cvae import RegionGraspCVAE
-    from regiongrasp_cli.train.checkpoint import save_weights
-    from regiongrasp_cli.train.config import load_config, to_toml
-
-    asset = load_hand("open")
-    config = load_config("cpu", [
-        "model.o_enc.width=48", "model.o_enc.depth=1", "model.o_enc.heads=2",
-        "model.h_enc.width=48", "model.h_enc.heads=2", "model.hoi.heads=2", "model.hoi.blocks=1",
-        "model.cre.hidden=[64]", "model.cre.z_dim=32", "model.vae.decoder_hidden=[64]",
-        "model.vae.encoder_hidden=[64]", "model.hoi.out_dim=32",
-    ])
-    torch.manual_seed(0)
-    model = RegionGraspCVAE(config.model, num_betas=asset.num_betas)
-    save_weights(path, model.state_dict(), {"config": to_toml(config), "hand_id": asset.hand_id,
-                                            "holds": "RegionGraspCVAE", "num_betas": str(asset.num_betas)})
-    return path
 
 
 def _run(argv: list[str], expect_ok: bool = False) -> int:

@@ -15,7 +15,7 @@ import trimesh
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.outputs import FolderTaken, atomic_folder, atomic_path, atomic_savez
-from tests.reliability.test_bad_inputs import tiny_weights
+from tests.grasps.tiny import tiny_weights
 
 SRC = Path(__file__).resolve().parents[2] / "src"
 
