@@ -181,7 +181,7 @@ def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet
         scene_s = 0.0
         if key not in scenes:
             start = time.perf_counter()
-            scenes[key] = object_scene(grasps)
+            scenes[key] = object_scene(grasps, config.penetration_points)
             scene_s = time.perf_counter() - start
         refined, _ = refine_grasps(grasps, hand, config, scene=scenes[key])
         timing = {**refined.meta["timing_s"], "refine_sdf": round(scene_s, 4)}

@@ -1,23 +1,39 @@
-"""Test-time refinement of sampled grasps: a few dozen Adam steps on the synthesiser's energy.
+"""Test-time refinement of sampled grasps: push deep hands out, then a few dozen Adam steps
+on the synthesiser's energy that close the hand back onto the surface.
 
-Shape letters: K grasps, V hand vertices, N object points, P region points.
+Shape letters: K grasps, V hand vertices, Q queried hand vertices, N object points,
+P region points.
 
-The sampled hands are the start of `synth.optimise.optimise_grasps` on the synthesiser's own
-energy (`synth.energies.grasp_energy`: penetration both ways, finger pads onto the surface,
-thumb pulp onto a target, force closure, joint limits, pose prior, finger self-penetration),
-with three choices of its inputs that make it a refinement rather than a new synthesis:
+Two phases:
 
-- thumb target: per grasp, the region point (of the resampled cloud) nearest to the sampled
-  hand's thumb-pulp centroid, with that point's outward normal. The thumb is held in the
-  region without pulling every grasp onto the region's centre (the samples stay diverse);
-- pose prior: the sampled hand pose itself (the network's pose is the prior, not the
-  synthesiser's grasp-type pre-shapes), at `prior` weight;
-- the hand shape (betas) stays as sampled.
+1. push-out (translation only, no hand-model evaluation): a hand with vertices deeper than
+   `push_tolerance_m` inside the object is moved along the depth-weighted mean outward normal
+   of its penetrating vertices (the SDF grid's gradient) by its deepest vertex's depth, a few
+   times, until no vertex is deeper than the tolerance (`push_out`). The network often places
+   the hand 1-3 cm inside a bottle or box; an optimiser started there spends its steps (and
+   its momentum) pushing the hand out and overshoots, leaving it centimetres off the object.
+2. the energy phase: `synth.optimise.optimise_grasps` on the synthesiser's energy
+   (`synth.energies.grasp_energy`: penetration both ways, finger pads onto the surface,
+   thumb pulp onto a target, force closure, joint limits, pose prior, finger self-penetration)
+   plus its `segments` term: every hand segment (palm, phalanges) within 2 cm of the surface
+   is pulled until it touches, so a hand pushed out closes its fingers back onto the object.
+   Inputs chosen to make it a refinement rather than a new synthesis:
+   - thumb target: per grasp, the region point (of the resampled cloud) nearest to the
+     sampled hand's thumb-pulp centroid, with its outward normal. The thumb is held in the
+     region without pulling every grasp onto the region's centre (the samples stay diverse);
+   - pose prior: the sampled hand pose itself, at `prior` weight;
+   - the hand shape (betas) stays as sampled.
+
+The energy says "touching, not inside": inside counts as distance 0 for the contact terms and
+is paid for by the penetration terms, and a hand floating off the object pays for every pad
+and segment within reach. So, as in synthesis, each hand keeps the lowest-energy parameters
+seen, and the sampled hand itself when nothing beat it: refinement never raises a hand's energy.
 
 Everything runs in the model frame (metres, the resampled points' mean at the origin) on the
 object's mesh in that frame; the object's signed distance is the synthesiser's grid
-(`objects.sdf.build_sdf_grid`, built by `synth.scene.Scene.from_arrays`). As in synthesis, each
-hand keeps the lowest-energy parameters seen, so refinement never raises a hand's energy.
+(`objects.sdf.build_sdf_grid`, built by `synth.scene.Scene.from_arrays`), and object-into-hand
+penetration is checked at `penetration_points` farthest-point samples of the resampled cloud
+(1024: a mug's 8 mm wall and handle slip between the synthesiser's 256).
 """
 
 from __future__ import annotations
@@ -35,26 +51,36 @@ from regiongrasp_cli.synth.optimise import OptimConfig
 DEFAULT_STEPS = 40
 
 
+DEFAULT_PENETRATION_POINTS = 1024
+
+
 def _default_weights() -> EnergyWeights:
-    # Synthesis weights with penetration, pad contact and thumb target each about 3x, and a
-    # pose prior 50x that holds the hand near the sampled pose (the synthesiser's prior is a
-    # loose pull to a pre-shape). Chosen on the mug, 20 grasps, 40 steps (IV, depth, region
-    # contact measured with metrics.grasp): synthesis weights left IV at 4.5 cm^3 (sampled
-    # 8.9); penetration alone at 1000 gave 1.7 cm^3 but pushed thumbs off (region contact 75
-    # -> 50 %); these give 2.6 cm^3 with region contact at the sampled level.
-    return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=1000.0, contact=500.0, thumb=1000.0)
+    # Synthesis weights with penetration and pad contact about 3x, thumb target 2x, the
+    # segments term on, and a pose prior 50x that holds the hand near the sampled pose.
+    # Chosen on examples/mug, bottle and box, 20 grasps each, seed 0 (metrics.grasp: IV, depth,
+    # CR, region contact, contact area, simulated hold): without the segments term hands pushed
+    # out of the bottle and box kept 5-11 cm^2 of contact (sampled: 50) and 10-25 % held; with
+    # it at 1000 they close back onto the surface (20-30 cm^2). Object penetration at 1000 on
+    # 1024 points takes the mug's IV from 4 to 1.5 cm^3 (its wall and handle end inside hands).
+    return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=1000.0, contact=500.0, thumb=1000.0, segments=1000.0)
 
 
 @dataclass(frozen=True)
 class RefineConfig:
-    """steps : Adam steps (0 refines nothing); weights : the energy's weights; lr_* : learning
-    rates (radians, metres, radians per step) of the optimiser, cosine-decayed."""
+    """steps : Adam steps of the energy phase (0 refines nothing, the push-out included);
+    weights : the energy's weights; lr_* : learning rates (radians, metres, radians per step)
+    of the optimiser, cosine-decayed; push_tolerance_m : depth a hand may keep before the
+    push-out moves it; push_iterations : push-out passes; penetration_points : object points
+    for object-into-hand penetration."""
 
     steps: int = DEFAULT_STEPS
     weights: EnergyWeights = field(default_factory=_default_weights)
     lr_rot: float = 0.02
-    lr_transl: float = 0.004
+    lr_transl: float = 0.002
     lr_pose: float = 0.05
+    push_tolerance_m: float = 0.002
+    push_iterations: int = 8
+    penetration_points: int = DEFAULT_PENETRATION_POINTS
 
     def __post_init__(self) -> None:
         if self.steps < 0:
@@ -69,13 +95,18 @@ class Refinement:
     """What a refinement did. energy_before / energy_after : (K,) total energy at the sampled
     and at the refined parameters; terms_before / terms_after : name -> (K,) unweighted
     terms; target_ids : (K,) the thumb target of each grasp (indices into the N points);
-    seconds : wall time (scene build included); scene_seconds : of which building the SDF."""
+    push_m : (K,) how far the push-out moved each hand (0: it was not deeper than the
+    tolerance); kept_sampled : (K,) bool, no step beat the sampled hand (it is returned as
+    sampled); seconds : wall time (scene build included); scene_seconds : of which building
+    the SDF."""
 
     energy_before: np.ndarray
     energy_after: np.ndarray
     terms_before: dict
     terms_after: dict
     target_ids: np.ndarray
+    push_m: np.ndarray
+    kept_sampled: np.ndarray
     steps: int
     seconds: float
     scene_seconds: float
@@ -86,6 +117,9 @@ class Refinement:
         return {
             "steps": self.steps,
             "seconds": round(self.seconds, 3),
+            "pushed_out": int((self.push_m > 0).sum()),
+            "push_mean_m": mean(self.push_m),
+            "kept_sampled": int(self.kept_sampled.sum()),
             "energy_mean_before": mean(self.energy_before),
             "energy_mean_after": mean(self.energy_after),
             "terms_mean_before": {k: mean(v) for k, v in self.terms_before.items()},
@@ -93,16 +127,18 @@ class Refinement:
         }
 
 
-def object_scene(grasps: GraspSet):
-    """The synthesiser's scene (SDF grid, penetration points, centre) of a run's object, in
-    the model frame. Raises InputError for a point cloud (no surface to refine against)."""
+def object_scene(grasps: GraspSet, penetration_points: int = DEFAULT_PENETRATION_POINTS):
+    """The synthesiser's scene (SDF grid, `penetration_points` object points, centre) of a
+    run's object, in the model frame. Raises InputError for a point cloud (no surface to
+    refine against)."""
     from regiongrasp_cli.synth.scene import Scene
 
     obj = grasps.obj
     if obj.mesh.is_point_cloud:
         raise InputError("--refine needs a triangle mesh; the object is a point cloud")
     vertices = obj.mesh.vertices_m - obj.frame.offset
-    return Scene.from_arrays(obj.mesh.path.stem, vertices, obj.mesh.faces, obj.points_model, obj.sample.normals)
+    return Scene.from_arrays(obj.mesh.path.stem, vertices, obj.mesh.faces, obj.points_model, obj.sample.normals,
+                             penetration_points=penetration_points)
 
 
 def thumb_targets(pulp_centres: np.ndarray, points: np.ndarray, region_ids: np.ndarray) -> np.ndarray:
@@ -113,6 +149,30 @@ def thumb_targets(pulp_centres: np.ndarray, points: np.ndarray, region_ids: np.n
     region_ids = np.asarray(region_ids, dtype=np.int64)
     d = np.linalg.norm(pulp_centres[:, None, :] - points[region_ids][None], axis=-1)  # (K, P)
     return region_ids[d.argmin(1)]
+
+
+def push_out(vertices, sdf, tolerance: float = 0.002, iterations: int = 8, max_step: float = 0.03):
+    """Translations that move each hand out of the object until no vertex is deeper than
+    `tolerance` (metres), or `iterations` passes have run.
+
+    vertices (K, Q, 3) torch; sdf an `objects.sdf.SDFGrid` with gradient -> (K, 3). Each pass
+    moves a hand along the depth-weighted mean outward normal of its vertices deeper than the
+    tolerance, by the deepest one's excess depth (at most `max_step`); hands already within
+    the tolerance do not move. Translation only: the posed vertices are moved, not re-posed.
+    """
+    import torch
+
+    from regiongrasp_cli.objects.sdf import query_sdf_normals
+
+    t = torch.zeros(vertices.shape[0], 3, dtype=vertices.dtype)
+    for _ in range(iterations):
+        sd, normal = query_sdf_normals(sdf, vertices + t[:, None])
+        excess = (-sd - tolerance).clamp(min=0.0)  # (K, Q)
+        if not bool((excess > 0).any()):
+            break
+        direction = torch.nn.functional.normalize((excess[..., None] * normal).sum(1), dim=-1)
+        t = t + direction * excess.max(1).values.clamp(max=max_step)[:, None]
+    return t
 
 
 def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConfig(), scene=None
@@ -136,7 +196,7 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
     if hand.hand_id != grasps.hand_id:
         raise InputError(f"refinement hand {hand.hand_id!r} does not match the grasps' hand {grasps.hand_id!r}")
     if scene is None:
-        scene = object_scene(grasps)
+        scene = object_scene(grasps, config.penetration_points)
     scene_s = time.perf_counter() - t0
 
     obj = grasps.obj
@@ -151,26 +211,40 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
     weights = config.weights
     from regiongrasp_cli.ops.rotations import axis_angle_to_matrix
 
+    rot0 = axis_angle_to_matrix(go)
     with torch.no_grad():
-        before = evaluate(hand, scene, axis_angle_to_matrix(go), hp, tr, target, normal, hp, weights, betas)
-    res = optimise_grasps(hand, scene, go, hp, tr, target, normal, hp, weights, config.optim(), betas=betas)
+        before = evaluate(hand, scene, rot0, hp, tr, target, normal, hp, weights, betas)
+        push = torch.zeros_like(tr)
+        if config.steps > 0:
+            push = push_out(f32(grasps.vertices)[:, hand.sets.query], scene.sdf, config.push_tolerance_m,
+                            config.push_iterations)
+    res = optimise_grasps(hand, scene, go, hp, tr + push, target, normal, hp, weights, config.optim(), betas=betas)
+    # The sampled hand is a candidate too: refinement never raises a hand's energy.
+    keep = before.total <= res.energy
+    go_r = torch.where(keep[:, None], go, res.global_orient)
+    hp_r = torch.where(keep[:, None], hp, res.hand_pose)
+    tr_r = torch.where(keep[:, None], tr, res.transl)
+    energy_after = torch.where(keep, before.total, res.energy)
+    terms_after = {k: torch.where(keep, before.terms[k], v) for k, v in res.terms.items()}
     with torch.no_grad():
-        out = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, betas=betas, transl=res.transl)
+        out = hand.model(global_orient=go_r, hand_pose=hp_r, betas=betas, transl=tr_r)
     refined = replace(
         grasps,
-        global_orient=res.global_orient.numpy().astype(np.float32),
-        hand_pose=res.hand_pose.numpy().astype(np.float32),
-        transl=res.transl.numpy().astype(np.float32),
+        global_orient=go_r.numpy().astype(np.float32),
+        hand_pose=hp_r.numpy().astype(np.float32),
+        transl=tr_r.numpy().astype(np.float32),
         vertices=out.vertices.numpy().astype(np.float32),
         metrics=[],
         unrefined=grasps,
     )
     info = Refinement(
         energy_before=before.total.numpy(),
-        energy_after=res.energy.numpy(),
+        energy_after=energy_after.numpy(),
         terms_before={k: v.numpy() for k, v in before.terms.items()},
-        terms_after={k: v.numpy() for k, v in res.terms.items()},
+        terms_after={k: v.numpy() for k, v in terms_after.items()},
         target_ids=tid,
+        push_m=push.norm(dim=1).numpy(),
+        kept_sampled=keep.numpy(),
         steps=config.steps,
         seconds=time.perf_counter() - t0,
         scene_seconds=scene_s,

@@ -25,6 +25,12 @@ the batch is what autograd sees; no hand's gradient depends on another hand). Th
 - joint:      hinge violation of per-coordinate joint limits on hand_pose (radians).
 - prior:      squared distance of hand_pose from a natural (relaxed) pose.
 - self_pen:   keypoint pairs on different fingers closer than `self_pen_threshold`.
+- segments:   (off unless its weight is set; `grasps.refine` uses it) per hand segment (palm
+              and the 15 phalanges), the soft-minimum distance max(sd, 0) of its vertices to the
+              surface, capped at `segment_reach_m`: every segment within reach is pulled
+              until it touches, those farther off feel nothing. It makes a hand that was
+              pushed out of the object close back onto it (a wrap, not only pad contacts)
+              without rewarding depth (inside counts as 0, like `contact`).
 """
 
 from __future__ import annotations
@@ -54,11 +60,13 @@ class EnergyWeights:
     joint: float = 10.0
     prior: float = 0.02
     self_pen: float = 100.0
+    segments: float = 0.0
     minor_finger_weight: float = 0.3
     contact_softmin_m: float = 0.002
     pen_object_radius: float = 0.02
     self_pen_threshold: float = 0.015
     fc_contact_scale_m: float = 0.01
+    segment_reach_m: float = 0.02
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -71,13 +79,18 @@ class HandSets:
     thumb_pulp : (n,) long; tips : list of 5 (n_c,) long for thumb, index, middle, ring,
     little pads; sub : (V',) long, the hand vertices used for object-into-hand penetration
     (a subsample keeps the (B, N, V') distance matrix small); self_pairs : (P, 2) long pairs
-    of keypoints (indices into the (B, K, 3) self-collision keypoints) on different fingers.
+    of keypoints (indices into the (B, K, 3) self-collision keypoints) on different fingers;
+    segment_ids (S, M) long / segment_mask (S, M) bool: per hand segment, the ids of its
+    vertices among `query` (padded to M, mask False on padding), for the `segments` term
+    (None: the term is unavailable).
     """
 
     thumb_pulp: torch.Tensor
     tips: tuple[torch.Tensor, ...]
     sub: torch.Tensor
     self_pairs: torch.Tensor
+    segment_ids: torch.Tensor | None = None
+    segment_mask: torch.Tensor | None = None
 
     @property
     def query(self) -> torch.Tensor:
@@ -122,6 +135,14 @@ def vertex_normals_reference(vertices: torch.Tensor, faces: torch.Tensor) -> tor
 def softmin(x: torch.Tensor, temperature: float, dim: int = -1) -> torch.Tensor:
     """Smooth minimum: -t log sum exp(-x / t), within t log n of the true minimum."""
     return -temperature * torch.logsumexp(-x / temperature, dim=dim)
+
+
+def segment_contact_energy(seg_sd: torch.Tensor, mask: torch.Tensor, temperature: float, reach: float) -> torch.Tensor:
+    """seg_sd (B, S, M) signed distances of each segment's vertices, mask (S, M) -> (B,) sum over
+    segments of min(softmin of max(sd, 0), reach): a segment within reach is pulled onto the
+    surface, one beyond it adds the constant `reach` (no pull), one touching adds 0."""
+    sd = torch.where(mask, seg_sd.clamp(min=0.0), torch.full_like(seg_sd, 10.0 * reach))
+    return softmin(sd, temperature).clamp(min=0.0, max=reach).sum(1)
 
 
 def thumb_energy(pulp: torch.Tensor, pulp_normals: torch.Tensor, target: torch.Tensor,
@@ -274,5 +295,11 @@ def grasp_energy(
         "prior": pose_prior_energy(hand_pose, prior_mean),
         "self_pen": self_pen_fn(joints),
     }
+    if w.segments > 0:
+        if sets.segment_ids is None:
+            raise ValueError("the segments term needs HandSets.segment_ids")
+        pos = sets.positions(sets.segment_ids.reshape(-1))
+        seg_sd = sd[:, pos].reshape(sd.shape[0], *sets.segment_ids.shape)
+        terms["segments"] = segment_contact_energy(seg_sd, sets.segment_mask, w.contact_softmin_m, w.segment_reach_m)
     total = sum(getattr(w, name) * value for name, value in terms.items())
     return EnergyTerms(terms=terms, total=total, pad_dist=pads)

@@ -37,6 +37,21 @@ def preshape_pose(asset, name: str) -> np.ndarray:
     return sum(wi * p for wi, p in zip(w, poses))
 
 
+def segment_index(segment_of: np.ndarray, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Group vertex ids by the hand segment (joint 0..S-1) each is skinned mostly to.
+
+    segment_of (n,) int, ids (n,) long -> ids (S, M) long padded with ids[0], mask (S, M) bool;
+    S = 1 + the largest segment, M = the largest group."""
+    groups = [np.nonzero(segment_of == s)[0] for s in range(int(segment_of.max()) + 1)]
+    m = max(len(g) for g in groups)
+    out = torch.full((len(groups), m), int(ids[0]), dtype=torch.long)
+    mask = torch.zeros((len(groups), m), dtype=torch.bool)
+    for s, g in enumerate(groups):
+        out[s, : len(g)] = ids[torch.as_tensor(g, dtype=torch.long)]
+        mask[s, : len(g)] = True
+    return out, mask
+
+
 @dataclass(frozen=True, eq=False)
 class SynthHand:
     """model : HandModel; faces (F, 3) long; sealed_faces (F', 3); sets : HandSets;
@@ -71,7 +86,11 @@ class SynthHand:
         # Thumb pad: the pulp set (palmar distal segment) is the thumb's contact patch.
         tips = (vs["thumb_pulp"],) + tips[1:]
         sub = torch.arange(0, asset.num_vertices, penetration_stride)
-        sets = HandSets(thumb_pulp=vs["thumb_pulp"], tips=tips, sub=sub, self_pairs=torch.zeros(0, 2, dtype=torch.long))
+        segments = np.asarray(asset.weights).argmax(1)
+        query = torch.unique(torch.cat([sub, vs["thumb_pulp"], *tips]))
+        seg_ids, seg_mask = segment_index(segments[query.numpy()], query)
+        sets = HandSets(thumb_pulp=vs["thumb_pulp"], tips=tips, sub=sub, self_pairs=torch.zeros(0, 2, dtype=torch.long),
+                        segment_ids=seg_ids, segment_mask=seg_mask)
         axes = torch.as_tensor(np.asarray(asset.joint_axes), dtype=torch.float32)
         limits = torch.as_tensor(np.asarray(asset.joint_limits), dtype=torch.float32)
         type_poses = torch.as_tensor(np.stack([preshape_pose(asset, t) for t in GRASP_TYPES]), dtype=torch.float32)
@@ -87,7 +106,7 @@ class SynthHand:
             hand_id=asset.hand_id,
             vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
             capsule_radii=torch.as_tensor(np.asarray(asset.capsule_radii), dtype=torch.float32),
-            segments=np.asarray(asset.weights).argmax(1),
+            segments=segments,
             num_betas=int(asset.num_betas),
         )
 
