@@ -62,7 +62,8 @@ def _default_weights() -> EnergyWeights:
     # out of the bottle and box kept 5-11 cm^2 of contact (sampled: 50) and 10-25 % held; with
     # it at 1000 they close back onto the surface (20-30 cm^2). Object penetration at 1000 on
     # 1024 points takes the mug's IV from 4 to 1.5 cm^3 (its wall and handle end inside hands).
-    return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=1000.0, contact=500.0, thumb=1000.0, segments=1000.0)
+    return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=2000.0, contact=500.0, thumb=5000.0, segments=1000.0,
+                         pen_object_vertices=320)
 
 
 @dataclass(frozen=True)

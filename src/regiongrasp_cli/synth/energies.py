@@ -17,7 +17,10 @@ the batch is what autograd sees; no hand's gradient depends on another hand). Th
               penetration subsample, the pulp and the pads (`HandSets.query`).
 - pen_object: object surface points inside the hand, DexGraspNet's approximation: the
               nearest hand vertex v with outward normal n_v; depth max(0, -(p - v).n_v) when
-              the point is within `pen_object_radius` of v.
+              the point is within `pen_object_radius` of v. With `pen_object_vertices` = k > 0
+              only the k subsample vertices nearest the surface (smallest |sd|) are searched:
+              a vertex farther than the radius from the surface has no object point within
+              the radius, so the term is unchanged while at most k are that near.
 - fc:         force-closure residual: unit inward normal forces at the fingers' nearest pad
               points (weighted by how close each is to contact, the thumb balancing the
               others) should have zero net force and torque (torque about the object centre,
@@ -36,6 +39,7 @@ the batch is what autograd sees; no hand's gradient depends on another hand). Th
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 
 import torch
 
@@ -64,6 +68,7 @@ class EnergyWeights:
     minor_finger_weight: float = 0.3
     contact_softmin_m: float = 0.002
     pen_object_radius: float = 0.02
+    pen_object_vertices: int = 0
     self_pen_threshold: float = 0.015
     fc_contact_scale_m: float = 0.01
     segment_reach_m: float = 0.02
@@ -92,7 +97,7 @@ class HandSets:
     segment_ids: torch.Tensor | None = None
     segment_mask: torch.Tensor | None = None
 
-    @property
+    @cached_property
     def query(self) -> torch.Tensor:
         """(Q,) sorted vertex ids whose signed distance the energies need: the penetration
         subsample, the pulp and the finger pads (about a third of the hand)."""
@@ -195,6 +200,16 @@ def object_penetration(object_points: torch.Tensor, hand_vertices: torch.Tensor,
     return (depth * (d2min < radius * radius)).sum(1)
 
 
+def near_surface(vertices: torch.Tensor, normals: torch.Tensor, sd: torch.Tensor, k: int
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
+    """The k of each hand's vertices nearest the surface (smallest |sd|), all when k is 0 or
+    not below their number: vertices, normals (B, V', 3), sd (B, V') -> (B, k, 3) twice."""
+    if k <= 0 or k >= vertices.shape[1]:
+        return vertices, normals
+    idx = sd.detach().abs().topk(k, dim=1, largest=False).indices[..., None].expand(-1, -1, 3)
+    return torch.gather(vertices, 1, idx), torch.gather(normals, 1, idx)
+
+
 def force_closure_energy(contact_points: torch.Tensor, contact_normals: torch.Tensor,
                          weights: torch.Tensor, centre: torch.Tensor, scale: float) -> torch.Tensor:
     """Net wrench of normal forces at contacts: contact_points (B, C, 3), contact_normals
@@ -284,12 +299,15 @@ def grasp_energy(
     fw = torch.cat([fw[:, 1:].sum(1, keepdim=True) * fw[:, :1], fw[:, 1:]], 1)
     fc = force_closure_energy(cp, cn, fw, object_centre, object_scale)
     sub = sets.sub
+    sub_v, sub_n = vertices[:, sub], normals[:, sub]
+    if 0 < w.pen_object_vertices < len(sub):
+        sub_v, sub_n = near_surface(sub_v, sub_n, sd[:, sets.positions(sub)], w.pen_object_vertices)
     terms = {
         "thumb": thumb_dist,
         "thumb_facing": facing,
         "contact": contact,
         "pen_hand": hand_penetration(sd),
-        "pen_object": object_penetration(object_points, vertices[:, sub], normals[:, sub], w.pen_object_radius),
+        "pen_object": object_penetration(object_points, sub_v, sub_n, w.pen_object_radius),
         "fc": fc,
         "joint": limit_fn(hand_pose),
         "prior": pose_prior_energy(hand_pose, prior_mean),
