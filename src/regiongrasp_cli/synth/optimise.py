@@ -11,6 +11,10 @@ per-coordinate normalisation plays the role of DexGraspNet's RMSProp-normalised 
 learning rate follows a cosine decay. Hands are independent: the batch loss is the sum of
 per-hand energies, so a hand's trajectory does not depend on its batch mates.
 
+Adam is `Adam` below, the same update as `torch.optim.Adam` (defaults, no weight decay)
+written out: constructing any `torch.optim` optimiser imports `torch._dynamo` on first use,
+about 1.6 s of a `generate --refine` process here, more than the refinement's own steps.
+
 The result keeps, for each hand, the parameters of the lowest total energy seen (a cheap
 stand-in for Metropolis acceptance: a late step that makes a hand worse is not kept).
 """
@@ -24,6 +28,36 @@ import torch
 
 from regiongrasp_cli.ops.rotations import axis_angle_to_matrix, matrix_to_axis_angle
 from regiongrasp_cli.synth.energies import EnergyWeights, grasp_energy
+
+
+class Adam:
+    """Adam (Kingma and Ba) on a few parameter groups, the update of `torch.optim.Adam` with its
+    defaults: groups is a list of (tensor, lr); `lrs` may be changed between steps; `step`
+    uses each tensor's `.grad` and updates it in place without autograd."""
+
+    def __init__(self, groups, betas=(0.9, 0.999), eps=1e-8):
+        self.params = [p for p, _ in groups]
+        self.lrs = [float(lr) for _, lr in groups]
+        self.betas, self.eps, self.t = betas, eps, 0
+        self.m = [torch.zeros_like(p) for p in self.params]
+        self.v = [torch.zeros_like(p) for p in self.params]
+
+    def zero_grad(self) -> None:
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        b1, b2 = self.betas
+        self.t += 1
+        c1, c2 = 1 - b1**self.t, 1 - b2**self.t
+        for p, m, v, lr in zip(self.params, self.m, self.v, self.lrs):
+            if p.grad is None:
+                continue
+            g = p.grad
+            m.lerp_(g, 1 - b1)
+            v.mul_(b2).addcmul_(g, g, value=1 - b2)
+            p.addcdiv_(m, (v.sqrt() / c2**0.5).add_(self.eps), value=-lr / c1)
 
 
 @dataclass(frozen=True)
@@ -103,14 +137,8 @@ def optimise_grasps(
 
     ang = joint_angles(hand_pose.detach(), hand.axes).clone().requires_grad_(True)  # (B, 15, 3)
     tr = transl.detach().clone().requires_grad_(True)
-    opt = torch.optim.Adam(
-        [
-            {"params": [w], "lr": config.lr_rot},
-            {"params": [tr], "lr": config.lr_transl},
-            {"params": [ang], "lr": config.lr_pose},
-        ]
-    )
-    base_lrs = [g["lr"] for g in opt.param_groups]
+    opt = Adam([(w, config.lr_rot), (tr, config.lr_transl), (ang, config.lr_pose)])
+    base_lrs = list(opt.lrs)
     bsz = global_orient.shape[0]
     best_e = torch.full((bsz,), float("inf"), dtype=global_orient.dtype)
     best_rot = r0.clone()
@@ -132,9 +160,8 @@ def optimise_grasps(
             break
         frac = step / max(config.steps - 1, 1)
         scale = config.final_lr_fraction + (1 - config.final_lr_fraction) * 0.5 * (1 + torch.cos(torch.tensor(torch.pi * frac)).item())
-        for g, lr in zip(opt.param_groups, base_lrs):
-            g["lr"] = lr * scale
-        opt.zero_grad(set_to_none=True)
+        opt.lrs = [lr * scale for lr in base_lrs]
+        opt.zero_grad()
         res.total.sum().backward()
         opt.step()
     with torch.no_grad():
