@@ -1,0 +1,134 @@
+"""--refine on hands sampled deep inside an object: the push-out moves them to the surface, the
+energy phase (with its segments term) closes them back onto it, the thumb stays in the
+region; and the pieces this relies on (push_out, the segments term, the written-out Adam)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
+from regiongrasp_cli.grasps.refine import RefineConfig, object_scene, push_out, refine_grasps
+from regiongrasp_cli.grasps.sampler import GraspSampler
+from regiongrasp_cli.metrics.geometry import signed_distance
+from regiongrasp_cli.objects.sdf import build_sdf_grid
+from regiongrasp_cli.synth.energies import segment_contact_energy
+from regiongrasp_cli.synth.optimise import Adam
+
+RADIUS = 0.04
+DEEP = 0.02  # how far the sampled hands are sunk into the sphere
+
+
+def _sphere_mesh():
+    import trimesh
+
+    return trimesh.creation.icosphere(subdivisions=4, radius=RADIUS)
+
+
+@pytest.fixture(scope="module")
+def deep(tmp_path_factory):
+    """Four bundled-weights grasps on a 4 cm sphere (region at +x), then sunk 2 cm into it."""
+    path = tmp_path_factory.mktemp("sphere") / "sphere.obj"
+    _sphere_mesh().export(path)
+    sampler = GraspSampler.load(device="cpu")
+    grasps = generate([path], [RegionRequest(center=(RADIUS, 0.0, 0.0))], sampler,
+                      GenerateOptions(num_grasps=4, seed=1))[0][2]
+    # Sink every hand along its thumb target's inward normal by DEEP (translation only).
+    obj = grasps.obj
+    normal = obj.sample.normals[grasps.region.anchor_index].astype(np.float32)
+    shift = -DEEP * normal
+    sunk = replace(grasps, transl=grasps.transl + shift, vertices=grasps.vertices + shift)
+    from regiongrasp_cli.synth.hand import SynthHand
+
+    return sampler, sunk, SynthHand.from_asset(sampler.asset)
+
+
+@pytest.fixture(scope="module")
+def refined_deep(deep):
+    _, sunk, hand = deep
+    return refine_grasps(sunk, hand, RefineConfig(steps=30))
+
+
+def _mesh_sd(grasps) -> np.ndarray:
+    """(K, V) signed distance of every hand vertex to the object mesh (model frame)."""
+    obj = grasps.obj
+    v = grasps.vertices.astype(np.float64).reshape(-1, 3)
+    return signed_distance(v, obj.mesh.vertices_m - obj.frame.offset, obj.mesh.faces).reshape(len(grasps), -1)
+
+
+def test_deep_hands_end_touching_not_inside(deep, refined_deep):
+    _, sunk, _ = deep
+    before = _mesh_sd(sunk)
+    assert (before.min(1) < -0.01).all()  # the start really is deep
+    refined, info = refined_deep
+    assert (info.push_m > 0).all() and not info.kept_sampled.any()
+    sd = _mesh_sd(refined)
+    depth = np.clip(-sd.min(1), 0, None)
+    assert depth.max() < 0.006, depth  # not inside (sampled: > 1 cm)
+    touching = (sd <= 0.005).sum(1)  # vertices in contact, the metrics' 5 mm
+    # not pushed away: each hand still touches with a patch, not a point (measured 193-259
+    # vertices; the refinement before the push-out and segments term left 12-32)
+    assert (touching >= 100).all(), touching
+    assert (info.energy_after <= info.energy_before + 1e-4).all()
+
+
+def test_deep_hands_keep_the_thumb_in_the_region(refined_deep):
+    refined, _ = refined_deep
+    pulp = refined.vertex_sets["thumb_pulp"]
+    sd = _mesh_sd(refined)[:, pulp]
+    pts = refined.obj.points_model
+    nearest = np.linalg.norm(refined.vertices[:, pulp][:, :, None] - pts[None, None], axis=-1).argmin(2)  # (K, n)
+    in_region = np.isin(nearest, refined.region.point_ids)
+    # strict region contact (the metrics' definition): a pulp vertex within 5 mm, in the region
+    assert ((sd <= 0.005) & in_region).any(1).all()
+    assert in_region.mean() >= 0.7  # CR over the four grasps
+
+
+def test_push_out_moves_only_deep_points_to_the_surface():
+    grid = build_sdf_grid(_sphere_mesh()).with_gradient()
+    # Hand 0: a blob 2.5 cm deep on the +x side; hand 1: already outside (1 cm off).
+    blob = torch.randn(2, 30, 3, generator=torch.Generator().manual_seed(0)) * 0.003
+    blob[0] += torch.tensor([RADIUS - 0.025, 0.0, 0.0])
+    blob[1] += torch.tensor([0.0, RADIUS + 0.02, 0.0])
+    t = push_out(blob, grid, tolerance=0.002)
+    assert torch.allclose(t[1], torch.zeros(3))
+    moved = (blob[0] + t[0]).norm(dim=-1)  # distance from the sphere centre
+    assert moved.min() >= RADIUS - 0.0025  # no point deeper than the tolerance (+ grid error)
+    assert moved.min() <= RADIUS + 0.002  # and not pushed beyond the surface
+    assert t[0, 0] > 0.015 and t[0, 1:].abs().max() < 0.005  # outwards, along +x
+
+
+def test_segment_term_pulls_near_segments_only():
+    mask = torch.ones(3, 2, dtype=torch.bool)
+    mask[2, 1] = False
+    sd = torch.tensor([[[-0.004, 0.01], [0.006, 0.008], [0.5, -1.0]]], requires_grad=True)  # (1, 3, 2)
+    e = segment_contact_energy(sd, mask, temperature=1e-4, reach=0.02)
+    # segment 0 touches (inside counts 0), segment 1 is 6 mm off, segment 2 beyond reach
+    # (its padded -1.0 is masked out): 0 + 0.006 + 0.02
+    assert float(e.detach()) == pytest.approx(0.026, abs=1e-4)
+    e.sum().backward()
+    g = sd.grad[0]
+    assert g[1, 0] > 0.9 and g[0].abs().max() < 1e-6 and g[2].abs().max() == 0
+
+
+def test_written_out_adam_matches_torch():
+    torch.manual_seed(0)
+    a = torch.randn(5, 3, requires_grad=True)
+    b = a.detach().clone().requires_grad_(True)
+    mine, ref = Adam([(a, 0.1)]), torch.optim.Adam([b], lr=0.1)
+    for i in range(30):
+        for p, opt in ((a, mine), (b, ref)):
+            opt.zero_grad()
+            ((p**4).sum() + p.sin().prod()).backward()
+            opt.step()
+        mine.lrs = [0.1 * (1 - i / 40)]
+        ref.param_groups[0]["lr"] = mine.lrs[0]
+    torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+
+
+def test_zero_steps_do_not_push(deep):
+    _, sunk, hand = deep
+    refined, info = refine_grasps(sunk, hand, RefineConfig(steps=0), scene=object_scene(sunk))
+    np.testing.assert_allclose(refined.vertices, sunk.vertices, atol=2e-5)
+    assert (info.push_m == 0).all()
