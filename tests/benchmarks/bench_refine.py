@@ -13,8 +13,11 @@ In-process, interleaved in every repeat (so load changes hit all alike):
 Whole process (unless --no-whole-process): `generate -n 20 --no-metrics` with and without
 --refine, interleaved.
 
-Measured 2026-12-13 21:1x UTC, load average 7-8 from other jobs, 1 torch thread, mug,
-5 repeats: see the README ("Refinement and the best K") for the figures.
+Measured 2026-12-13 21:15 UTC, load average 8.6-8.9 from other jobs, 1 torch thread, mug,
+5 repeats: sampling 0.08 s; refine 1.70 s (42 ms a step; the previous refinement 1.42 s);
+scene 0.22 s; whole process 4.25 s without --refine, 7.25 s with (+2.99 s). Before the
+written-out Adam (torch.optim imports torch._dynamo on first use) the whole-process cost was
++4.9 s at load 6-7.
 """
 
 from __future__ import annotations
