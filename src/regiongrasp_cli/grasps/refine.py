@@ -55,13 +55,15 @@ DEFAULT_PENETRATION_POINTS = 1024
 
 
 def _default_weights() -> EnergyWeights:
-    # Synthesis weights with penetration and pad contact about 3x, thumb target 2x, the
-    # segments term on, and a pose prior 50x that holds the hand near the sampled pose.
-    # Chosen on examples/mug, bottle and box, 20 grasps each, seed 0 (metrics.grasp: IV, depth,
-    # CR, region contact, contact area, simulated hold): without the segments term hands pushed
-    # out of the bottle and box kept 5-11 cm^2 of contact (sampled: 50) and 10-25 % held; with
-    # it at 1000 they close back onto the surface (20-30 cm^2). Object penetration at 1000 on
-    # 1024 points takes the mug's IV from 4 to 1.5 cm^3 (its wall and handle end inside hands).
+    # Synthesis weights with hand penetration and pad contact about 3x, object penetration
+    # about 7x, thumb target 10x, the segments term on, and a pose prior 50x that holds the
+    # hand near the sampled pose. Chosen on examples/mug, bottle and box, 20 grasps each, seed 0
+    # (metrics.grasp: IV, depth, CR, region contact, contact area, simulated hold): without the
+    # segments term hands pushed out of the bottle and box kept 5-11 cm^2 of contact (sampled:
+    # 50) and 10-25 % held; with it at 1000 they close back onto the surface (20-30 cm^2).
+    # Object penetration on 1024 points (256 before) takes the mug's IV from 4 to about
+    # 1.2-1.5 cm^3 (its wall and handle end inside hands). The thumb at 1000 lost the pulls
+    # of the segments term (CR 58-79 %); at 5000 CR is 75-89 %. 320: `pen_object_vertices`.
     return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=2000.0, contact=500.0, thumb=5000.0, segments=1000.0,
                          pen_object_vertices=320)
 
