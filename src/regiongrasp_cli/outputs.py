@@ -172,3 +172,67 @@ def point_cloud_ply(points: np.ndarray, normals: np.ndarray, colors: np.ndarray)
     body = np.empty(n, dtype=row)
     body["p"], body["n"], body["c"] = points, normals, colors
     return header.encode("ascii") + body.tobytes()
+
+
+def scene_glb(parts: list[tuple[str, np.ndarray, np.ndarray | None, np.ndarray]]) -> bytes:
+    """A binary glTF 2.0 scene (GLB) of named parts, each one node with one mesh.
+
+    parts : (name, (V, 3) vertices, (F, 3) faces or None for a point cloud, (V, 4) uint8 RGBA
+    vertex colours). Positions are float32, indices uint32, colours normalised uint8
+    (COLOR_0); no normals (viewers shade flat) and no materials (glTF's default). Parts given
+    the very same faces or colours array object share one accessor (every hand of a run).
+    Written by numpy and json alone: trimesh's exporter costs its ~0.4 s import."""
+    blobs: list[bytes] = []
+    offset = 0
+    views: list[dict] = []
+    accessors: list[dict] = []
+    shared: dict[int, int] = {}
+
+    def add(array: np.ndarray, accessor: dict, key: object | None = None) -> int:
+        nonlocal offset
+        if key is not None and id(key) in shared:
+            return shared[id(key)]
+        data = np.ascontiguousarray(array).tobytes()
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(data)})
+        pad = (-len(data)) % 4
+        blobs.append(data + b"\0" * pad)
+        offset += len(data) + pad
+        accessors.append({**accessor, "bufferView": len(views) - 1})
+        if key is not None:
+            shared[id(key)] = len(accessors) - 1
+        return len(accessors) - 1
+
+    meshes, nodes = [], []
+    for name, vertices, faces, rgba in parts:
+        pos = np.asarray(vertices, dtype="<f4").reshape(-1, 3)
+        primitive: dict = {"attributes": {
+            "POSITION": add(pos, {"componentType": 5126, "type": "VEC3", "count": len(pos),
+                                  "min": pos.min(axis=0).tolist(), "max": pos.max(axis=0).tolist()}),
+            "COLOR_0": add(np.asarray(rgba, dtype=np.uint8).reshape(-1, 4),
+                           {"componentType": 5121, "normalized": True, "type": "VEC4", "count": len(pos)}, key=rgba),
+        }}
+        if faces is None:
+            primitive["mode"] = 0  # POINTS
+        else:
+            idx = np.asarray(faces, dtype="<u4").reshape(-1)
+            primitive["indices"] = add(idx, {"componentType": 5125, "type": "SCALAR", "count": len(idx),
+                                             "min": [int(idx.min())] if len(idx) else [0],
+                                             "max": [int(idx.max())] if len(idx) else [0]}, key=faces)
+            primitive["mode"] = 4  # TRIANGLES
+        meshes.append({"name": name, "primitives": [primitive]})
+        nodes.append({"name": name, "mesh": len(meshes) - 1})
+    doc = {
+        "asset": {"version": "2.0", "generator": "regiongrasp"},
+        "scene": 0, "scenes": [{"nodes": list(range(len(nodes)))}],
+        "nodes": nodes, "meshes": meshes, "accessors": accessors, "bufferViews": views,
+        "buffers": [{"byteLength": offset}],
+    }
+    import json
+    import struct
+
+    text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    text += b" " * ((-len(text)) % 4)
+    binary = b"".join(blobs)
+    total = 12 + 8 + len(text) + 8 + len(binary)
+    return (struct.pack("<III", 0x46546C67, 2, total) + struct.pack("<II", len(text), 0x4E4F534A) + text
+            + struct.pack("<II", len(binary), 0x004E4942) + binary)

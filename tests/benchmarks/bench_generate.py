@@ -1,14 +1,25 @@
 """Benchmark: whole-process times of `regiongrasp` against `python -c "import torch"`,
-measured in the same run (medians of several runs; the machine is shared and noisy).
+measured in the same run (medians of several runs; the machine is shared and noisy), and
+the in-process time of the network part.
 
-    python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W]
+    python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W] [--skip-metrics]
 
-Targets (issue 10): generate -n 20 at most 1.0 s over importing torch; --help under 0.5 s.
+Targets (issue 10): generate -n 20 at most 1.0 s over importing torch; ten meshes x 20 grasps
+in one call at most 3 s over importing torch; the network part for 20 grasps at most 50 ms;
+--help under 0.5 s.
+
+- The ten meshes are one test-split object of each of ten families from the object library,
+  written as OBJ files into a temporary folder before any timing; each gets `--point-index 0`.
+- The network part is `GraspSampler.sample` for one object and region: ConditionNet once,
+  20 latent samples decoded in one batch, the hand layer; in-process, 1 torch thread, after
+  warm-up, median of `--network-repeats` calls (also split into its three parts).
+- Every process runs with OMP_NUM_THREADS=1 unless --threads says otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -18,36 +29,116 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 MUG = ROOT / "examples" / "mug.obj"
+MUG_CENTER = "0,-0.04,0.045"
+NUM_MESHES = 10
 
 
-def timed(cmd: list[str], repeats: int) -> float:
+def timed(cmd: list[str], repeats: int, env: dict) -> float:
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def write_ten_meshes(folder: Path) -> list[Path]:
+    """One test-split object of each of the first ten families (sorted), as OBJ files."""
+    from regiongrasp_cli.objects.io import export_mesh
+    from regiongrasp_cli.objects.library import list_objects, load_mesh
+
+    first: dict[str, str] = {}
+    for record in list_objects("test"):
+        first.setdefault(record.family, record.id)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for family in sorted(first)[:NUM_MESHES]:
+        path = folder / f"{first[family]}.obj"
+        export_mesh(load_mesh(first[family]), path)
+        paths.append(path)
+    return paths
+
+
+def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> dict[str, float]:
+    """Median seconds of the network part for `num_grasps` on the mug, in this process."""
+    import torch
+
+    from regiongrasp_cli.grasps.sampler import GraspSampler
+    from regiongrasp_cli.points.prepare import prepare_object
+    from regiongrasp_cli.points.region import select_region
+
+    torch.set_num_threads(1)
+    sampler = GraspSampler.load(weights, device="cpu")
+    m = sampler.config.model
+    obj = prepare_object(MUG, num_points=m.num_points, num_patches=m.o_enc.num_patches, patch_size=m.o_enc.patch_size)
+    region = select_region(obj, center=tuple(float(v) for v in MUG_CENTER.split(",")))
+    points, neigh, centers, mask, region_points = sampler._object_tensors(obj, region)
+    noise = torch.randn(num_grasps, sampler.model.latent_dim, generator=torch.Generator().manual_seed(0))
+    parts: dict[str, list[float]] = {"sample (all three)": [], "condition": [], "decode": [], "hand layer": []}
+    with torch.no_grad():
+        for i in range(repeats + 5):  # the first 5 are warm-up
+            t0 = time.perf_counter()
+            sampler.sample(obj, region, num_grasps, seed=i)
+            t1 = time.perf_counter()
+            z_c, _ = sampler.model.condition(points, neigh, centers, mask, region_points)
+            t2 = time.perf_counter()
+            decoded = sampler.model.decode(noise, z_c.expand(num_grasps, -1))
+            t3 = time.perf_counter()
+            nb = sampler.asset.num_betas
+            betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
+            sampler.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
+            t4 = time.perf_counter()
+            if i >= 5:
+                for key, seconds in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+                    parts[key].append(seconds)
+    return {key: statistics.median(values) for key, values in parts.items()}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--network-repeats", type=int, default=50)
     ap.add_argument("--weights", default=None)
+    ap.add_argument("--threads", type=int, default=1, help="OMP_NUM_THREADS of every timed process")
+    ap.add_argument("--skip-metrics", action="store_true", help="time only the --no-metrics runs")
     args = ap.parse_args()
+    env = {**os.environ, "OMP_NUM_THREADS": str(args.threads)}
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), env.get("PYTHONPATH", "")) if p)
     cli = [sys.executable, "-m", "regiongrasp_cli"]
     extra = ["--weights", args.weights] if args.weights else []
-    out = Path(tempfile.mkdtemp()) / "run"
-    gen = [*cli, "generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "20", "--out", str(out), "--overwrite", *extra]
-    torch_s = timed([sys.executable, "-c", "import torch"], args.repeats)
-    help_s = timed([*cli, "--help"], args.repeats)
-    bare_s = timed([*gen, "--no-metrics"], args.repeats)
-    nosim_s = timed([*gen, "--no-simulate"], max(1, args.repeats // 2))
-    full_s = timed(gen, max(1, args.repeats // 2))
-    print(f"python -c 'import torch' (baseline)      {torch_s:6.2f} s")
-    print(f"regiongrasp --help                       {help_s:6.2f} s   (target < 0.5 s)")
-    print(f"generate -n 20 --no-metrics              {bare_s:6.2f} s   = baseline + {bare_s - torch_s:.2f} s (target <= +1.0 s)")
-    print(f"generate -n 20 --no-simulate (metrics)   {nosim_s:6.2f} s   = baseline + {nosim_s - torch_s:.2f} s")
-    print(f"generate -n 20 (metrics + simulation)    {full_s:6.2f} s   = baseline + {full_s - torch_s:.2f} s")
+    tmp = Path(tempfile.mkdtemp(prefix="bench-generate-"))
+    meshes = write_ten_meshes(tmp / "meshes")  # outside any timing
+    gen = [*cli, "generate", str(MUG), "--center", MUG_CENTER, "-n", "20", "--out", str(tmp / "run"), "--overwrite", *extra]
+    ten = [*cli, "generate", *map(str, meshes), "--point-index", "0", "-n", "20", "--out", str(tmp / "ten"), "--overwrite", *extra]
+    half = max(1, args.repeats // 2)
+    rows: list[tuple[str, float, str]] = []
+    load = os.getloadavg()
+    torch_s = timed([sys.executable, "-c", "import torch"], args.repeats, env)
+    rows.append(("python -c 'import torch' (baseline)", torch_s, ""))
+    help_s = timed([*cli, "--help"], args.repeats, env)
+    rows.append(("regiongrasp --help", help_s, "(target < 0.5 s)"))
+    for label, cmd, reps, target in [
+        ("generate -n 20 --no-metrics", [*gen, "--no-metrics"], args.repeats, 1.0),
+        ("10 meshes x 20 --no-metrics", [*ten, "--no-metrics"], half, 3.0),
+        *([] if args.skip_metrics else [
+            ("generate -n 20 --no-simulate (metrics)", [*gen, "--no-simulate"], half, 1.0),
+            ("generate -n 20 (metrics + simulation)", gen, half, 1.0),
+            ("10 meshes x 20 --no-simulate (metrics)", [*ten, "--no-simulate"], 1, 3.0),
+        ]),
+    ]:
+        seconds = timed(cmd, reps, env)
+        rows.append((label, seconds, f"= baseline + {seconds - torch_s:.2f} s (target <= +{target:.1f} s), x{seconds / torch_s:.2f}"))
+    # The baseline again at the end: the load moves while the runs above take minutes.
+    torch_end = timed([sys.executable, "-c", "import torch"], args.repeats, env)
+    rows.append(("python -c 'import torch' (again, at the end)", torch_end, ""))
+    net = network_times(args.weights, args.network_repeats)
+    print(f"load average at start {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, at end "
+          + " ".join(f"{v:.2f}" for v in os.getloadavg()) + f"; OMP_NUM_THREADS={args.threads}")
+    for label, seconds, note in rows:
+        print(f"{label:46s} {seconds:6.2f} s   {note}")
+    for label, seconds in net.items():
+        note = "(target <= 50 ms)" if label.startswith("sample") else ""
+        print(f"network part, 20 grasps: {label:21s} {seconds * 1000:6.1f} ms  {note}")
 
 
 if __name__ == "__main__":

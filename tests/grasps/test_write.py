@@ -72,7 +72,7 @@ def test_a_crash_mid_write_leaves_nothing(tmp_path, box_obj, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(trimesh.Scene, "export", boom)
+    monkeypatch.setattr("regiongrasp_cli.grasps.write.scene_glb", boom)  # the scene.glb writer
     with pytest.raises(RuntimeError):
         write_grasp_set(grasps, tmp_path / "run")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["box.obj"]
@@ -96,3 +96,32 @@ def test_outputs_get_the_usual_permissions_not_mkstemp_ones(tmp_path, box_obj):
         os.umask(umask)
     assert stat.S_IMODE(out.stat().st_mode) == 0o755
     assert stat.S_IMODE((out / "grasps.json").stat().st_mode) == 0o644
+
+
+def test_scene_glb_reads_back_in_trimesh_with_names_geometry_and_colours():
+    from regiongrasp_cli.outputs import scene_glb
+
+    box = trimesh.creation.box(extents=(0.08, 0.06, 0.04))
+    rgba = np.tile(np.array([10, 20, 30, 255], np.uint8), (len(box.vertices), 1))
+    hand_faces = np.asarray(box.faces)
+    parts = [("object", box.vertices, box.faces, rgba)]
+    parts += [(f"grasp_{i:03d}", box.vertices + i, hand_faces, rgba) for i in range(3)]
+    cloud = np.random.default_rng(0).normal(size=(50, 3))
+    parts.append(("cloud", cloud, None, np.full((50, 4), 200, np.uint8)))
+    data = scene_glb(parts)
+    assert data[:4] == b"glTF" and int.from_bytes(data[8:12], "little") == len(data) and len(data) % 4 == 0
+    import io
+
+    scene = trimesh.load(io.BytesIO(data), file_type="glb")
+    assert set(scene.graph.nodes_geometry) == {"object", "grasp_000", "grasp_001", "grasp_002", "cloud"}
+    for i in range(3):
+        mesh = scene.geometry[scene.graph[f"grasp_{i:03d}"][1]]
+        np.testing.assert_allclose(mesh.vertices, box.vertices + i, atol=1e-6)
+        np.testing.assert_array_equal(mesh.faces, box.faces)
+        np.testing.assert_array_equal(mesh.visual.vertex_colors, rgba)
+    points = scene.geometry[scene.graph["cloud"][1]]
+    np.testing.assert_allclose(points.vertices, cloud, atol=1e-6)
+    import json
+
+    doc = json.loads(data[20:20 + int.from_bytes(data[12:16], "little")])
+    assert len(doc["accessors"]) == 2 + 3 + 2 * 1 + 1 + 1  # faces and colours shared: 1 each for the hands

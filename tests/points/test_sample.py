@@ -3,7 +3,9 @@ import pytest
 from scipy.spatial import cKDTree
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.points.sample import estimate_normals, sample_point_cloud, sample_surface
+from regiongrasp_cli.points.sample import (
+    estimate_normals, resample, sample_point_cloud, sample_surface, sample_triangles, triangle_areas_normals,
+)
 from tests.conftest import surface_distance
 
 
@@ -62,3 +64,38 @@ def test_point_cloud_is_thinned_and_gets_normals(sphere_mesh):
     assert np.allclose(np.linalg.norm(estimate_normals(points[:200]), axis=1), 1.0)
     with pytest.raises(InputError, match="fewer than"):
         sample_point_cloud(points[:100], 1024)
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_triangle_sampling_gives_trimesh_points_for_the_same_seed(box_mesh, sphere_mesh, seed):
+    """Our sampler draws as trimesh.sample.sample_surface does: the very same points and
+    faces, so the resampled clouds (and everything trained on them) are unchanged."""
+    import trimesh
+
+    for mesh in (box_mesh, sphere_mesh, trimesh.creation.annulus(0.03, 0.04, 0.1)):
+        want, want_faces = trimesh.sample.sample_surface(mesh, 5000, seed=seed)
+        got, got_faces = sample_triangles(mesh.vertices, mesh.faces, 5000, seed)
+        np.testing.assert_array_equal(got_faces, want_faces)
+        np.testing.assert_array_equal(got, want)
+        areas, normals = triangle_areas_normals(mesh.vertices, mesh.faces)
+        np.testing.assert_array_equal(areas, mesh.area_faces)
+        np.testing.assert_allclose(normals, mesh.face_normals, atol=1e-15)
+
+
+def test_zero_area_faces_get_zero_normals_and_no_points():
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], dtype=float)
+    faces = np.array([[0, 1, 2], [0, 1, 3]])  # the second is a line
+    areas, normals = triangle_areas_normals(vertices, faces)
+    assert areas.tolist() == [0.5, 0.0] and normals[1].tolist() == [0.0, 0.0, 0.0]
+    _, face_ids = sample_triangles(vertices, faces, 200, seed=0)
+    assert (face_ids == 0).all()
+
+
+def test_resample_of_a_loaded_mesh_matches_the_trimesh_surface(box_obj):
+    from regiongrasp_cli.mesh.load import load_mesh
+
+    loaded = load_mesh(box_obj)
+    a, b = resample(loaded, 512, seed=2), sample_surface(loaded.trimesh, 512, seed=2)
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(a.normals, b.normals)
+    np.testing.assert_array_equal(a.face_ids, b.face_ids)

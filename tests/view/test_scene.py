@@ -103,3 +103,24 @@ def test_broken_folders_are_input_errors(run_copy, breakage, message):
 def test_a_file_is_not_a_folder(run_folder):
     with pytest.raises(InputError, match="is not a folder"):
         load_view_scene(run_folder / "grasps.json")
+
+
+def test_remembered_neighbours_equal_a_fresh_query():
+    """region_patch asks each vertex once (old vertices keep their place as edges split);
+    the answers equal a fresh kNN query of all vertices."""
+    from scipy.spatial import cKDTree
+
+    from regiongrasp_cli.view.scene import _Neighbours
+
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(300, 3))
+    ask = _Neighbours(points, 24)
+    query = rng.normal(size=(50, 3))
+    for grow in (0, 40, 0, 25):
+        query = np.concatenate([query, rng.normal(size=(grow, 3))])
+        dist, idx = ask(query)
+        want_d, want_i = cKDTree(points).query(query, k=24)
+        np.testing.assert_array_equal(dist, want_d)
+        np.testing.assert_array_equal(idx, want_i)
+    other = rng.normal(size=(30, 3))  # not an extension: asked afresh
+    np.testing.assert_array_equal(ask(other)[1], cKDTree(points).query(other, k=24)[1])

@@ -27,7 +27,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
-from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply
+from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply, scene_glb
 
 REGION_RGB = (230, 80, 30)
 ANCHOR_RGB = (20, 90, 230)
@@ -133,8 +133,6 @@ def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str) -> str:
 
 
 def _write_all(grasps: GraspSet, folder: Path) -> None:
-    import trimesh
-
     obj = grasps.obj
     hands_file = grasps.vertices_file()  # (K, V, 3) file units
     (folder / "hands").mkdir()
@@ -143,19 +141,15 @@ def _write_all(grasps: GraspSet, folder: Path) -> None:
     points_file = obj.sample.points / obj.mesh.scale
     (folder / "region.ply").write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
     if obj.mesh.is_point_cloud:
-        object_geometry = trimesh.PointCloud(obj.mesh.vertices)
+        object_rgba = np.full((len(obj.mesh.vertices), 4), 255, dtype=np.uint8)
+        object_rgba[:, :3] = OBJECT_RGB
+        parts = [("object", obj.mesh.vertices, None, object_rgba)]
     else:
         (folder / "object.obj").write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
-        object_geometry = trimesh.Trimesh(obj.mesh.vertices, obj.mesh.faces, process=False,
-                                          vertex_colors=_mesh_vertex_colors(grasps))
-    scene = trimesh.Scene()
-    scene.add_geometry(object_geometry, node_name="object", geom_name="object")
-    hand_rgba = np.array([*HAND_RGB, 255], dtype=np.uint8)
-    for i, verts in enumerate(hands_file):
-        hand = trimesh.Trimesh(verts, grasps.faces, process=False,
-                               vertex_colors=np.tile(hand_rgba, (len(verts), 1)))
-        scene.add_geometry(hand, node_name=f"grasp_{i:03d}", geom_name=f"grasp_{i:03d}")
-    scene.export(folder / "scene.glb")
+        parts = [("object", obj.mesh.vertices, obj.mesh.faces, _mesh_vertex_colors(grasps))]
+    hand_rgba = np.tile(np.array([*HAND_RGB, 255], dtype=np.uint8), (hands_file.shape[1], 1))
+    parts += [(f"grasp_{i:03d}", verts, grasps.faces, hand_rgba) for i, verts in enumerate(hands_file)]
+    (folder / "scene.glb").write_bytes(scene_glb(parts))
 
     np.savez_compressed(folder / "grasps.npz", **_arrays(grasps))
     (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")

@@ -1,6 +1,7 @@
 """Load an object mesh (or point cloud) from disk into metres, refusing what cannot be used.
 
-- Formats: OBJ, PLY, STL, OFF, GLB/GLTF (trimesh). A scene of several geometries is merged
+- Formats: OBJ, PLY, STL, OFF, GLB/GLTF (trimesh; a plain triangle OBJ is read by numpy
+  alone, `mesh.obj`, with the same result and without trimesh's start-up). A scene of several geometries is merged
   with each node's transform applied. A PLY with vertices but no faces is a point cloud.
 - Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows.
 - Units: the file's coordinates times `UNIT_SCALE[units]` are metres. Implausible sizes for a
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
+from regiongrasp_cli.mesh.obj import read_plain_obj
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -176,7 +178,8 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
         raise InputError(f"cannot read {path}: {exc.strerror or exc}") from exc
     if path.stat().st_size == 0:
         raise InputError(f"{path.name} is an empty file")
-    vertices, faces = _merge(_read_geometry(path), path)
+    plain = read_plain_obj(path) if path.suffix.lower() == ".obj" else None
+    vertices, faces = plain if plain is not None else _merge(_read_geometry(path), path)
     faces = _check(vertices, faces, path)
     scale = UNIT_SCALE[units]
     _warn_units(vertices * scale, units, path.name)

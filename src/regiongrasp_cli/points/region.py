@@ -119,8 +119,6 @@ def point_to_triangles_distance(vertices: np.ndarray, faces: np.ndarray, point: 
     Only triangles whose bounding box is within `upper` (a known upper bound, e.g. the
     nearest vertex's distance) are measured exactly, so one query on a 2M-face mesh costs a
     few vectorised passes instead of building a spatial tree of every triangle."""
-    import trimesh
-
     lo = vertices[faces].min(axis=1)  # (F, 3)
     hi = vertices[faces].max(axis=1)
     box_gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi)), axis=1)  # (F,)
@@ -128,8 +126,42 @@ def point_to_triangles_distance(vertices: np.ndarray, faces: np.ndarray, point: 
         upper = float(np.linalg.norm(vertices - point[None, :], axis=1).min())
     candidates = np.flatnonzero(box_gap <= upper + 1e-12)
     tri = vertices[faces[candidates]]  # (C, 3, 3)
-    closest = trimesh.triangles.closest_point(tri, np.tile(point, (len(tri), 1)))  # (C, 3); not a broadcast view
+    closest = closest_point_on_triangles(tri, point)  # (C, 3)
     return float(np.linalg.norm(closest - point[None, :], axis=1).min())
+
+
+def closest_point_on_triangles(tri: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """(C, 3) the point of each of (C, 3, 3) triangles nearest to (3,) `point`.
+
+    Voronoi-region test of the point against the corners, then the edges, then the face
+    (Ericson, Real-Time Collision Detection, 5.1.5), vectorised: the first region that holds
+    wins, as in the sequential version. numpy only (no trimesh import on generate's path)."""
+    tri = np.asarray(tri, dtype=np.float64)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac = b - a, c - a
+    dot = lambda u, v: (u * v).sum(axis=1)  # noqa: E731
+    ap, bp, cp = point - a, point - b, point - c
+    d1, d2, d3, d4, d5, d6 = dot(ab, ap), dot(ac, ap), dot(ab, bp), dot(ac, bp), dot(ab, cp), dot(ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        face = a + ab * (vb / denom)[:, None] + ac * (vc / denom)[:, None]
+        on_ab = a + ab * (d1 / (d1 - d3))[:, None]
+        on_ac = a + ac * (d2 / (d2 - d6))[:, None]
+        on_bc = b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)))[:, None]
+    # (region test, point) in Ericson's order; applied last to first so the first match wins.
+    cases = [
+        (((d1 <= 0) & (d2 <= 0)), a),
+        (((d3 >= 0) & (d4 <= d3)), b),
+        (((vc <= 0) & (d1 >= 0) & (d3 <= 0)), on_ab),
+        (((d6 >= 0) & (d5 <= d6)), c),
+        (((vb <= 0) & (d2 >= 0) & (d6 <= 0)), on_ac),
+        (((va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)), on_bc),
+    ]
+    out = face
+    for hit, value in reversed(cases):
+        out = np.where(hit[:, None], value, out)
+    return out
 
 
 def select_region(

@@ -35,20 +35,58 @@ def _fps(points: np.ndarray, num_points: int) -> np.ndarray:
     return np.asarray(idx, dtype=np.int64)
 
 
-def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int = 8) -> SurfaceSample:
-    """Sample `num_points` (N) points on a `trimesh.Trimesh` surface (area-weighted + FPS)."""
-    import trimesh
+def triangle_areas_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) areas and (F, 3) unit normals (zero for zero-area faces) of (V, 3) / (F, 3) triangles,
+    in float64 (right-hand rule: counter-clockwise faces point outward)."""
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]  # (F, 3, 3)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1])  # (F, 3), length = 2 area
+    length = np.sqrt((cross ** 2).sum(axis=1))
+    inverse = np.divide(1.0, length, out=np.zeros_like(length), where=length > 0)
+    return length / 2.0, cross * inverse[:, None]
 
+
+def sample_triangles(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int,
+                     areas: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """`count` (M) area-weighted random points on (V, 3) / (F, 3) triangles: ((M, 3) float64, (M,) face ids).
+
+    A face is picked by inverting the cumulative area with one uniform draw per point; the
+    point is origin + u * edge1 + v * edge2 with (u, v) uniform on the unit square, folded
+    back into the triangle (u, v -> 1 - u, 1 - v) when u + v > 1 (triangle point picking,
+    mathworld.wolfram.com/TrianglePointPicking.html). The draws (M face picks, then (M, 2)
+    lengths from numpy's default_rng(seed)) follow trimesh.sample.sample_surface's order, so
+    the points are the ones trimesh gives for the same seed (tests/points/test_sample.py)."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if areas is None:
+        areas, _ = triangle_areas_normals(vertices, faces)
+    cumulative = np.cumsum(areas)
+    rng = np.random.default_rng(seed)
+    face_ids = np.searchsorted(cumulative, rng.random(count) * cumulative[-1])
+    origin = vertices[faces[face_ids, 0]]  # (M, 3)
+    edges = vertices[faces[face_ids, 1:]] - origin[:, None, :]  # (M, 2, 3)
+    lengths = rng.random((count, 2, 1))
+    folded = lengths.sum(axis=1).reshape(-1) > 1.0
+    lengths[folded] = 1.0 - lengths[folded]
+    return (edges * lengths).sum(axis=1) + origin, face_ids
+
+
+def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int = 8) -> SurfaceSample:
+    """Sample `num_points` (N) points on a triangle surface (area-weighted + FPS).
+
+    mesh : anything with (V, 3) `vertices` and (F, 3) `faces` in metres (a `trimesh.Trimesh`,
+    a `LoadedMesh` surface via `resample`); no trimesh import is needed here."""
     if num_points <= 0:
         raise InputError(f"--num-points must be positive, got {num_points}")
-    if mesh.area <= 0:
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    areas, face_normals = triangle_areas_normals(vertices, faces)
+    if not areas.sum() > 0:
         raise InputError("the mesh has zero surface area")
-    candidates, face_ids = trimesh.sample.sample_surface(mesh, num_points * oversample, seed=seed)
+    candidates, face_ids = sample_triangles(vertices, faces, num_points * oversample, seed, areas=areas)
     keep = _fps(candidates, num_points)
-    normals = np.asarray(mesh.face_normals, dtype=np.float64)[face_ids[keep]]
     return SurfaceSample(
         points=np.asarray(candidates[keep], dtype=np.float32),
-        normals=np.asarray(normals, dtype=np.float32),
+        normals=np.asarray(face_normals[face_ids[keep]], dtype=np.float32),
         face_ids=np.asarray(face_ids[keep], dtype=np.int64),
     )
 
@@ -89,4 +127,10 @@ def resample(loaded, num_points: int = 2048, seed: int = 0) -> SurfaceSample:
     """Resample a `LoadedMesh` (mesh or point cloud) to N points in metres, mesh frame."""
     if loaded.is_point_cloud:
         return sample_point_cloud(loaded.vertices_m, num_points)
-    return sample_surface(loaded.trimesh, num_points, seed=seed)
+    return sample_surface(_Surface(loaded.vertices_m, loaded.faces), num_points, seed=seed)
+
+
+@dataclass(frozen=True, eq=False)
+class _Surface:
+    vertices: np.ndarray  # (V, 3) metres
+    faces: np.ndarray  # (F, 3)

@@ -182,11 +182,41 @@ def region_weight(query: np.ndarray, points: np.ndarray, in_region: np.ndarray, 
     point); this smooths them into an area whose 0.5 level is the drawn outline. With (M, 3)
     query_normals and (N, 3) normals, neighbours facing the other way (the far side of a thin
     wall) are left out, unless all of them are."""
-    from scipy.spatial import cKDTree
+    dist, idx = _Neighbours(points, k)(query)
+    return _weight_of_neighbours(dist, idx, in_region, sigma, query_normals, normals)
 
-    k = min(k, len(points))
-    dist, idx = cKDTree(points).query(query, k=k)
-    dist, idx = dist.reshape(len(query), k), idx.reshape(len(query), k)
+
+class _Neighbours:
+    """The k nearest of fixed (N, 3) points to query points, remembering the answers for the
+    queries seen so far: `split_long_edges` keeps old vertices in place and appends the new
+    ones, so each refinement round asks only about the vertices it added."""
+
+    def __init__(self, points: np.ndarray, k: int):
+        from scipy.spatial import cKDTree
+
+        self.k = min(k, len(points))
+        self.tree = cKDTree(points)
+        self.query = np.zeros((0, 3))
+        self.dist = np.zeros((0, self.k))
+        self.idx = np.zeros((0, self.k), dtype=np.int64)
+
+    def __call__(self, query: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        query = np.asarray(query, dtype=np.float64).reshape(-1, 3)
+        known = len(self.query)
+        if known > len(query) or not np.array_equal(query[:known], self.query):
+            known = 0  # not an extension of what was asked before: start over
+            self.query, self.dist, self.idx = self.query[:0], self.dist[:0], self.idx[:0]
+        if len(query) > known:
+            dist, idx = self.tree.query(query[known:], k=self.k)
+            self.query = np.concatenate([self.query, query[known:]])
+            self.dist = np.concatenate([self.dist, dist.reshape(-1, self.k)])
+            self.idx = np.concatenate([self.idx, idx.reshape(-1, self.k)])
+        return self.dist[:len(query)], self.idx[:len(query)]
+
+
+def _weight_of_neighbours(dist: np.ndarray, idx: np.ndarray, in_region: np.ndarray, sigma: float,
+                          query_normals: np.ndarray | None, normals: np.ndarray | None) -> np.ndarray:
+    """`region_weight` from the (M, k) neighbour distances and indices."""
     w = np.exp(-0.5 * (dist / sigma) ** 2) + 1e-30
     if query_normals is not None and normals is not None:
         facing = np.einsum("mkc,mc->mk", normals[idx], query_normals) > 0.0
@@ -236,10 +266,12 @@ def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in
     used, inverse = np.unique(sub_faces, return_inverse=True)
     v, f = vertices[used], inverse.reshape(-1, 3)
     sigma = WEIGHT_SIGMA_SPACING * spacing
+    neighbours = _Neighbours(points, WEIGHT_NEIGHBOURS)  # one tree, each vertex asked once
 
     def weight(v, f):
         vn = vertex_normals(v, f) if normals is not None else None
-        return region_weight(v, points, in_region, sigma, query_normals=vn, normals=normals)
+        dist, idx = neighbours(v)
+        return _weight_of_neighbours(dist, idx, in_region, sigma, vn, normals)
 
     def straddles(v, f):  # faces the region's outline may cross
         w = weight(v, f)[f]
