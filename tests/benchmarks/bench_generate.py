@@ -1,8 +1,9 @@
 """Benchmark: whole-process times of `regiongrasp` against `python -c "import torch"`,
-measured in the same run (medians of several runs; the machine is shared and noisy), and
-the in-process time of the network part.
+measured in the same run (medians of several runs, every case in turn so that load changes
+hit all alike; wall and CPU time, the latter less sensitive to a shared machine), and the
+in-process time of the network part.
 
-    python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W] [--skip-metrics]
+    python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W] [--skip-metrics] [--other-src DIR]
 
 Targets (issue 10): generate -n 20 at most 1.0 s over importing torch; ten meshes x 20 grasps
 in one call at most 3 s over importing torch; the network part for 20 grasps at most 50 ms;
@@ -33,13 +34,27 @@ MUG_CENTER = "0,-0.04,0.045"
 NUM_MESHES = 10
 
 
-def timed(cmd: list[str], repeats: int, env: dict) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+def run_once(cmd: list[str], env: dict) -> tuple[float, float]:
+    """(wall seconds, CPU seconds: user + system of the process and its threads) of one run."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, cmd)
+    return wall, usage.ru_utime + usage.ru_stime
+
+
+def timed_round_robin(cases: dict[str, tuple[list[str], int, dict]]) -> dict[str, tuple[float, float]]:
+    """Median (wall, CPU) seconds of each case, the cases run in turn (round robin), so a
+    change in the machine's load falls on all of them alike."""
+    runs: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
+    for r in range(max(reps for _, reps, _ in cases.values())):
+        for name, (cmd, reps, env) in cases.items():
+            if r < reps:
+                runs[name].append(run_once(cmd, env))
+    return {name: (statistics.median(w for w, _ in rs), statistics.median(c for _, c in rs)) for name, rs in runs.items()}
 
 
 def write_ten_meshes(folder: Path) -> list[Path]:
@@ -101,9 +116,16 @@ def main() -> None:
     ap.add_argument("--weights", default=None)
     ap.add_argument("--threads", type=int, default=1, help="OMP_NUM_THREADS of every timed process")
     ap.add_argument("--skip-metrics", action="store_true", help="time only the --no-metrics runs")
+    ap.add_argument("--other-src", type=Path, default=None,
+                    help="also time the --no-metrics runs with this source tree's package (e.g. an export of main), in turn with ours")
     args = ap.parse_args()
-    env = {**os.environ, "OMP_NUM_THREADS": str(args.threads)}
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), env.get("PYTHONPATH", "")) if p)
+
+    def env_for(src: Path) -> dict:
+        env = {**os.environ, "OMP_NUM_THREADS": str(args.threads)}
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(src), env.get("PYTHONPATH", "")) if p)
+        return env
+
+    env = env_for(ROOT / "src")
     cli = [sys.executable, "-m", "regiongrasp_cli"]
     extra = ["--weights", args.weights] if args.weights else []
     tmp = Path(tempfile.mkdtemp(prefix="bench-generate-"))
@@ -111,31 +133,46 @@ def main() -> None:
     gen = [*cli, "generate", str(MUG), "--center", MUG_CENTER, "-n", "20", "--out", str(tmp / "run"), "--overwrite", *extra]
     ten = [*cli, "generate", *map(str, meshes), "--point-index", "0", "-n", "20", "--out", str(tmp / "ten"), "--overwrite", *extra]
     half = max(1, args.repeats // 2)
-    rows: list[tuple[str, float, str]] = []
     load = os.getloadavg()
-    torch_s = timed([sys.executable, "-c", "import torch"], args.repeats, env)
-    rows.append(("python -c 'import torch' (baseline)", torch_s, ""))
-    help_s = timed([*cli, "--help"], args.repeats, env)
-    rows.append(("regiongrasp --help", help_s, "(target < 0.5 s)"))
-    for label, cmd, reps, target in [
-        ("generate -n 20 --no-metrics", [*gen, "--no-metrics"], args.repeats, 1.0),
-        ("10 meshes x 20 --no-metrics", [*ten, "--no-metrics"], half, 3.0),
-        *([] if args.skip_metrics else [
-            ("generate -n 20 --no-simulate (metrics)", [*gen, "--no-simulate"], half, 1.0),
-            ("generate -n 20 (metrics + simulation)", gen, half, 1.0),
-            ("10 meshes x 20 --no-simulate (metrics)", [*ten, "--no-simulate"], 1, 3.0),
-        ]),
-    ]:
-        seconds = timed(cmd, reps, env)
-        rows.append((label, seconds, f"= baseline + {seconds - torch_s:.2f} s (target <= +{target:.1f} s), x{seconds / torch_s:.2f}"))
-    # The baseline again at the end: the load moves while the runs above take minutes.
-    torch_end = timed([sys.executable, "-c", "import torch"], args.repeats, env)
-    rows.append(("python -c 'import torch' (again, at the end)", torch_end, ""))
+    baseline = "python -c 'import torch' (baseline)"
+    cases = {
+        baseline: ([sys.executable, "-c", "import torch"], args.repeats, env),
+        "regiongrasp --help": ([*cli, "--help"], args.repeats, env),
+        "generate -n 20 --no-metrics": ([*gen, "--no-metrics"], args.repeats, env),
+        "10 meshes x 20 --no-metrics": ([*ten, "--no-metrics"], half, env),
+    }
+    if args.other_src is not None:
+        other = env_for(args.other_src.resolve())
+        cases.update({
+            "other: regiongrasp --help": ([*cli, "--help"], args.repeats, other),
+            "other: generate -n 20 --no-metrics": ([*gen, "--no-metrics"], args.repeats, other),
+            "other: 10 meshes x 20 --no-metrics": ([*ten, "--no-metrics"], half, other),
+        })
+    if not args.skip_metrics:
+        cases.update({
+            "generate -n 20 --no-simulate (metrics)": ([*gen, "--no-simulate"], half, env),
+            "generate -n 20 (metrics + simulation)": (gen, half, env),
+            "10 meshes x 20 --no-simulate (metrics)": ([*ten, "--no-simulate"], 1, env),
+        })
+    targets = {"generate -n 20": 1.0, "10 meshes": 3.0, "other: generate": 1.0, "other: 10 meshes": 3.0}
+    results = timed_round_robin(cases)
+    torch_s, torch_cpu = results[baseline]
+    rows = []
+    for label, (seconds, cpu) in results.items():
+        target = next((t for key, t in targets.items() if label.startswith(key)), None)
+        if label == baseline:
+            note = ""
+        elif target is None:  # --help
+            note = "(target < 0.5 s)"
+        else:
+            note = (f"= baseline + {seconds - torch_s:.2f} s (target <= +{target:.1f} s), x{seconds / torch_s:.2f};"
+                    f" CPU {cpu:.2f} s = baseline + {cpu - torch_cpu:.2f} s")
+        rows.append((label, seconds, note if label != baseline else f"CPU {cpu:.2f} s"))
     net = network_times(args.weights, args.network_repeats)
     print(f"load average at start {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, at end "
           + " ".join(f"{v:.2f}" for v in os.getloadavg()) + f"; OMP_NUM_THREADS={args.threads}")
     for label, seconds, note in rows:
-        print(f"{label:46s} {seconds:6.2f} s   {note}")
+        print(f"{label:40s} {seconds:6.2f} s   {note}")
     for label, seconds in net.items():
         note = "(target <= 50 ms)" if label.startswith("sample") else ""
         print(f"network part, 20 grasps: {label:21s} {seconds * 1000:6.1f} ms  {note}")

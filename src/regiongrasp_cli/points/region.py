@@ -69,11 +69,13 @@ def surface_graph(points: np.ndarray, normals: np.ndarray | None, k: int = GRAPH
     return coo_matrix((weights[keep], (rows[keep], cols[keep])), shape=(n, n)).tocsr()
 
 
-def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K) -> np.ndarray:
-    """(N,) shortest-path distances from point `source` over `surface_graph`; inf if unreachable."""
+def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K,
+                            graph=None) -> np.ndarray:
+    """(N,) shortest-path distances from point `source` over `surface_graph` (or the given
+    `graph`, built once by the caller); inf if unreachable."""
     from scipy.sparse.csgraph import dijkstra
 
-    return dijkstra(surface_graph(points, normals, k), directed=False, indices=source)
+    return dijkstra(surface_graph(points, normals, k) if graph is None else graph, directed=False, indices=source)
 
 
 def region_patch_ids(
@@ -82,12 +84,14 @@ def region_patch_ids(
     center_idx: np.ndarray,
     anchor: int,
     region_size: int,
+    graph=None,
 ) -> np.ndarray:
     """The `region_size` patch ids whose centres are nearest to point `anchor` over the surface.
 
-    points : (N, 3); normals : (N, 3) or None; center_idx : (G,) indices of patch centres in N.
+    points : (N, 3); normals : (N, 3) or None; center_idx : (G,) indices of patch centres in N;
+    graph : `surface_graph(points, normals)` if the caller has it already.
     """
-    graph = surface_graph_distances(points, normals, anchor)[center_idx]  # (G,)
+    graph = surface_graph_distances(points, normals, anchor, graph=graph)[center_idx]  # (G,)
     euclid = np.linalg.norm(points[center_idx] - points[anchor], axis=1)
     reachable = np.isfinite(graph)
     # Reachable patches first, by surface distance; then the rest by straight-line distance.
@@ -207,7 +211,8 @@ def select_region(
     points = sample.points.astype(np.float64)
     anchor, _ = nearest_point(points, requested)
     normals = sample.normals if sample.face_ids is not None else None
-    patch_ids = region_patch_ids(points, normals, obj.center_idx, anchor, region_size)
+    graph = surface_graph(points, normals)  # once, for the patches and the points
+    patch_ids = region_patch_ids(points, normals, obj.center_idx, anchor, region_size, graph=graph)
     mask = np.zeros(num_patches, dtype=bool)
     mask[patch_ids] = True
     return Region(
@@ -217,16 +222,18 @@ def select_region(
         off_surface=off,
         patch_ids=patch_ids,
         mask=mask,
-        point_ids=region_point_ids(points, normals, obj.center_idx, patch_ids),
+        point_ids=region_point_ids(points, normals, obj.center_idx, patch_ids, graph=graph),
     )
 
 
-def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray) -> np.ndarray:
+def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray,
+                    graph=None) -> np.ndarray:
     """(N,) for each point, the patch (index into G) whose centre is nearest over the surface
-    graph; points no centre reaches take the straight-line nearest centre."""
+    graph (`graph` if given, else built); points no centre reaches take the straight-line
+    nearest centre."""
     from scipy.sparse.csgraph import dijkstra
 
-    graph = surface_graph(points, normals)
+    graph = surface_graph(points, normals) if graph is None else graph
     dist, _, sources = dijkstra(graph, directed=False, indices=center_idx, min_only=True, return_predecessors=True)
     slot = np.full(len(points), -1, dtype=np.int64)
     slot_of_source = {int(c): g for g, c in enumerate(center_idx)}
@@ -239,6 +246,6 @@ def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: 
 
 
 def region_point_ids(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray,
-                     patch_ids: np.ndarray) -> np.ndarray:
+                     patch_ids: np.ndarray, graph=None) -> np.ndarray:
     """Sorted ids of the (N, 3) points whose surface-nearest patch centre is one of `patch_ids`."""
-    return np.flatnonzero(np.isin(nearest_centers(points, normals, center_idx), patch_ids))
+    return np.flatnonzero(np.isin(nearest_centers(points, normals, center_idx, graph=graph), patch_ids))

@@ -267,11 +267,15 @@ def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in
     v, f = vertices[used], inverse.reshape(-1, 3)
     sigma = WEIGHT_SIGMA_SPACING * spacing
     neighbours = _Neighbours(points, WEIGHT_NEIGHBOURS)  # one tree, each vertex asked once
+    last: list = [None, None, None]  # (v, f, weight) of the latest call
 
     def weight(v, f):
+        if v is last[0] and f is last[1]:  # the final round's mesh, weighed again at the end
+            return last[2]
         vn = vertex_normals(v, f) if normals is not None else None
         dist, idx = neighbours(v)
-        return _weight_of_neighbours(dist, idx, in_region, sigma, vn, normals)
+        last[:] = [v, f, _weight_of_neighbours(dist, idx, in_region, sigma, vn, normals)]
+        return last[2]
 
     def straddles(v, f):  # faces the region's outline may cross
         w = weight(v, f)[f]
