@@ -137,3 +137,27 @@ def test_preview_draws_a_sheet_and_embeds_it_in_the_report(tmp_path, random_weig
     assert (out / "sheet.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "![contact sheet](sheet.png)" in (out / "report.md").read_text()
     assert (out / "viewer.html").is_file()
+
+
+def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weights):
+    """Start-up budget (issue 10): trimesh and networkx cost ~0.2-0.4 s to import; a plain
+    `generate --no-metrics` reads, samples, places the region and writes without them."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from regiongrasp_cli.cli import main\n"
+        f"sys.argv = ['regiongrasp', 'generate', {str(MUG)!r}, '--center', '0,-0.04,0.045', '-n', '2',\n"
+        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(random_weights)!r}, '--no-metrics']\n"
+        "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
+        "print(sorted(m for m in ('trimesh', 'networkx', 'matplotlib', 'pybullet') if m in sys.modules))\n"
+    )
+    src = str(Path(__file__).resolve().parents[2] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH", "")) if p),
+           "OMP_NUM_THREADS": "1"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "[]"
+    assert (tmp_path / "run" / "scene.glb").is_file() and (tmp_path / "run" / "viewer.html").is_file()
