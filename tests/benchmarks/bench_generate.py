@@ -74,8 +74,10 @@ def write_ten_meshes(folder: Path) -> list[Path]:
     return paths
 
 
-def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> dict[str, float]:
-    """Median seconds of the network part for `num_grasps` on the mug, in this process."""
+def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> dict[str, tuple[float, float]]:
+    """Median (wall, CPU) seconds of the network part for `num_grasps` on the mug, in this
+    process with 1 torch thread (so the work runs in this thread: its CPU time is the time
+    it would take on an idle core)."""
     import torch
 
     from regiongrasp_cli.grasps.sampler import GraspSampler
@@ -89,24 +91,28 @@ def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> di
     region = select_region(obj, center=tuple(float(v) for v in MUG_CENTER.split(",")))
     points, neigh, centers, mask, region_points = sampler._object_tensors(obj, region)
     noise = torch.randn(num_grasps, sampler.model.latent_dim, generator=torch.Generator().manual_seed(0))
-    parts: dict[str, list[float]] = {"sample (all three)": [], "condition": [], "decode": [], "hand layer": []}
+    nb = sampler.asset.num_betas
+    parts: dict[str, list[tuple[float, float]]] = {"sample (all three)": [], "condition": [], "decode": [], "hand layer": []}
+
+    def clock() -> tuple[float, float]:
+        return time.perf_counter(), time.thread_time()
+
     with torch.no_grad():
         for i in range(repeats + 5):  # the first 5 are warm-up
-            t0 = time.perf_counter()
+            c0 = clock()
             sampler.sample(obj, region, num_grasps, seed=i)
-            t1 = time.perf_counter()
+            c1 = clock()
             z_c, _ = sampler.model.condition(points, neigh, centers, mask, region_points)
-            t2 = time.perf_counter()
+            c2 = clock()
             decoded = sampler.model.decode(noise, z_c.expand(num_grasps, -1))
-            t3 = time.perf_counter()
-            nb = sampler.asset.num_betas
+            c3 = clock()
             betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
             sampler.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
-            t4 = time.perf_counter()
+            c4 = clock()
             if i >= 5:
-                for key, seconds in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
-                    parts[key].append(seconds)
-    return {key: statistics.median(values) for key, values in parts.items()}
+                for key, (a, b) in zip(parts, ((c0, c1), (c1, c2), (c2, c3), (c3, c4))):
+                    parts[key].append((b[0] - a[0], b[1] - a[1]))
+    return {key: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for key, v in parts.items()}
 
 
 def main() -> None:
@@ -173,9 +179,9 @@ def main() -> None:
           + " ".join(f"{v:.2f}" for v in os.getloadavg()) + f"; OMP_NUM_THREADS={args.threads}")
     for label, seconds, note in rows:
         print(f"{label:40s} {seconds:6.2f} s   {note}")
-    for label, seconds in net.items():
+    for label, (seconds, cpu) in net.items():
         note = "(target <= 50 ms)" if label.startswith("sample") else ""
-        print(f"network part, 20 grasps: {label:21s} {seconds * 1000:6.1f} ms  {note}")
+        print(f"network part, 20 grasps: {label:19s} {seconds * 1000:6.1f} ms, CPU {cpu * 1000:6.1f} ms  {note}")
 
 
 if __name__ == "__main__":
