@@ -126,18 +126,25 @@ def _rows(fmt: str, values: np.ndarray, chunk: int = 65536) -> str:
     return "".join(parts)
 
 
-def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str) -> str:
+def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str, face_rows: str | None = None) -> str:
+    """OBJ text of one mesh; `face_rows` = `_face_rows(faces)` when the caller has it (every
+    hand of a run shares its faces)."""
     head = f"# {name}, written by regiongrasp\no {name}\n"
     return (head + _rows("v %.7g %.7g %.7g\n", np.asarray(vertices, dtype=np.float64))
-            + _rows("f %d %d %d\n", np.asarray(faces, dtype=np.int64) + 1))
+            + (_face_rows(faces) if face_rows is None else face_rows))
+
+
+def _face_rows(faces: np.ndarray) -> str:
+    return _rows("f %d %d %d\n", np.asarray(faces, dtype=np.int64) + 1)
 
 
 def _write_all(grasps: GraspSet, folder: Path) -> None:
     obj = grasps.obj
     hands_file = grasps.vertices_file()  # (K, V, 3) file units
     (folder / "hands").mkdir()
+    hand_faces = _face_rows(grasps.faces)  # the same for every hand: formatted once
     for i, verts in enumerate(hands_file):
-        (folder / "hands" / f"grasp_{i:03d}.obj").write_text(_obj_text(verts, grasps.faces, f"grasp_{i:03d}"))
+        (folder / "hands" / f"grasp_{i:03d}.obj").write_text(_obj_text(verts, grasps.faces, f"grasp_{i:03d}", hand_faces))
     points_file = obj.sample.points / obj.mesh.scale
     (folder / "region.ply").write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
     if obj.mesh.is_point_cloud:
