@@ -2,7 +2,8 @@
 
 - Formats: OBJ, PLY, STL, OFF, GLB/GLTF (trimesh; a plain triangle OBJ is read by numpy
   alone, `mesh.obj`, with the same result and without trimesh's start-up). A scene of
-  several geometries is merged with each node's transform applied. A PLY with vertices but no faces is a point cloud.
+  several geometries is merged with each node's transform applied. A PLY with vertices but
+  no faces is a point cloud.
 - Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows.
 - Units: the file's coordinates times `UNIT_SCALE[units]` are metres. Implausible sizes for a
   hand-held object warn with the likely unit mistake.
