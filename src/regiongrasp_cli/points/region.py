@@ -69,11 +69,13 @@ def surface_graph(points: np.ndarray, normals: np.ndarray | None, k: int = GRAPH
     return coo_matrix((weights[keep], (rows[keep], cols[keep])), shape=(n, n)).tocsr()
 
 
-def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K) -> np.ndarray:
-    """(N,) shortest-path distances from point `source` over `surface_graph`; inf if unreachable."""
+def surface_graph_distances(points: np.ndarray, normals: np.ndarray | None, source: int, k: int = GRAPH_K,
+                            graph=None) -> np.ndarray:
+    """(N,) shortest-path distances from point `source` over `surface_graph` (or the given
+    `graph`, built once by the caller); inf if unreachable."""
     from scipy.sparse.csgraph import dijkstra
 
-    return dijkstra(surface_graph(points, normals, k), directed=False, indices=source)
+    return dijkstra(surface_graph(points, normals, k) if graph is None else graph, directed=False, indices=source)
 
 
 def region_patch_ids(
@@ -82,12 +84,14 @@ def region_patch_ids(
     center_idx: np.ndarray,
     anchor: int,
     region_size: int,
+    graph=None,
 ) -> np.ndarray:
     """The `region_size` patch ids whose centres are nearest to point `anchor` over the surface.
 
-    points : (N, 3); normals : (N, 3) or None; center_idx : (G,) indices of patch centres in N.
+    points : (N, 3); normals : (N, 3) or None; center_idx : (G,) indices of patch centres in N;
+    graph : `surface_graph(points, normals)` if the caller has it already.
     """
-    graph = surface_graph_distances(points, normals, anchor)[center_idx]  # (G,)
+    graph = surface_graph_distances(points, normals, anchor, graph=graph)[center_idx]  # (G,)
     euclid = np.linalg.norm(points[center_idx] - points[anchor], axis=1)
     reachable = np.isfinite(graph)
     # Reachable patches first, by surface distance; then the rest by straight-line distance.
@@ -119,8 +123,6 @@ def point_to_triangles_distance(vertices: np.ndarray, faces: np.ndarray, point: 
     Only triangles whose bounding box is within `upper` (a known upper bound, e.g. the
     nearest vertex's distance) are measured exactly, so one query on a 2M-face mesh costs a
     few vectorised passes instead of building a spatial tree of every triangle."""
-    import trimesh
-
     lo = vertices[faces].min(axis=1)  # (F, 3)
     hi = vertices[faces].max(axis=1)
     box_gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi)), axis=1)  # (F,)
@@ -128,8 +130,42 @@ def point_to_triangles_distance(vertices: np.ndarray, faces: np.ndarray, point: 
         upper = float(np.linalg.norm(vertices - point[None, :], axis=1).min())
     candidates = np.flatnonzero(box_gap <= upper + 1e-12)
     tri = vertices[faces[candidates]]  # (C, 3, 3)
-    closest = trimesh.triangles.closest_point(tri, np.tile(point, (len(tri), 1)))  # (C, 3); not a broadcast view
+    closest = closest_point_on_triangles(tri, point)  # (C, 3)
     return float(np.linalg.norm(closest - point[None, :], axis=1).min())
+
+
+def closest_point_on_triangles(tri: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """(C, 3) the point of each of (C, 3, 3) triangles nearest to (3,) `point`.
+
+    Voronoi-region test of the point against the corners, then the edges, then the face
+    (Ericson, Real-Time Collision Detection, 5.1.5), vectorised: the first region that holds
+    wins, as in the sequential version. numpy only (no trimesh import on generate's path)."""
+    tri = np.asarray(tri, dtype=np.float64)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac = b - a, c - a
+    dot = lambda u, v: (u * v).sum(axis=1)  # noqa: E731
+    ap, bp, cp = point - a, point - b, point - c
+    d1, d2, d3, d4, d5, d6 = dot(ab, ap), dot(ac, ap), dot(ab, bp), dot(ac, bp), dot(ab, cp), dot(ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        face = a + ab * (vb / denom)[:, None] + ac * (vc / denom)[:, None]
+        on_ab = a + ab * (d1 / (d1 - d3))[:, None]
+        on_ac = a + ac * (d2 / (d2 - d6))[:, None]
+        on_bc = b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)))[:, None]
+    # (region test, point) in Ericson's order; applied last to first so the first match wins.
+    cases = [
+        (((d1 <= 0) & (d2 <= 0)), a),
+        (((d3 >= 0) & (d4 <= d3)), b),
+        (((vc <= 0) & (d1 >= 0) & (d3 <= 0)), on_ab),
+        (((d6 >= 0) & (d5 <= d6)), c),
+        (((vb <= 0) & (d2 >= 0) & (d6 <= 0)), on_ac),
+        (((va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)), on_bc),
+    ]
+    out = face
+    for hit, value in reversed(cases):
+        out = np.where(hit[:, None], value, out)
+    return out
 
 
 def select_region(
@@ -175,7 +211,8 @@ def select_region(
     points = sample.points.astype(np.float64)
     anchor, _ = nearest_point(points, requested)
     normals = sample.normals if sample.face_ids is not None else None
-    patch_ids = region_patch_ids(points, normals, obj.center_idx, anchor, region_size)
+    graph = surface_graph(points, normals)  # once, for the patches and the points
+    patch_ids = region_patch_ids(points, normals, obj.center_idx, anchor, region_size, graph=graph)
     mask = np.zeros(num_patches, dtype=bool)
     mask[patch_ids] = True
     return Region(
@@ -185,16 +222,18 @@ def select_region(
         off_surface=off,
         patch_ids=patch_ids,
         mask=mask,
-        point_ids=region_point_ids(points, normals, obj.center_idx, patch_ids),
+        point_ids=region_point_ids(points, normals, obj.center_idx, patch_ids, graph=graph),
     )
 
 
-def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray) -> np.ndarray:
+def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray,
+                    graph=None) -> np.ndarray:
     """(N,) for each point, the patch (index into G) whose centre is nearest over the surface
-    graph; points no centre reaches take the straight-line nearest centre."""
+    graph (`graph` if given, else built); points no centre reaches take the straight-line
+    nearest centre."""
     from scipy.sparse.csgraph import dijkstra
 
-    graph = surface_graph(points, normals)
+    graph = surface_graph(points, normals) if graph is None else graph
     dist, _, sources = dijkstra(graph, directed=False, indices=center_idx, min_only=True, return_predecessors=True)
     slot = np.full(len(points), -1, dtype=np.int64)
     slot_of_source = {int(c): g for g, c in enumerate(center_idx)}
@@ -207,6 +246,6 @@ def nearest_centers(points: np.ndarray, normals: np.ndarray | None, center_idx: 
 
 
 def region_point_ids(points: np.ndarray, normals: np.ndarray | None, center_idx: np.ndarray,
-                     patch_ids: np.ndarray) -> np.ndarray:
+                     patch_ids: np.ndarray, graph=None) -> np.ndarray:
     """Sorted ids of the (N, 3) points whose surface-nearest patch centre is one of `patch_ids`."""
-    return np.flatnonzero(np.isin(nearest_centers(points, normals, center_idx), patch_ids))
+    return np.flatnonzero(np.isin(nearest_centers(points, normals, center_idx, graph=graph), patch_ids))
