@@ -134,3 +134,48 @@ def test_dataset_folder_is_measured_on_its_library_objects(tiny_gt, tmp_path):
     assert [r["iv_cm3"] for r in rows] == pytest.approx(q["q_volume_cm3"].tolist(), abs=0.03)
     assert [r["depth_cm"] for r in rows] == pytest.approx(q["q_depth_cm"].tolist(), abs=1e-3)
     assert all(r["region_contact"] for r in rows)  # every accepted grasp had its thumb on its region
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    from tests.grasps.tiny import tiny_weights
+
+    return tiny_weights(tmp_path_factory.mktemp("weights") / "tiny.safetensors")
+
+
+def test_refined_row_is_paired_with_the_raw_row_and_lowers_iv(tiny, tmp_path, monkeypatch):
+    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows: None)
+    out = tmp_path / "bench"
+    result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1",
+                                      "--samples", "3", "--weights", str(tiny), "--refine", "--refine-steps", "5",
+                                      "--no-sim", "--workers", "1", "--json", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    table = json.loads(result.stdout)
+    assert [r["kind"] for r in table["rows"]] == ["model", "refined", "baseline"]
+    raw, refined, _ = table["rows"]
+    assert refined["method"] == f"{raw['method']}, refined" and refined["grasps"] == raw["grasps"] == 3
+    assert table["settings"]["refine_steps"] == 5 and table["seconds"]["refine"] > 0
+    for col in ("CR (%)", "IV (cm^3)", "DivDist (mm)", "CA (cm^2)"):
+        assert _finite(refined[col]), col
+    # Paired: the refined row refined the raw row's very hands (same seed, not a new sample).
+    with np.load(out / "1-tiny" / f"{OBJECT}_r0" / "grasps.npz") as a, \
+            np.load(out / "1-tiny-refined" / f"{OBJECT}_r0" / "grasps.npz") as b:
+        np.testing.assert_array_equal(b["before_refine_vertices"], a["vertices"])
+        assert not np.allclose(b["vertices"], a["vertices"])
+    # The untrained tiny model puts its hands deep inside the bottle (measured: 77 cm^3 a
+    # grasp); the push-out moves every such hand out, so IV must fall, grasp for grasp.
+    iv = [[g["iv_cm3"] for g in json.loads((out / row / "report.json").read_text())["grasps"]]
+          for row in ("1-tiny", "1-tiny-refined")]
+    assert min(iv[0]) > 10.0 and all(after < before for before, after in zip(*iv)), iv
+    assert refined["IV (cm^3)"] < raw["IV (cm^3)"]
+
+
+def test_refine_options_need_benchmark_and_refine(capsys):
+    for args, needle in ((["--refine"], "--refine goes with --benchmark"),
+                         (["--benchmark", "test", "--refine-steps", "3"], "--refine-steps goes with --refine"),
+                         (["--benchmark", "test", "--refine", "--refine-steps", "-1"], "--refine-steps must be 0")):
+        with pytest.raises(SystemExit) as exc:
+            main(["metrics", *args])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and needle in err, err

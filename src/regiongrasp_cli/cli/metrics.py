@@ -29,13 +29,16 @@ def metrics(
     samples: Annotated[Optional[int], typer.Option("--samples", metavar="S", help="--benchmark: grasps per object and region [default: 20].", show_default=False)] = None,
     weights: Annotated[Optional[list[Path]], typer.Option("--weights", metavar="PATH", help="--benchmark: weights to score, one row each (repeat the option) [default: the bundled weights].", show_default=False)] = None,
     baseline: Annotated[Optional[list[str]], typer.Option("--baseline", metavar="NAME", help="--benchmark: baseline rows for each weights: no-region (the same model with the region mask removed) or none [default: no-region].", show_default=False)] = None,
+    refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row '<weights>, refined' for each weights: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
+    refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: 40, as generate].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
     Writes report.json (every value) and report.md (tables, histograms).
 
     `--benchmark SPLIT` generates on a split of the object library instead and prints one
-    table row per weights and baseline (and the ground truth with --gt)."""
+    table row per weights, its refined grasps with --refine, and baseline (and the ground truth
+    with --gt)."""
     from regiongrasp_cli.errors import InputError
 
     if workers is not None and workers < 1:
@@ -45,12 +48,14 @@ def metrics(
     if gravity_axis not in GRAVITY_DIRECTIONS:
         raise InputError(f"--gravity-axis must be one of {', '.join(GRAVITY_DIRECTIONS)}, got {gravity_axis!r}")
     given = {"--objects": objects, "--regions": regions, "--samples": samples, "--weights": weights,
-             "--baseline": baseline}
+             "--baseline": baseline, "--refine": refine or None, "--refine-steps": refine_steps}
     if benchmark is not None:
         if outdirs:
             raise InputError("--benchmark generates its own grasps: give no OUTDIR")
+        if refine_steps is not None and not refine:
+            raise InputError("--refine-steps goes with --refine")
         _benchmark(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
-                   baseline=baseline, ground_truth=ground_truth, out=out, workers=workers, seed=seed,
+                   baseline=baseline, refine=refine, refine_steps=refine_steps, ground_truth=ground_truth, out=out, workers=workers, seed=seed,
                    json_out=json_out, simulate=simulate, strict=strict, gravity_axis=gravity_axis)
         return
     for name, value in given.items():
@@ -139,8 +144,8 @@ def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground
     print(f"wrote {', '.join(str(p) for p in written)}", file=sys.stderr)
 
 
-def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_truth, out, workers, seed, json_out,
-               simulate, strict, gravity_axis) -> None:
+def _benchmark(split, *, objects, regions, samples, weights, baseline, refine, refine_steps, ground_truth, out,
+               workers, seed, json_out, simulate, strict, gravity_axis) -> None:
     """`--benchmark SPLIT`: one library call (metrics.benchmark.run_benchmark), then the table."""
     import sys
 
@@ -159,6 +164,11 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_tr
         if len(baselines) > 1:
             raise InputError("--baseline none cannot be combined with other baselines")
         baselines = ()
+    refine_config = None
+    if refine:
+        from regiongrasp_cli.grasps.refine import RefineConfig
+
+        refine_config = RefineConfig() if refine_steps is None else RefineConfig(steps=refine_steps)
     options = bm.BenchmarkOptions(
         split=split,
         num_objects=bm.DEFAULT_OBJECTS if objects is None else objects,
@@ -170,6 +180,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_tr
         seed=seed,
         workers=default_workers() if workers is None else workers,
         metrics=MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis), seed=seed),
+        refine=refine_config,
     )
     options.check()
     err = Console(stderr=True)
@@ -190,6 +201,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, ground_tr
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)
     s = result.seconds
+    refined = f", of which refine {s['refine']:.0f} s" if "refine" in s else ""
     print(f"{len(result.object_ids)} objects x {options.regions} regions x {options.samples} samples; "
-          f"{s['total']:.0f} s wall (generate {s['generate']:.0f} s, score {s['score']:.0f} s), {s['cpu']:.0f} s CPU"
-          + (f"; per-run outputs in {out}" if out is not None else ""), file=sys.stderr)
+          f"{s['total']:.0f} s wall (generate {s['generate']:.0f} s{refined}, score {s['score']:.0f} s), "
+          f"{s['cpu']:.0f} s CPU" + (f"; per-run outputs in {out}" if out is not None else ""), file=sys.stderr)

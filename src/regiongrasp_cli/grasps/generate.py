@@ -169,21 +169,23 @@ def generate(
 
 def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet], GraspSet]:
     """A refine step for `grasp_set_for`: the synthesiser's hand built once for the sampler's
-    hand asset, each object's scene (SDF grid) once for all its regions."""
+    hand asset, each object's scene (SDF grid) once for its consecutive regions."""
     from regiongrasp_cli.grasps.refine import object_scene, refine_grasps
     from regiongrasp_cli.synth.hand import SynthHand
 
     hand = SynthHand.from_asset(sampler.asset)
-    scenes: dict[int, object] = {}
+    # The last object and its scene: callers run an object's regions one after another. Held
+    # by identity, not id(): the benchmark drops each object after its regions, and a later
+    # object may get the same id and, keyed by id, would be refined against the wrong SDF.
+    last: list = [None, None]
 
     def refine(grasps: GraspSet) -> GraspSet:
-        key = id(grasps.obj)
         scene_s = 0.0
-        if key not in scenes:
+        if last[0] is not grasps.obj:
             start = time.perf_counter()
-            scenes[key] = object_scene(grasps, config.penetration_points)
+            last[:] = [grasps.obj, object_scene(grasps, config.penetration_points)]
             scene_s = time.perf_counter() - start
-        refined, _ = refine_grasps(grasps, hand, config, scene=scenes[key])
+        refined, _ = refine_grasps(grasps, hand, config, scene=last[1])
         timing = {**refined.meta["timing_s"], "refine_sdf": round(scene_s, 4)}
         return replace(refined, meta={**refined.meta, "timing_s": timing})
 

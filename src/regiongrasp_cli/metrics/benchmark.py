@@ -14,6 +14,10 @@ Protocol (`regiongrasp metrics --benchmark SPLIT`):
   seed + 1000 x object index + region index), and the same again with the region mask
   removed (the `no-region` baseline: the same model and noise, an all-False region, as
   `GraspSampler.sample(mask_region=True)`).
+- Refined (`--refine`): each weights' sampled grasps (the model row's, the very same hands)
+  refined by `grasps.refine.refine_grasps` as `generate --refine` does
+  (`grasps.generate.refiner`: one SDF scene per object), scored as a further row; the raw
+  and refined rows are paired grasp for grasp.
 - Ground truth (`--gt DATASET`): the dataset's grasps on the same objects (every region the
   dataset has for them), scored the same way; GDR of a row = its mean GD / their mean GD.
 - Every grasp is scored by `metrics.run` (the definitions in metrics/README.md); one
@@ -30,12 +34,15 @@ import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.metrics.run import MetricsOptions
+
+if TYPE_CHECKING:
+    from regiongrasp_cli.grasps.refine import RefineConfig
 
 BENCHMARK_SPLITS = ("test", "val", "ood")
 BASELINES = ("no-region",)
@@ -56,7 +63,8 @@ COLUMNS = ("CR (%)", "CCA/IV (cm^-1)", "IV (cm^3)", "GD (cm)", "GDR", "DivDist (
 @dataclass(frozen=True)
 class BenchmarkOptions:
     """What to run. weights: paths (None = the bundled weights), one model row each;
-    baselines: names from BASELINES, one row per weights each; ground_truth: a grasp
+    baselines: names from BASELINES, one row per weights each; refine: a refinement config
+    for a further "refined" row per weights (None: no such row); ground_truth: a grasp
     dataset folder or None; object_ids: explicit library ids instead of the split's first
     `num_objects` (Python use)."""
 
@@ -72,6 +80,7 @@ class BenchmarkOptions:
     region_size: int = REGION_SIZE
     metrics: MetricsOptions = field(default_factory=MetricsOptions)
     object_ids: tuple[str, ...] | None = None
+    refine: "RefineConfig | None" = None
 
     def check(self) -> None:
         """Raise InputError (one line, naming the option) for anything unusable."""
@@ -105,7 +114,7 @@ class BenchmarkOptions:
 
 @dataclass(frozen=True)
 class BenchmarkRow:
-    """One table row: label, kind ("model", "baseline" or "ground truth"), the weights file
+    """One table row: label, kind ("model", "refined", "baseline" or "ground truth"), the weights file
     (None for the ground truth), the grasps scored, the column values and the run summary."""
 
     label: str
@@ -200,7 +209,7 @@ def run_benchmark(
     None keeps them in a temporary folder that is removed. progress(stage, done, total) with
     stage "generating" (runs) or "scoring" (grasps).
     """
-    from regiongrasp_cli.grasps.generate import GenerateOptions, grasp_set_for
+    from regiongrasp_cli.grasps.generate import GenerateOptions, grasp_set_for, refiner
     from regiongrasp_cli.grasps.sampler import GraspSampler, default_weights_path
     from regiongrasp_cli.grasps.write import check_output_dir, write_grasp_set
     from regiongrasp_cli.metrics.dataset import library_object, write_dataset_runs
@@ -223,13 +232,17 @@ def run_benchmark(
         if (c.num_points, c.o_enc.num_patches, c.o_enc.patch_size) != (m.num_points, m.o_enc.num_patches, m.o_enc.patch_size):
             raise InputError(f"--weights {w.name} uses another object sampling than {weights[0].name}; benchmark them apart")
 
-    # Rows: each weights file, then its baselines. Labels and folder names stay unique.
+    refiners = [refiner(s, options.refine) for s in samplers] if options.refine is not None else []
+
+    # Rows: each weights file, its refined grasps, then its baselines. Labels and folder names stay unique.
     rows_spec = []  # (label, kind, weights index, mask_region, folder name)
     for i, w in enumerate(weights):
         stem = w.stem + (" (bundled)" if options.weights[i] is None else "")
         if len(weights) > 1:
             stem = f"{i + 1}: {stem}"
         rows_spec.append((stem, "model", i, False, _slug(f"{i + 1}-{w.stem}")))
+        if refiners:
+            rows_spec.append((f"{stem}, refined", "refined", i, False, _slug(f"{i + 1}-{w.stem}-refined")))
         for b in options.baselines:
             rows_spec.append((f"{stem}, region mask removed", "baseline", i, True, _slug(f"{i + 1}-{w.stem}-{b}")))
 
@@ -244,7 +257,8 @@ def run_benchmark(
         done = 0
         folders: dict[str, list[Path]] = {spec[4]: [] for spec in rows_spec}
         regions: dict[str, list[int]] = {}
-        network_s = []
+        network_s, refine_s = [], 0.0
+        sampled = {}  # weights index -> the model row's grasps of this object and region
         t_gen = time.perf_counter()
         for i, oid in enumerate(object_ids):
             obj = library_object(oid, num_points=m.num_points, num_patches=m.o_enc.num_patches,
@@ -256,17 +270,26 @@ def run_benchmark(
                                        region_size=options.region_size)
                 seed = options.seed + SEED_STRIDE * i + j
                 for label, kind, wi, mask, name in rows_spec:
-                    gen = GenerateOptions(num_grasps=options.samples, seed=seed, region_size=options.region_size,
-                                          mask_region=mask, command=f"regiongrasp metrics --benchmark {options.split}",
-                                          extra_meta={"benchmark": {"object_id": oid, "region": j, "row": label}})
-                    grasps = grasp_set_for(samplers[wi], obj, region, gen, seed)
+                    tag = {"benchmark": {"object_id": oid, "region": j, "row": label}}
+                    if kind == "refined":  # the model row's hands (listed just before): paired rows
+                        grasps = refiners[wi](sampled[wi])
+                        grasps = replace(grasps, meta={**grasps.meta, **tag})
+                        refine_s += grasps.meta["timing_s"]["refine"]
+                    else:
+                        gen = GenerateOptions(num_grasps=options.samples, seed=seed, region_size=options.region_size,
+                                              mask_region=mask, extra_meta=tag,
+                                              command=f"regiongrasp metrics --benchmark {options.split}")
+                        grasps = grasp_set_for(samplers[wi], obj, region, gen, seed)
                     if kind == "model":
                         network_s.append(grasps.meta["timing_s"]["network"])
+                        sampled[wi] = grasps
                     folders[name].append(write_grasp_set(grasps, work / name / f"{oid}_r{j}"))
                     done += 1
                     if progress:
                         progress("generating", done, total_runs)
         seconds = {"generate": time.perf_counter() - t_gen}
+        if refiners:
+            seconds["refine"] = refine_s  # of "generate"
 
         # 2. The ground truth of the same objects.
         notes = [n for n in [warn_once_about_parts(metrics)] if n]
@@ -331,6 +354,7 @@ def run_benchmark(
         settings = {"objects": len(object_ids), "regions": options.regions, "samples": options.samples,
                     "region_size": options.region_size, "seed": options.seed, "workers": options.workers,
                     "baselines": list(options.baselines), "weights": [str(w) for w in weights],
+                    "refine_steps": None if options.refine is None else options.refine.steps,
                     "ground_truth": None if options.ground_truth is None else str(options.ground_truth),
                     "simulate": metrics.simulate, "strict": metrics.strict, "gravity_axis": metrics.sim.gravity_axis}
         result = BenchmarkResult(options.split, tuple(object_ids), regions, tuple(table_rows), settings, seconds,
