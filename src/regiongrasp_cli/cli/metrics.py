@@ -29,7 +29,7 @@ def metrics(
     samples: Annotated[Optional[int], typer.Option("--samples", metavar="S", help="--benchmark: grasps per object and region [default: 20].", show_default=False)] = None,
     weights: Annotated[Optional[list[Path]], typer.Option("--weights", metavar="PATH", help="--benchmark: weights to score, one row each (repeat the option) [default: the bundled weights].", show_default=False)] = None,
     baseline: Annotated[Optional[list[str]], typer.Option("--baseline", metavar="NAME", help="--benchmark: baseline rows for each weights: no-region (the same model with the region mask removed) or none [default: no-region].", show_default=False)] = None,
-    refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row '<weights>, refined' for each weights: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
+    refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row 'NAME, refined' after each weights' row NAME: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
     refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: 40, as generate].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
