@@ -127,6 +127,11 @@ def vertex_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     return torch.nn.functional.normalize(vn, dim=-1, eps=1e-12)
 
 
+def faces_touching(faces: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
+    """The faces (F, 3) with a corner among vertex ids (n,), in their order -> (F', 3)."""
+    return faces[torch.isin(faces, ids).any(1)]
+
+
 def vertex_normals_reference(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     """The same as `vertex_normals`, written plainly: (B, V, 3), (F, 3) -> (B, V, 3)."""
     tri = vertices[:, faces]  # (B, F, 3, 3)
@@ -279,7 +284,10 @@ def grasp_energy(
     self-penetration (metres); prior_mean (45,) or (B, 45).
     """
     w = weights
-    normals = vertex_normals(vertices, faces)
+    # Only the pulp's and the penetration subsample's normals are used: sum over the faces
+    # touching those vertices alone. Every such vertex keeps all its faces, in the same order,
+    # so its normal (and the gradient) is the same, bit for bit, as over all faces.
+    normals = vertex_normals(vertices, faces_touching(faces, torch.cat([sets.thumb_pulp, sets.sub])))
     query = sets.query
     sd, sdn = query_sdf_normals(sdf, vertices[:, query])  # (B, Q), (B, Q, 3)
     pulp = sets.thumb_pulp
