@@ -1,6 +1,5 @@
-"""The synthesiser's shortcuts give what the plain computations give: the lazy occupancy,
-the grid's lower bound on the signed distance, the hand distances of the filters and the
-vertex normals over the faces that matter."""
+"""The synthesiser's shortcuts give what the plain computations give: the lazy occupancy
+and the vertex normals over the faces that matter."""
 
 from __future__ import annotations
 
@@ -42,47 +41,6 @@ def test_volume_with_a_lazy_occupancy_matches_the_naive_count():
     iv = interpenetration_volume(hand.vertices, hand.faces, obj.vertices, obj.faces, occupancy=occ)
     assert iv == pytest.approx(interpenetration_volume_naive(hand.vertices, hand.faces, obj.vertices, obj.faces))
     assert iv > 0
-
-
-@pytest.mark.parametrize("dtype", [torch.float32, torch.float16])
-def test_grid_lower_bound_never_exceeds_the_exact_distance(dtype):
-    from regiongrasp_cli.metrics import signed_distance
-    from regiongrasp_cli.objects.sdf import SDFGrid, build_sdf_grid, distance_lower_bound
-
-    mesh = trimesh.load(__import__("pathlib").Path(__file__).resolve().parents[2] / "examples" / "mug.obj",
-                        force="mesh")
-    g = build_sdf_grid(mesh)
-    grid = SDFGrid(g.values.to(dtype).float(), g.origin, g.spacing)  # float16: as the object cache stores it
-    rng = np.random.default_rng(0)
-    v = np.asarray(mesh.vertices)
-    q = np.concatenate([rng.uniform(v.min(0) - 0.04, v.max(0) + 0.04, (4000, 3)),
-                        mesh.sample(4000) + rng.normal(0, 0.008, (4000, 3))])
-    lb = distance_lower_bound(grid, q)
-    exact = np.abs(signed_distance(q, mesh.vertices, mesh.faces, sign="pseudonormal"))
-    assert (lb <= exact).all()
-    assert (lb > 0.005).mean() > 0.2  # and it is tight enough to skip a good part of the queries
-
-
-def test_filter_distances_give_the_exact_verdicts():
-    from regiongrasp_cli.metrics import finger_contact, penetration_depth, signed_distance
-    from regiongrasp_cli.synth.filters import hand_signed_distance
-    from regiongrasp_cli.synth.scene import Scene
-
-    mesh = _box()
-    scene = Scene.build("box", mesh)
-    rng = np.random.default_rng(1)
-    pts = mesh.sample(600) + rng.normal(0, 0.006, (600, 3))
-    pts = np.concatenate([pts, rng.uniform(-0.06, 0.06, (600, 3))])
-    keep = np.arange(10)
-    sd = hand_signed_distance(pts, scene, keep, 0.005)
-    exact = signed_distance(pts, scene.vertices, scene.faces)
-    near = exact <= 0.005
-    assert np.array_equal(sd <= 0.005, near)
-    assert np.array_equal(sd[near], exact[near]) and np.array_equal(sd[keep], exact[keep])
-    assert penetration_depth(sd) == penetration_depth(exact)
-    groups = {"a": np.arange(0, 600, 7), "b": np.arange(600, 1200, 5)}
-    assert finger_contact(sd, groups) == finger_contact(exact, groups)
-    assert (~near).sum() > 100  # some queries skipped
 
 
 def test_normals_over_the_touching_faces_are_the_same_bits():

@@ -213,36 +213,3 @@ def build_sdf_grid(mesh, spacing: float = 0.002, padding: float = 0.01, max_node
 
     values, origin, spacing = build_sdf_values(mesh, spacing, padding, max_nodes, sign)
     return SDFGrid(torch.as_tensor(values, dtype=torch.float32), torch.as_tensor(origin, dtype=torch.float32), spacing)
-
-
-def distance_lower_bound(grid: SDFGrid, points: np.ndarray) -> np.ndarray:
-    """A certain lower bound on the exact signed distance at `points` (Q, 3) -> (Q,) float64,
-    from the grid alone (numpy; for deciding which points need an exact query).
-
-    Signed distance is 1-Lipschitz, so d(p) >= d(c) - |p - c| for every node c; the bound is
-    the largest of that over the 8 corners of p's cell (of the cell nearest p beyond the
-    grid), with d(c) replaced by a lower bound L(c) on the node's true value. A node whose
-    value is below the band (`COARSE * sqrt(3) * spacing`, see the module docstring) holds an
-    exact distance, so L = value; any other node may hold the trilinear value of the coarse
-    grid, whose corners lie within `COARSE * sqrt(3) * spacing` of it, so L = value - that.
-    Values may be stored in float16 (the object cache): each is first lowered by its
-    rounding error (2^-11 relative, taken as 2^-10) plus 1e-7 m, and a node counts as exact
-    only below the band less 2^-9 of it. Signs are the grid's (pseudonormal); on the
-    watertight library meshes they agree with the winding-number sign away from the surface.
-    """
-    values = np.asarray(grid.values.detach().cpu().numpy(), dtype=np.float64)
-    origin = np.asarray(grid.origin.detach().cpu().numpy(), dtype=np.float64)
-    h = float(grid.spacing)
-    band = COARSE * h * np.sqrt(3.0)
-    low = values - np.abs(values) * 2.0**-10 - 1e-7
-    low = np.where(values < band * (1.0 - 2.0**-9), low, low - band)
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    size = np.array(values.shape)
-    cell = np.clip(np.floor((p - origin) / h).astype(np.int64), 0, size - 2)  # (Q, 3)
-    best = np.full(len(p), -np.inf)
-    for corner in np.ndindex(2, 2, 2):
-        c = cell + np.array(corner)
-        node = origin + h * c
-        bound = low[c[:, 0], c[:, 1], c[:, 2]] - np.linalg.norm(p - node, axis=1)
-        best = np.maximum(best, bound)
-    return best

@@ -143,8 +143,8 @@ def check_grasp(
     from regiongrasp_cli import metrics
 
     q: dict = {}
+    sd = metrics.signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
     pulp = np.asarray(vertex_sets["thumb_pulp"])
-    sd = hand_signed_distance(vertices, scene, pulp, config.contact_m)  # (V,)
     tree = scene.sample_tree
     mask = np.zeros(len(scene.sample_points), dtype=bool)
     mask[np.asarray(region_point_ids)] = True
@@ -186,30 +186,6 @@ def check_grasp(
     if q["sim_held"] < config.min_held_directions:
         return GraspQuality(**q, failed="stable")
     return GraspQuality(**q)
-
-
-def hand_signed_distance(vertices: np.ndarray, scene, exact_ids: np.ndarray, margin: float) -> np.ndarray:
-    """Hand vertices' signed distances (V,) to the object for the contact and depth filters:
-    exact (`metrics.signed_distance`, winding sign) for `exact_ids` and for every vertex the
-    grid cannot place farther than `margin` outside the object; for the rest (certainly
-    outside by more than `margin`, `objects.sdf.distance_lower_bound`, less 10 % for the
-    winding number's approximation, see below) that lower bound.
-
-    The filters only compare these with the 5 mm contact threshold (`margin`) and take the
-    deepest inside one, so their verdicts and values are those of exact distances for every
-    vertex; the exact query, ~10 us a point, then runs on the vertices near or inside the
-    object only (typically a third to a half of the hand)."""
-    from regiongrasp_cli import metrics
-    from regiongrasp_cli.objects.sdf import distance_lower_bound
-
-    # libigl's winding-sign distance is the point-to-mesh distance times 1 - 2|w|, with w the
-    # fast (approximate) winding number, ~0 outside: up to 0.5 % below the distance measured
-    # on the library objects; allow 10 % (|w| <= 0.05)
-    sd = distance_lower_bound(scene.sdf, vertices) * (1.0 - 2.0 * 0.05)
-    need = sd <= margin
-    need[np.asarray(exact_ids, dtype=np.int64)] = True
-    sd[need] = metrics.signed_distance(vertices[need], scene.vertices, scene.faces)
-    return sd
 
 
 def segment_hulls(vertices: np.ndarray, segments: np.ndarray, max_vertices: int = 32) -> tuple[np.ndarray, np.ndarray]:
