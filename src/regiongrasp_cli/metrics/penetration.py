@@ -18,7 +18,7 @@ gives the same count with two savings:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -95,7 +95,6 @@ class ObjectOccupancy:
     shape: np.ndarray
     any_inside: tuple
     all_inside: tuple
-    _pending: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def top_level(self) -> int:
@@ -107,61 +106,20 @@ class ObjectOccupancy:
         """Occupancy by octree refinement of signed distances (winding-number sign).
 
         vertices : (Vo, 3) metres; faces : (Fo, 3). Costs about a second for a mug-sized
-        object; done once per object. `lazy` gives the same cells, computed per top-level
-        block on first use.
+        object; done once per object.
         """
-        occ = cls.lazy(vertices, faces, pitch, top_level, sign)
-        occ.ensure(np.zeros(3, np.int64), occ.shape // 2**top_level)
-        return cls._from_cells(occ.origin, occ.pitch, occ.any_inside[0], top_level)
-
-    @classmethod
-    def lazy(cls, vertices: np.ndarray, faces: np.ndarray, pitch: float = 1e-3, top_level: int = 3,
-             sign: str = "winding") -> "ObjectOccupancy":
-        """An occupancy whose top-level blocks (2^top_level cells a side) are refined only
-        when `ensure` asks for them (`interpenetration_volume` does, for the blocks its overlap
-        box touches). Each block's refinement depends on that block alone (signed distances
-        at its own sub-block centres), so every block asked for holds exactly the cells
-        `build` gives it. The grasp synthesiser checks hands that cover a small part of an
-        object's box, so this skips most of the build (measured ~1.2 s per object here)."""
-        v = np.ascontiguousarray(vertices, dtype=np.float64)
-        f = np.ascontiguousarray(faces, dtype=np.int64)
+        v = np.asarray(vertices, dtype=np.float64)
         origin = v.min(0)
         top = 2**top_level
         cells = np.maximum(np.ceil((v.max(0) - origin) / pitch).astype(np.int64), 1)
         shape = -(-cells // top) * top
-        any_l, all_l = [], []
-        for level in range(top_level + 1):
-            n = tuple(shape // 2**level)
-            any_l.append(np.zeros(n, dtype=bool))
-            all_l.append(any_l[0] if level == 0 else np.zeros(n, dtype=bool))
-        occ = cls(origin, float(pitch), shape, tuple(any_l), tuple(all_l))
-        occ._pending["mesh"] = (v, f, sign)
-        occ._pending["done"] = np.zeros(tuple(shape // top), dtype=bool)
-        return occ
-
-    def ensure(self, b0: np.ndarray, b1: np.ndarray) -> None:
-        """Refine the top-level blocks with indices in [b0, b1) (per axis) not refined yet and
-        fill their pyramid entries. A no-op for a built (not lazy) occupancy."""
-        if "done" not in self._pending:
-            return
-        done = self._pending["done"]
-        b0 = np.maximum(np.asarray(b0, np.int64), 0)
-        b1 = np.minimum(np.asarray(b1, np.int64), done.shape)
-        if np.any(b1 <= b0):
-            return
-        box = tuple(slice(a, b) for a, b in zip(b0, b1))
-        todo = np.argwhere(~done[box]) + b0
-        if not len(todo):
-            return
-        v, f, sign = self._pending["mesh"]
-        top_level = self.top_level
-        top = 2**top_level
-        occ = self.any_inside[0]
-        starts = todo * top
+        occ = np.zeros(tuple(shape), dtype=bool)
+        nblocks = shape // top
+        starts = np.stack(np.meshgrid(*[np.arange(n) for n in nblocks], indexing="ij"), -1).reshape(-1, 3) * top
         size = top
         while len(starts):
-            sd = signed_distance(_centres(self.origin, starts, self.pitch, size), v, f, sign)
-            r = _radius(size, self.pitch)
+            sd = signed_distance(_centres(origin, starts, pitch, size), v, faces, sign)
+            r = _radius(size, pitch)
             if size == 1:
                 hit = starts[sd < 0]
                 occ[hit[:, 0], hit[:, 1], hit[:, 2]] = True
@@ -172,26 +130,10 @@ class ObjectOccupancy:
             size //= 2
             near = starts[np.abs(sd) <= r]
             starts = (near[:, None, :] + _CHILDREN[None] * size).reshape(-1, 3)
-        done[todo[:, 0], todo[:, 1], todo[:, 2]] = True
-        # pyramid entries of the box (blocks refined earlier are recomputed to the same values)
-        cells = occ[tuple(slice(a * top, b * top) for a, b in zip(b0, b1))]
-        n = (b1 - b0) * top
-        for level in range(1, top_level + 1):
-            s = 2**level
-            m = n // s
-            blocks = cells.reshape(m[0], s, m[1], s, m[2], s)
-            sl = tuple(slice(a * top // s, b * top // s) for a, b in zip(b0, b1))
-            self.any_inside[level][sl] = blocks.any(axis=(1, 3, 5))
-            self.all_inside[level][sl] = blocks.all(axis=(1, 3, 5))
-
-    def complete(self) -> "ObjectOccupancy":
-        """Refine every block not refined yet (a lazy occupancy becomes a full one); self."""
-        self.ensure(np.zeros(3, np.int64), self.shape // 2**self.top_level)
-        return self
+        return cls._from_cells(origin, pitch, occ, top_level)
 
     def to_arrays(self) -> dict:
         """Plain arrays for an npz file (cell occupancy bit-packed; the pyramid is rebuilt)."""
-        self.complete()
         return {"origin": self.origin, "pitch": np.float64(self.pitch), "shape": self.shape,
                 "top_level": np.int64(self.top_level), "bits": np.packbits(self.any_inside[0].reshape(-1))}
 
@@ -216,7 +158,6 @@ class ObjectOccupancy:
 
     def volume_cm3(self) -> float:
         """The object's volume as counted on the lattice (a check), cm^3."""
-        self.complete()
         return float(self.any_inside[0].sum() * self.pitch**3 * _M3_TO_CM3)
 
 
@@ -247,7 +188,6 @@ def interpenetration_volume(
         return 0.0
     size = 2**occ.top_level
     b0, b1 = i0 // size, -(-i1 // size)
-    occ.ensure(b0, b1)
     starts = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(b0, b1)], indexing="ij"), -1).reshape(-1, 3) * size
     count = 0
     level = occ.top_level

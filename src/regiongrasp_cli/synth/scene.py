@@ -94,12 +94,10 @@ class Scene:
         """The object's 1 mm lattice occupancy for the volume filter
         (`metrics.penetration.ObjectOccupancy`, winding-number sign), built on first use and
         kept: `interpenetration_volume` would otherwise rebuild it for every candidate
-        (about a second each), with the same count either way. Lazy
-        (`ObjectOccupancy.lazy`): only the blocks the checked hands overlap are computed,
-        with the same cells as a full build."""
+        (about a second each), with the same count either way."""
         from regiongrasp_cli.metrics.penetration import ObjectOccupancy
 
-        return ObjectOccupancy.lazy(self.vertices, self.faces, pitch=1e-3)
+        return ObjectOccupancy.build(self.vertices, self.faces, pitch=1e-3)
 
     @cached_property
     def sample_tree(self):
