@@ -31,3 +31,40 @@ def test_normals_over_the_touching_faces_are_the_same_bits():
         (n * grads).sum().backward()
         out.append((n.detach(), v.grad))
     assert torch.equal(out[0][0], out[1][0]) and torch.equal(out[0][1], out[1][1])
+
+
+def test_optimise_chunks_cover_the_batch_in_parts_of_at_least_the_chunk():
+    from regiongrasp_cli.synth.run import optimise_chunks
+
+    for bsz in (1, 4, 15, 16, 31, 32, 47, 64):
+        parts = optimise_chunks(bsz, 16)
+        assert parts[0][0] == 0 and parts[-1][1] == bsz
+        assert all(a[1] == b[0] for a, b in zip(parts, parts[1:]))
+        assert len(parts) == 1 or min(hi - lo for lo, hi in parts) >= 16
+
+
+def test_chunked_optimisation_gives_the_whole_batch_result(monkeypatch):
+    """Same candidates, values and accepted set as optimising each batch as one."""
+    from regiongrasp_cli.hand import load_hand
+    from regiongrasp_cli.synth import run
+    from regiongrasp_cli.synth.hand import SynthHand
+    from regiongrasp_cli.synth.optimise import OptimConfig
+    from regiongrasp_cli.synth.scene import Scene
+
+    hand = SynthHand.from_asset(load_hand("open"))
+    mesh = _box()
+    scene = Scene.build("box", mesh)
+    cfg = run.SynthConfig(grasps_per_object=2, batch_size=32, targets_per_object=8, max_candidates_factor=16,
+                          simulate=False, optim=OptimConfig(steps=8))
+    chunked = run.synthesise_object(scene, hand, [mesh], cfg)
+    monkeypatch.setattr(run, "optimise_chunks", lambda bsz: [(0, bsz)])
+    whole = run.synthesise_object(scene, hand, [mesh], cfg)
+    assert set(chunked.accepted) == set(whole.accepted)
+    def same(a, b):
+        return np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+
+    for k in whole.accepted:
+        assert same(chunked.accepted[k], whole.accepted[k]), k
+    for k in whole.candidates:
+        assert same(chunked.candidates[k], whole.candidates[k]), k
+    assert len(whole.candidates["failed"]) >= 1
