@@ -33,14 +33,14 @@ def test_normals_over_the_touching_faces_are_the_same_bits():
     assert torch.equal(out[0][0], out[1][0]) and torch.equal(out[0][1], out[1][1])
 
 
-def test_optimise_chunks_cover_the_batch_in_parts_of_at_least_the_chunk():
+def test_optimise_chunks_split_only_into_parts_of_at_least_the_chunk():
     from regiongrasp_cli.synth.run import optimise_chunks
 
-    for bsz in (1, 4, 15, 16, 31, 32, 47, 64):
-        parts = optimise_chunks(bsz, 16)
-        assert parts[0][0] == 0 and parts[-1][1] == bsz
-        assert all(a[1] == b[0] for a, b in zip(parts, parts[1:]))
-        assert len(parts) == 1 or min(hi - lo for lo, hi in parts) >= 16
+    assert optimise_chunks(32, 16) == [(0, 16), (16, 32)]
+    assert optimise_chunks(40, 20) == [(0, 20), (20, 40)]
+    assert optimise_chunks(32, 20) == [(0, 32)]
+    assert optimise_chunks(32, 8) == [(0, 32)]
+    assert optimise_chunks(8, 4) == [(0, 8)]
 
 
 def test_chunked_optimisation_gives_the_whole_batch_result(monkeypatch):
@@ -54,10 +54,14 @@ def test_chunked_optimisation_gives_the_whole_batch_result(monkeypatch):
     hand = SynthHand.from_asset(load_hand("open"))
     mesh = _box()
     scene = Scene.build("box", mesh)
-    cfg = run.SynthConfig(grasps_per_object=2, batch_size=32, targets_per_object=8, max_candidates_factor=16,
+    cfg = run.SynthConfig(grasps_per_object=8, batch_size=32, targets_per_object=8, max_candidates_factor=4,
                           simulate=False, optim=OptimConfig(steps=8))
+    used = []
+    split = run.optimise_chunks
+    monkeypatch.setattr(run, "optimise_chunks", lambda bsz, first: used.append(split(bsz, first)) or used[-1])
     chunked = run.synthesise_object(scene, hand, [mesh], cfg)
-    monkeypatch.setattr(run, "optimise_chunks", lambda bsz: [(0, bsz)])
+    assert any(len(parts) == 2 for parts in used)  # the case under test happened
+    monkeypatch.setattr(run, "optimise_chunks", lambda bsz, first: [(0, bsz)])
     whole = run.synthesise_object(scene, hand, [mesh], cfg)
     assert set(chunked.accepted) == set(whole.accepted)
     def same(a, b):

@@ -6,8 +6,8 @@ Per object, T target points are spread over the surface (FPS over its 2048-point
 candidate k of the object aims at target k mod T with grasp type (k // T) mod 3, so every
 target gets tried before any is tried twice and the accepted set covers the surface. Batches
 run until `grasps_per_object` are accepted or `max_candidates_factor` x that many candidates
-have been tried. A batch's hands are initialised together and optimised in parts of 16 or
-more (`optimise_chunks`); the parts after the one that fills the quota are not optimised.
+have been tried. A batch's hands are initialised together; a batch expected to be the
+object's last is optimised in two parts (`optimise_chunks`), the second only if needed.
 All randomness of an object comes from a generator seeded by (seed, object id, batch
 number): an object's result does not depend on sharding or on what ran before, which is
 what makes a resumed run give the same accepted set.
@@ -107,20 +107,21 @@ def betas_column(betas: torch.Tensor | None, idx: list[int], width: int = 10) ->
 OPTIM_CHUNK = 16
 
 
-def optimise_chunks(bsz: int, chunk: int = OPTIM_CHUNK) -> list[tuple[int, int]]:
-    """[lo, hi) ranges splitting a batch of bsz candidates into bsz // chunk near-equal parts
-    (one part when bsz < 2 chunk), each at least `chunk` long.
+def optimise_chunks(bsz: int, first: int, chunk: int = OPTIM_CHUNK) -> list[tuple[int, int]]:
+    """[lo, hi) ranges for optimising a batch of bsz candidates: [(0, first), (first, bsz)]
+    when both parts hold at least `chunk` hands, else the whole batch at once.
 
     The optimiser's hands are independent (the batch loss is a sum of per-hand energies,
     and measured bit for bit: 32 hands optimised together or as 4 x 8 gave identical
-    parameters and energies), so optimising a batch part by part, and stopping once enough
-    grasps are accepted, gives the same candidates, the same results and the same accepted
-    set while skipping hands that would never be checked. Measured per hand at 100 steps
-    (one thread): 196 ms at 8 hands, 145 at 12, 124 at 16, 118 at 24, 121 at 32, so parts
-    of 16 or more cost no more per hand than the whole batch."""
-    n = max(1, bsz // chunk)
-    edges = [round(k * bsz / n) for k in range(n + 1)]
-    return [(edges[k], edges[k + 1]) for k in range(n)]
+    parameters and energies), so optimising a batch in two parts, the second only when the
+    first did not fill the object's quota, gives the same candidates, values and accepted
+    set while skipping hands that would never be checked. Two parts of 16 cost more than 32
+    at once (measured on jar-0000, 100 steps, one thread, 3 runs each: 3.70-3.88 s vs
+    3.13-3.45 s), so the batch is split only where the first part is expected to be enough
+    (`first`: the hands expected to be needed, see `synthesise_object`)."""
+    if first >= chunk and bsz - first >= chunk:
+        return [(0, first), (first, bsz)]
+    return [(0, bsz)]
 
 
 def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), on_batch=None) -> ObjectResult:
@@ -159,7 +160,10 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
         prior = hand.type_poses[gtype]
         sealed = hand.sealed_faces.numpy()
         keep = []  # (candidate index in the batch, quality, global_orient, hand_pose, transl)
-        for lo, hi in optimise_chunks(bsz):
+        # hands expected to be needed: at the acceptance seen so far, or 50 % before any
+        # (measured over the bench's first 4 objects at 8 grasps each: 32 of 65)
+        split_rate = max(n_acc / len(cand_q), 0.25) if cand_q else 0.5
+        for lo, hi in optimise_chunks(bsz, int(np.ceil((m - n_acc) / split_rate))):
             if n_acc + len(keep) >= m:
                 break  # the rest of the batch would never be checked: not optimised
             c = slice(lo, hi)
