@@ -13,6 +13,17 @@ pooled rate. Rates are given per wall second and per CPU second of this process 
 machine shared with other jobs the CPU figure is what one free core would do; with
 --threads 1 the two agree on an idle machine). --save writes the accepted grasps'
 columns (all objects) to an npz, e.g. for rendering them.
+
+Measured 2026-12-13 (`nice -n 5`, 1 thread; 1-min load average on the 2 cores in brackets),
+branch s3-synthspeed against a copy of main's src, run alternately, same objects and seeds,
+accepted columns identical (`--save` files compared array by array):
+  --objects 4 --grasps 8 [5.9-7.2], two runs each: main 1.26 and 1.22 accepted per CPU second,
+      s3-synthspeed 1.47 and 1.41 (65 candidates, 32 accepted, either way);
+  --objects 2 --grasps 40 [3.7-3.9], one run each: main 1.33, s3-synthspeed 1.39 (235 candidates,
+      77 accepted; jar-0000 stops at 160 candidates with 37).
+The gain comes from not optimising the hands of an object's last batch that are never
+checked (`synth.run.optimise_chunks`), so it is largest at few grasps per object; the
+vertex normals over the faces the energies use add a few per cent.
 """
 
 from __future__ import annotations
