@@ -24,6 +24,12 @@ accepted columns identical (`--save` files compared array by array):
 The gain comes from not optimising the hands of an object's last batch that are never
 checked (`synth.run.optimise_chunks`), so it is largest at few grasps per object; the
 vertex normals over the faces the energies use add a few per cent.
+
+The machine's rate (issue 5's target: 2 accepted/s on the 2 cores), measured 2026-12-13 on the
+otherwise idle machine (background synthesis paused), two processes side by side with seeds
+(0, 1), (2, 3), (4, 5), `--objects 4 --grasps 8`, three runs: the two processes' pooled rates
+summed 3.22, 3.08, 2.87 accepted/s (median 3.08); by whole-process wall time, imports included,
+64/23.5, 64/23.1, 63/24.4 s = 2.72, 2.77, 2.58 accepted/s (median 2.72).
 """
 
 from __future__ import annotations
