@@ -92,15 +92,21 @@ def test_grasps_file_metrics_and_viewer(tmp_path):
         _read_npz(run)
 
 
-def test_grasp_dataset_shard(tmp_path):
-    """train and synth --resume read shards through grasps.dataset (allow_pickle=False)."""
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset, read_npz
-
+def _pickled_dataset(tmp_path):
+    """A one-shard grasp dataset folder whose shard holds a pickled object array."""
     root = tmp_path / "ds"
     root.mkdir()
     evil_npz(root / "shard-00000.npz", object_id=np.array(["a"]))
     (root / "manifest.json").write_text(json.dumps({"format": "regiongrasp-grasps/1", "num_grasps": 1,
                                                     "shards": [{"file": "shard-00000.npz", "num_grasps": 1}]}))
+    return root
+
+
+def test_grasp_dataset_shard(tmp_path):
+    """train and synth --resume read shards through grasps.dataset (allow_pickle=False)."""
+    from regiongrasp_cli.grasps.dataset import read_grasp_dataset, read_npz
+
+    root = _pickled_dataset(tmp_path)
     with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
         read_npz(root / "shard-00000.npz")
     with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):
@@ -147,11 +153,7 @@ def test_train_on_a_pickled_shard_is_one_line(tmp_path):
 
     from regiongrasp_cli.cli import app
 
-    root = tmp_path / "ds"
-    root.mkdir()
-    evil_npz(root / "shard-00000.npz", object_id=np.array(["a"]))
-    (root / "manifest.json").write_text(json.dumps({"format": "regiongrasp-grasps/1", "num_grasps": 1,
-                                                    "shards": [{"file": "shard-00000.npz", "num_grasps": 1}]}))
+    root = _pickled_dataset(tmp_path)
     result = CliRunner().invoke(app, ["train", "--dataset", str(root), "--out", str(tmp_path / "run")])
     assert result.exit_code == 2, result.output
     lines = [line for line in result.output.splitlines() if line.strip()]
