@@ -1,4 +1,4 @@
-"""--refine on hands sampled deep inside an object: the push-out moves them to the surface, the
+"""--refine on hands placed deep inside an object: the push-out moves them to the surface, the
 energy phase (with its segments term) closes them back onto it, the thumb stays in the
 region; and the pieces this relies on (push_out, the segments term, the written-out Adam)."""
 
@@ -17,7 +17,7 @@ from regiongrasp_cli.synth.energies import segment_contact_energy
 from regiongrasp_cli.synth.optimise import Adam
 
 RADIUS = 0.04
-DEEP = 0.02  # how far the sampled hands are sunk into the sphere
+DEEP = 0.02  # how far the placed hands are sunk into the sphere
 
 
 def _sphere_mesh():
@@ -28,20 +28,38 @@ def _sphere_mesh():
 
 @pytest.fixture(scope="module")
 def deep(tmp_path_factory):
-    """Four bundled-weights grasps on a 4 cm sphere (region at +x), then sunk 2 cm into it."""
+    """Four hands on a 4 cm sphere (region at +x), sunk 2 cm into it.
+
+    The hands are the synthesiser's seeded initial placements (pre-shaped, thumb pulp 1.5 cm
+    over region points, palm towards the sphere), not the bundled weights' samples, so the
+    case does not move when the weights are retrained; `generate` only supplies the set's
+    object, region and hand.
+    """
+    from regiongrasp_cli.synth.hand import SynthHand
+    from regiongrasp_cli.synth.init import InitConfig, initial_grasps
+
     path = tmp_path_factory.mktemp("sphere") / "sphere.obj"
     _sphere_mesh().export(path)
     sampler = GraspSampler.load(device="cpu")
     grasps = generate([path], [RegionRequest(center=(RADIUS, 0.0, 0.0))], sampler,
                       GenerateOptions(num_grasps=4, seed=1))[0][2]
-    # Sink every hand along its thumb target's inward normal by DEEP (translation only).
-    obj = grasps.obj
-    normal = obj.sample.normals[grasps.region.anchor_index].astype(np.float32)
-    shift = -DEEP * normal
-    sunk = replace(grasps, transl=grasps.transl + shift, vertices=grasps.vertices + shift)
-    from regiongrasp_cli.synth.hand import SynthHand
-
-    return sampler, sunk, SynthHand.from_asset(sampler.asset), _thumb_in_region(grasps)
+    hand = SynthHand.from_asset(sampler.asset)
+    obj, ids = grasps.obj, grasps.region.point_ids
+    pick = ids[np.linspace(0, len(ids) - 1, len(grasps)).astype(int)]
+    f32 = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32)  # noqa: E731
+    target, normal = f32(obj.points_model[pick]), f32(obj.sample.normals[pick])
+    init = initial_grasps(hand, object_scene(grasps).sdf, torch.zeros(3), target, normal,
+                          torch.arange(len(grasps)) % len(hand.grasp_types), torch.Generator().manual_seed(0),
+                          InitConfig())
+    shift = -(DEEP + InitConfig().gap) * normal  # (K, 3) along each target's inward normal
+    with torch.no_grad():
+        out = hand.model(global_orient=init.global_orient, hand_pose=init.hand_pose, transl=init.transl + shift)
+    f = lambda x: x.numpy().astype(np.float32)  # noqa: E731
+    placed = replace(grasps, global_orient=f(init.global_orient), hand_pose=f(init.hand_pose),
+                     betas=np.zeros_like(grasps.betas),
+                     transl=f(init.transl), vertices=f(out.vertices) - f(shift)[:, None])
+    sunk = replace(placed, transl=f(init.transl + shift), vertices=f(out.vertices))
+    return sampler, sunk, hand, _thumb_in_region(placed)
 
 
 def _thumb_in_region(grasps) -> np.ndarray:
@@ -73,27 +91,26 @@ def test_deep_hands_end_touching_not_inside(deep, refined_deep):
     assert (info.push_m > 0).all() and not info.kept_sampled.any()
     sd = _mesh_sd(refined)
     depth = np.clip(-sd.min(1), 0, None)
-    assert depth.max() < 0.006, depth  # not inside (sampled: > 1 cm)
+    assert depth.max() < 0.006, depth  # not inside (placed: > 2 cm)
     touching = (sd <= 0.005).sum(1)  # vertices in contact, the metrics' 5 mm
-    # not pushed away: each hand still touches with a patch, not a point. Measured with the
-    # v1 weights' hands 193-259 vertices, with v3's 223, 56, 232, 168; the refinement before
-    # the push-out and segments term left 12-32 (v1). The hands depend on the bundled weights,
-    # so the bound is on the median, with a floor above the old refinement's for every hand.
-    assert np.median(touching) >= 100 and (touching >= 40).all(), touching
+    # not pushed away: each hand still touches with a patch, not a point. Measured on these
+    # four pre-shaped hands: 125, 111, 89, 69 vertices; the refinement before the push-out and
+    # segments term left 12-32 on sampled hands (v1 weights).
+    assert np.median(touching) >= 60 and (touching >= 40).all(), touching
     assert (info.energy_after <= info.energy_before + 1e-4).all()
 
 
 def test_deep_hands_keep_the_thumb_in_the_region(deep, refined_deep):
-    sampled_in = deep[3].mean(1) >= 0.5  # (K,) the sample's thumb was on the region (CR >= 0.5)
+    sampled_in = deep[3].mean(1) >= 0.5  # (K,) the placed thumb was on the region (CR >= 0.5)
     assert sampled_in.sum() >= 2  # the case tests something
     refined, _ = refined_deep
     sd = _mesh_sd(refined)[:, refined.vertex_sets["thumb_pulp"]]
     in_region = _thumb_in_region(refined)
     # strict region contact (the metrics' definition: a pulp vertex within 5 mm, in the region)
-    # for every hand whose sampled thumb was on the region; a sample whose thumb was elsewhere
-    # (v3's seed-1 hand 1: CR 0, 2.4 cm off) is not pulled onto it. Measured with v3: the
-    # three in-region hands keep strict contact, their mean CR falls from 0.86 to 0.49 (the
-    # push-out of a hand 2 cm deep in a 4 cm sphere slides the thumb along the surface).
+    # for every hand whose placed thumb was on the region (CR >= 0.5 before sinking; three of
+    # the four here, the fourth's pulp straddles the region's edge). Measured: all four end in
+    # strict contact, pulp-in-region fractions 1.0, 0.38, 0.90, 0.52 (the push-out of a hand
+    # 2 cm deep in a 4 cm sphere slides the thumb along the surface).
     assert ((sd <= 0.005) & in_region).any(1)[sampled_in].all()
 
 
