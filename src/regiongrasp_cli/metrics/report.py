@@ -1,7 +1,8 @@
 """Writing a metrics report: report.json (everything), report.md (for people) and histograms.
 
 Each file is written to a temporary name in the target folder and renamed into place.
-matplotlib (a runtime dependency, imported only here) draws the histograms without a display.
+Pillow draws the histograms (a plain raster: bars, axes, ticks, median; no matplotlib, whose
+import and layout cost about a second of every default `generate`).
 """
 
 from __future__ import annotations
@@ -116,18 +117,108 @@ def markdown(report: dict, histogram_file: str | None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def histogram_png(rows: list[dict]) -> bytes | None:
-    """One PNG with a histogram per main per-grasp value; None if matplotlib is missing."""
-    try:
-        import matplotlib
+def _nice_ticks(lo: float, hi: float, target: int = 5) -> np.ndarray:
+    """Round tick values (1, 2 or 5 x 10^k apart) covering [lo, hi]."""
+    span = hi - lo
+    if not np.isfinite(span) or span <= 0:
+        return np.array([lo])
+    raw = span / max(1, target)
+    mag = 10.0 ** np.floor(np.log10(raw))
+    step = next(m * mag for m in (1.0, 2.0, 5.0, 10.0) if m * mag >= raw)
+    ticks = np.arange(np.ceil(lo / step - 1e-9), np.floor(hi / step + 1e-9) + 1) * step
+    return ticks[(ticks >= lo - 1e-9 * step) & (ticks <= hi + 1e-9 * step)]
 
-        matplotlib.use("Agg", force=True)
-        import matplotlib.pyplot as plt
+
+def _tick_label(x: float) -> str:
+    return f"{x:.4g}" if x != 0 else "0"
+
+
+def _vertical_text(image, draw, font, text: str, centre: tuple[float, float]) -> None:
+    """`text` turned 90 degrees (read bottom to top), centred on `centre`."""
+    from PIL import Image, ImageDraw
+
+    w, h = int(draw.textlength(text, font=font)) + 2, 16
+    strip = Image.new("RGB", (w, h), "white")
+    ImageDraw.Draw(strip).text((1, 0), text, fill="black", font=font)
+    strip = strip.transpose(Image.Transpose.ROTATE_90)
+    image.paste(strip, (int(centre[0] - h / 2), int(centre[1] - w / 2)))
+
+
+def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values: np.ndarray, bins) -> None:
+    """One histogram panel drawn into `box` (left, top, right, bottom pixels): title, axes,
+    bars (numpy.histogram of `values` over `bins`), ticks, and the median as a dashed line."""
+    left, top, right, bottom = box
+    title_w = draw.textlength(label, font=font)
+    draw.text(((left + right - title_w) / 2, top), label, fill="black", font=font)
+    x0, y0, x1, y1 = left + 50, top + 22, right - 8, bottom - 30  # plot area
+    _vertical_text(image, draw, font, "grasps", (left + 8, (y0 + y1) / 2))
+    if values.size == 0:
+        msg = "not computed"
+        draw.text(((x0 + x1 - draw.textlength(msg, font=font)) / 2, (y0 + y1) / 2 - 6), msg, fill="black", font=font)
+        draw.rectangle((x0, y0, x1, y1), outline="black")
+        return
+    counts, edges = np.histogram(values, bins=bins)
+    lo, hi = float(edges[0]), float(edges[-1])
+    pad = 0.05 * (hi - lo)
+    xlo, xhi = lo - pad, hi + pad
+    top_count = max(1, int(counts.max()))
+    ymax = top_count * 1.1
+
+    def px(x):
+        return x0 + (x - xlo) / (xhi - xlo) * (x1 - x0)
+
+    def py(c):
+        return y1 - c / ymax * (y1 - y0)
+
+    for c, a, b in zip(counts, edges[:-1], edges[1:]):
+        if c > 0:
+            draw.rectangle((px(a), py(c), px(b), y1), fill="#4c72b0", outline="white")
+    draw.rectangle((x0, y0, x1, y1), outline="black")
+    for t in _nice_ticks(xlo, xhi):
+        x = px(t)
+        draw.line((x, y1, x, y1 + 4), fill="black")
+        text = _tick_label(float(t))
+        draw.text((x - draw.textlength(text, font=font) / 2, y1 + 6), text, fill="black", font=font)
+    for t in _nice_ticks(0.0, ymax):
+        if t != int(t):
+            continue
+        y = py(t)
+        draw.line((x0 - 4, y, x0, y), fill="black")
+        text = str(int(t))
+        draw.text((x0 - 6 - draw.textlength(text, font=font), y - 7), text, fill="black", font=font)
+    median = float(np.median(values))
+    xm = px(median)
+    for ya in range(int(y0), int(y1), 8):
+        draw.line((xm, ya, xm, min(ya + 4, y1)), fill="#dd8452", width=2)
+    legend = f"median {median:.3g}"
+    lw = draw.textlength(legend, font=font)
+    third = max(1, len(counts) // 3)  # the legend goes in the top corner over the lower bars
+    lx = x1 - lw - 30 if counts[-third:].max() <= counts[:third].max() else x0 + 4
+    draw.rectangle((lx, y0 + 4, lx + lw + 26, y0 + 22), fill="white", outline="#bbbbbb")
+    draw.line((lx + 4, y0 + 13, lx + 18, y0 + 13), fill="#dd8452", width=2)
+    draw.text((lx + 22, y0 + 5), legend, fill="black", font=font)
+
+
+def histogram_png(rows: list[dict]) -> bytes | None:
+    """One PNG with a histogram per main per-grasp value (2 x 3 panels, 990 x 585 pixels);
+    None if Pillow is missing. Drawn with Pillow (about 0.05 s; matplotlib cost about 1 s)."""
+    try:
+        from PIL import Image, ImageDraw, ImageFont
     except ImportError:
-        warnings.warn("matplotlib is not installed: report.md has no histograms", RegionGraspWarning)
+        warnings.warn("Pillow is not installed: report.md has no histograms", RegionGraspWarning)
         return None
-    fig, axes = plt.subplots(2, 3, figsize=(11, 6.5))
-    for ax, (key, label) in zip(axes.ravel(), _HIST_KEYS):
+    width, height, cols = 990, 585, 3
+    image = Image.new("RGB", (width, height), "white")
+    draw = ImageDraw.Draw(image)
+    try:
+        font = ImageFont.load_default(size=13)
+        title_font = ImageFont.load_default(size=15)
+    except TypeError:  # Pillow < 10.1: only the small bitmap font
+        font = title_font = ImageFont.load_default()
+    title = f"{len(rows)} grasps"
+    draw.text(((width - draw.textlength(title, font=title_font)) / 2, 6), title, fill="black", font=title_font)
+    cell_w, cell_h, top = width // cols, (height - 30) // 2, 30
+    for n, (key, label) in enumerate(_HIST_KEYS):
         values = np.array([r[key] for r in rows if r.get(key) is not None], dtype=float)
         values = values[np.isfinite(values)]
         if key == "cr":
@@ -136,19 +227,11 @@ def histogram_png(rows: list[dict]) -> bytes | None:
             bins = np.arange(-0.5, 6.0)
         else:
             bins = min(30, max(5, values.size // 2))
-        if values.size:
-            ax.hist(values, bins=bins, color="#4c72b0", edgecolor="white")
-            ax.axvline(np.median(values), color="#dd8452", linestyle="--", label=f"median {np.median(values):.3g}")
-            ax.legend(fontsize=8)
-        else:
-            ax.text(0.5, 0.5, "not computed", ha="center", va="center", transform=ax.transAxes)
-        ax.set_title(label, fontsize=10)
-        ax.set_ylabel("grasps")
-    fig.suptitle(f"{len(rows)} grasps", fontsize=11)
-    fig.tight_layout()
+        r, c = divmod(n, cols)
+        box = (c * cell_w + 8, top + r * cell_h, (c + 1) * cell_w - 8, top + (r + 1) * cell_h - 6)
+        _panel(image, draw, font, box, label, values, bins)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
+    image.save(buf, format="PNG", optimize=False)
     return buf.getvalue()
 
 
