@@ -64,6 +64,17 @@ def finger_groups(vertex_sets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return groups
 
 
+def object_signed_distances(vertices: np.ndarray, obj: ObjectGeometry) -> np.ndarray:
+    """Signed distances of many grasps' vertices to one object in one query.
+
+    vertices : (B, V, 3) metres -> (B, V). libigl answers each point on its own, so these are
+    the values `evaluate_grasp` gets grasp by grasp (tested), without rebuilding the object's
+    AABB tree and winding-number hierarchy for every grasp.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    return signed_distance(v.reshape(-1, 3), obj.vertices, obj.faces, obj.sign).reshape(v.shape[:2])
+
+
 def evaluate_grasp(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -81,6 +92,7 @@ def evaluate_grasp(
     joint_limit_violation: float | None = None,
     threshold: float = CONTACT_THRESHOLD_M,
     occupancy_cache: str | None = None,
+    object_sd: np.ndarray | None = None,
 ) -> GraspMetrics:
     """All metrics of one grasp.
 
@@ -91,7 +103,9 @@ def evaluate_grasp(
     parts) enable GD; `strict` adds the six-direction test. `areas` : (V,) vertex areas in m^2
     when the caller caches them for a fixed topology (vertex areas do change with the pose, so
     pass them only for the same vertices). `occupancy_cache`: npz path for the object's IV
-    occupancy grid (see ObjectGeometry.occupancy).
+    occupancy grid (see ObjectGeometry.occupancy). `object_sd` : (V,) the vertices' signed
+    distances to `obj` when the caller has them (`object_signed_distances` answers many
+    grasps in one libigl call: the same values, the object's trees built once).
     """
     t = {}
     t0 = time.perf_counter()
@@ -106,7 +120,7 @@ def evaluate_grasp(
                             joint_limit_violation=joint_limit_violation, timings=t)
 
     t0 = time.perf_counter()
-    sd = signed_distance(verts, obj.vertices, obj.faces, obj.sign)
+    sd = signed_distance(verts, obj.vertices, obj.faces, obj.sign) if object_sd is None else np.asarray(object_sd)
     if areas is None:
         areas = vertex_areas(verts, faces)
     groups = finger_groups(vertex_sets)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
@@ -25,7 +26,7 @@ from regiongrasp_cli.errors import InputError, RegionGraspWarning
 from regiongrasp_cli.grasps.check import check_run_arrays, check_run_doc
 from regiongrasp_cli.metrics.diversity import cluster_diversity, div_dist
 from regiongrasp_cli.metrics.geometry import ObjectGeometry, as_mesh_arrays
-from regiongrasp_cli.metrics.grasp import evaluate_grasp
+from regiongrasp_cli.metrics.grasp import evaluate_grasp, object_signed_distances
 from regiongrasp_cli.metrics.summary import summarise
 from regiongrasp_cli.physics.simulate import SimSettings
 
@@ -87,7 +88,14 @@ class RunInput:
 
 
 def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangles of an OBJ, in file order (trimesh, no processing)."""
+    """Vertices and triangles of an OBJ, in file order: numpy for a plain triangle OBJ (what
+    generate writes; `mesh.obj.read_plain_obj`, the same arrays as trimesh), else trimesh
+    without processing."""
+    from regiongrasp_cli.mesh.obj import read_plain_obj
+
+    plain = read_plain_obj(path)
+    if plain is not None:
+        return np.asarray(plain[0], dtype=np.float64), np.asarray(plain[1], dtype=np.int64)
     import trimesh
 
     try:
@@ -227,35 +235,72 @@ def joint_limit_violations(run: RunInput) -> tuple[np.ndarray | None, str]:
 
 # ---------------------------------------------------------------- per-process evaluation state
 _RUNS: dict[str, tuple[RunInput, ObjectGeometry | None]] = {}
-_PARTS: dict[str, list] = {}
+_PARTS: dict[tuple[str, bool], object] = {}  # (object key, hull only) -> physics.simulate.ObjectShape
 
 
-def _convex_parts(run: RunInput, hull_only: bool) -> list:
-    """Convex parts of the run's object for pybullet, cached per process by object hash.
+def _convex_parts(run: RunInput, hull_only: bool):
+    """The run's object as the simulator takes it (physics.simulate.ObjectShape: convex parts'
+    hulls and centre of mass), cached per process and on disk.
 
-    From the objects package's on-disk geometry cache (`objects.cache.ensure_geometry`: V-HACD
-    parts of at most 64 vertices, built once per mesh, shared between processes and runs),
-    read with safetensors' numpy loader so that worker processes need not import torch;
-    without that package, the convex hull capped at 64 vertices.
+    The parts come from the objects package's on-disk geometry cache (`objects.cache.
+    ensure_geometry`: V-HACD parts of at most 64 vertices, built once per mesh, shared between
+    processes and runs), read with safetensors' numpy loader so that worker processes need not
+    import torch; without that package, the convex hull capped at 64 vertices. The shape made
+    from them is kept in the user cache (keyed by the object file's hash and the parts'
+    source), so that later runs on the same object skip trimesh (~0.3 s of import) and get the
+    same arrays, hence the same simulation.
     """
+    key = (run.object_key, bool(hull_only))
+    if key not in _PARTS:
+        _PARTS[key] = _object_shape(run, hull_only)
+    return _PARTS[key]
+
+
+SHAPE_CACHE_VERSION = 1
+
+
+def shape_cache_file(run: RunInput, hull_only: bool) -> Path:
+    """Where the simulator's shape of a run's object is cached (user cache folder)."""
+    from regiongrasp_cli.resources import cache_dir
+
+    if not hull_only and convex_decomposition_available():
+        from regiongrasp_cli.objects.cache import mesh_key_arrays  # the parts' cache key
+
+        source = "vhacd-" + mesh_key_arrays(run.object_vertices, run.object_faces)[:24]
+    else:
+        source = "hull64"
+    return cache_dir() / "metrics" / f"shape-v{SHAPE_CACHE_VERSION}-{run.object_key[:32]}-{source}.npz"
+
+
+def _object_shape(run: RunInput, hull_only: bool):
+    from regiongrasp_cli.metrics.geometry import _save_npz_atomic
+    from regiongrasp_cli.physics.simulate import ObjectShape
+
+    cache = shape_cache_file(run, hull_only)
+    if cache.is_file():
+        try:
+            with np.load(cache, allow_pickle=False) as z:
+                return ObjectShape.from_arrays({k: z[k] for k in z.files})
+        except Exception:  # zipfile/numpy errors, a refused pickle, missing keys: rebuilt below
+            pass
     import trimesh
 
-    if run.object_key not in _PARTS:
-        mesh = trimesh.Trimesh(run.object_vertices, run.object_faces, process=False)
-        parts = None
-        if not hull_only and convex_decomposition_available():
-            from safetensors.numpy import load_file
+    mesh = trimesh.Trimesh(run.object_vertices, run.object_faces, process=False)
+    parts = None
+    if not hull_only and convex_decomposition_available():
+        from safetensors.numpy import load_file
 
-            from regiongrasp_cli.objects.cache import ensure_geometry
+        from regiongrasp_cli.objects.cache import ensure_geometry
 
-            t = load_file(str(ensure_geometry(mesh) / "geometry.safetensors"))
-            parts, v0, f0 = [], 0, 0
-            for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
-                parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf],
-                                             process=False))
-                v0, f0 = v0 + nv, f0 + nf
-        _PARTS[run.object_key] = parts if parts else [capped_hull(mesh.vertices, 64)]
-    return _PARTS[run.object_key]
+        t = load_file(str(ensure_geometry(mesh) / "geometry.safetensors"))
+        parts, v0, f0 = [], 0, 0
+        for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
+            parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf],
+                                         process=False))
+            v0, f0 = v0 + nv, f0 + nf
+    shape = ObjectShape.from_parts(parts if parts else [capped_hull(mesh.vertices, 64)])
+    _save_npz_atomic(str(cache), shape.to_arrays())
+    return shape
 
 
 def capped_hull(points: np.ndarray, max_vertices: int = 64):
@@ -283,15 +328,30 @@ def convex_decomposition_available() -> bool:
     return True
 
 
+def _state_key(folder: str, cloud_only: bool, variant: str = "") -> str:
+    return f"{folder}|{os.stat(Path(folder) / 'grasps.npz').st_mtime_ns}|{cloud_only}|{variant}"
+
+
+def _remember(run: RunInput, cloud_only: bool) -> None:
+    """Keep a run the caller has already loaded as this process's state for its folder, so
+    that evaluating it in-process does not read the folder a second time."""
+    key = _state_key(str(run.folder), cloud_only, run.variant)
+    if key not in _RUNS:
+        _RUNS[key] = (run, _geometry(run))
+
+
+def _geometry(run: RunInput) -> ObjectGeometry | None:
+    if run.is_point_cloud:
+        return None
+    return ObjectGeometry.build(run.object_vertices, run.object_faces, run.points, run.region_point_ids)
+
+
 def _state(folder: str, cloud_only: bool, variant: str = "") -> tuple[RunInput, ObjectGeometry | None]:
     """The run and its object geometry, loaded once per process (keyed by path and mtime)."""
-    key = f"{folder}|{os.stat(Path(folder) / 'grasps.npz').st_mtime_ns}|{cloud_only}|{variant}"
+    key = _state_key(folder, cloud_only, variant)
     if key not in _RUNS:
         run = load_run(folder, cloud_only=cloud_only, variant=variant)
-        geom = None
-        if not run.is_point_cloud:
-            geom = ObjectGeometry.build(run.object_vertices, run.object_faces, run.points, run.region_point_ids)
-        _RUNS[key] = (run, geom)
+        _RUNS[key] = (run, _geometry(run))
     return _RUNS[key]
 
 
@@ -321,6 +381,11 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
         mask = np.zeros(len(run.points), bool)
         mask[run.region_point_ids] = True
     cache = occupancy_cache_file(run) if geom is not None else None
+    object_sd, sd_share = None, 0.0
+    if geom is not None and len(indices):
+        start = time.perf_counter()
+        object_sd = object_signed_distances(run.vertices[list(indices)], geom)  # (n, V), one query
+        sd_share = (time.perf_counter() - start) / len(indices)
     rows = []
     for n, i in enumerate(indices):
         g = evaluate_grasp(
@@ -328,7 +393,10 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
             tree=tree, region_mask=mask, simulator=simulator, parts=parts,
             object_key=run.object_key, strict=options.strict,
             joint_limit_violation=None if jlv is None else jlv[n], occupancy_cache=cache,
+            object_sd=None if object_sd is None else object_sd[n],
         )
+        if object_sd is not None:  # the shared query's time, split evenly
+            g.timings["contact"] = g.timings.get("contact", 0.0) + sd_share
         rows.append({"run": run.name, "index": int(i), **g.to_dict()})
     return rows
 
@@ -352,7 +420,23 @@ def evaluate_runs(
             idx = list(range(start, min(start + CHUNK, run.num_grasps)))
             tasks.append((str(run.folder), idx, None if jlv is None else [float(jlv[i]) for i in idx], run.variant))
     results: dict[int, list[dict]] = {}
-    if workers <= 1 or len(tasks) <= 1:
+    if (workers <= 1 or len(tasks) <= 1) and progress is None:
+        # In-process without a progress bar: each run's grasps as one task (one signed-distance
+        # query for all of them); the same rows as chunk by chunk.
+        merged: dict[tuple[str, str], tuple[str, list, list | None, str]] = {}
+        for folder, idx, jl, variant in tasks:
+            if (folder, variant) not in merged:
+                merged[(folder, variant)] = (folder, [], None if jl is None else [], variant)
+            m = merged[(folder, variant)]
+            m[1].extend(idx)
+            if m[2] is not None:
+                m[2].extend(jl)
+        tasks = list(merged.values())
+        for run in runs:
+            _remember(run, options.cloud_only)
+        for t, (folder, idx, jl, variant) in enumerate(tasks):
+            results[t] = evaluate_indices(folder, idx, options, jl, variant)
+    elif workers <= 1 or len(tasks) <= 1:
         for t, (folder, idx, jl, variant) in enumerate(tasks):
             results[t] = evaluate_indices(folder, idx, options, jl, variant)
             if progress:

@@ -26,11 +26,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import trimesh
 
 from regiongrasp_cli.errors import RegionGraspError
 from regiongrasp_cli.outputs import FolderTaken, atomic_folder
+
+if TYPE_CHECKING:  # imported where used: finding a built cache folder needs no trimesh (~0.3 s)
+    import trimesh
 
 FORMAT_VERSION = 1
 NUM_POINTS = 2048
@@ -68,14 +72,21 @@ def _settings() -> dict:
 
 def mesh_key(mesh: trimesh.Trimesh) -> str:
     """sha256 of the mesh content (float64 vertices, int64 faces, little-endian) and settings."""
+    return mesh_key_arrays(mesh.vertices, mesh.faces)
+
+
+def mesh_key_arrays(vertices: np.ndarray, faces: np.ndarray) -> str:
+    """`mesh_key` of the mesh (vertices (V, 3), faces (F, 3)) without building a Trimesh."""
     h = hashlib.sha256()
-    h.update(np.ascontiguousarray(mesh.vertices, dtype="<f8").tobytes())
-    h.update(np.ascontiguousarray(mesh.faces, dtype="<i8").tobytes())
+    h.update(np.ascontiguousarray(vertices, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(faces, dtype="<i8").tobytes())
     h.update(json.dumps(_settings(), sort_keys=True).encode())
     return h.hexdigest()
 
 
 def _obj_text(mesh: trimesh.Trimesh) -> str:
+    import trimesh
+
     return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
                                            include_texture=False, digits=8, header=None)
 
@@ -154,6 +165,7 @@ def ensure_geometry(mesh: trimesh.Trimesh, what: str = "mesh") -> Path:
 def read_geometry(folder: Path) -> ObjectGeometry:
     """Load a built cache folder."""
     import torch
+    import trimesh
     from safetensors import safe_open
     from safetensors.numpy import load_file
 

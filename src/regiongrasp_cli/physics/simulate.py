@@ -113,6 +113,45 @@ def parts_centre_of_mass(parts: Sequence) -> np.ndarray:
     return (centres * vols[:, None]).sum(0) / vols.sum()
 
 
+@dataclass(frozen=True, eq=False)
+class ObjectShape:
+    """An object's convex parts as the simulator builds them: the centre of mass (3,) and each
+    part's convex hull as (vertices relative to it (n, 3), faces (m, 3)).
+
+    `from_parts` computes it from trimesh parts (what `Simulator.object_shape` did inline);
+    `to_arrays`/`from_arrays` keep it in an npz file, so that a later process simulates the
+    same object without importing trimesh (~0.3 s).
+    """
+
+    com: np.ndarray
+    hulls: tuple
+
+    @classmethod
+    def from_parts(cls, parts: Sequence) -> "ObjectShape":
+        if not parts:
+            raise ValueError("an object needs at least one convex part to simulate")
+        com = parts_centre_of_mass(parts)
+        hulls = [part.convex_hull for part in parts]
+        return cls(com, tuple((np.asarray(h.vertices) - com, np.asarray(h.faces)) for h in hulls))
+
+    def to_arrays(self) -> dict:
+        return {"com": np.asarray(self.com, dtype=np.float64),
+                "vertices": np.concatenate([v for v, _ in self.hulls]).astype(np.float64),
+                "faces": np.concatenate([f for _, f in self.hulls]).astype(np.int64),
+                "vertex_counts": np.array([len(v) for v, _ in self.hulls], dtype=np.int64),
+                "face_counts": np.array([len(f) for _, f in self.hulls], dtype=np.int64)}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> "ObjectShape":
+        hulls, v0, f0 = [], 0, 0
+        for nv, nf in zip(arrays["vertex_counts"].tolist(), arrays["face_counts"].tolist()):
+            hulls.append((arrays["vertices"][v0:v0 + nv], arrays["faces"][f0:f0 + nf]))
+            v0, f0 = v0 + nv, f0 + nf
+        if not hulls or v0 != len(arrays["vertices"]) or f0 != len(arrays["faces"]):
+            raise ValueError("object shape arrays do not add up")
+        return cls(np.asarray(arrays["com"], dtype=np.float64).reshape(3), tuple(hulls))
+
+
 def import_pybullet():
     """pybullet, imported without its build-time banner (printed by C code on stderr)."""
     import sys
@@ -167,18 +206,16 @@ class Simulator:
     def object_shape(self, key: str, parts: Sequence) -> tuple[int, np.ndarray]:
         """Collision shape id and centre of mass (3,) for an object's convex parts, cached by key.
 
-        parts : sequence of trimesh.Trimesh convex parts in the object frame (metres).
+        parts : sequence of trimesh.Trimesh convex parts in the object frame (metres), or
+        their ObjectShape.
         """
         if key in self._objects:
             return self._objects[key]
         if key not in self._files:
-            if not parts:
-                raise ValueError("an object needs at least one convex part to simulate")
-            com = parts_centre_of_mass(parts)
+            shape = parts if isinstance(parts, ObjectShape) else ObjectShape.from_parts(parts)
             path = os.path.join(self._tmp.name, f"object-{len(self._files)}.obj")
-            hulls = [part.convex_hull for part in parts]
-            _write_parts_obj([(np.asarray(h.vertices) - com, np.asarray(h.faces)) for h in hulls], path)
-            self._files[key] = (path, com)
+            _write_parts_obj(shape.hulls, path)
+            self._files[key] = (path, shape.com)
         path, com = self._files[key]
         sid = self.p.createCollisionShape(self.p.GEOM_MESH, fileName=path, physicsClientId=self.client)
         if sid < 0:
