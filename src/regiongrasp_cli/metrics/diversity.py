@@ -84,6 +84,21 @@ def div_dist(vertices: np.ndarray, groups: np.ndarray | None = None, seed: int =
     return DivDist(float(np.mean(rms)), mse_mm2, mse_mm2 / 3000.0, len(rms), pairs)
 
 
+def _one_blas_thread():
+    """A context in which BLAS runs on one thread (threadpoolctl; a no-op without it).
+
+    kmeans2's distances are small BLAS products (K x k over D = 3V): threaded OpenBLAS spends
+    its time waking threads, and on a busy 2-core machine k-means took 0.5-12 s against 0.2 s
+    on one thread. The results are the same bits (each output element is one dot product)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        from contextlib import nullcontext
+
+        return nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts: int = 10) -> ClusterDiversity:
     """Cluster entropy of K grasps. features : (K, D) in cm (e.g. 21 keypoints flattened).
 
@@ -102,7 +117,7 @@ def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts
         return ClusterDiversity(0.0, 0.0, 0.0, k, n)
     rng = np.random.default_rng(seed)
     best = None
-    with warnings.catch_warnings():
+    with _one_blas_thread(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # kmeans2 warns about empty clusters; they count as 0
         for _ in range(max(1, restarts)):
             c, lab = kmeans2(x, k, minit="++", seed=rng)
