@@ -5,6 +5,8 @@ in-process time of the network part.
 
     python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W] [--skip-metrics] [--other-src DIR]
 
+The metrics cases run `--repeats // 2` times each (use --repeats 10 for medians of 5).
+
 Targets (issue 10): generate -n 20 at most 1.0 s over importing torch; ten meshes x 20 grasps
 in one call at most 3 s over importing torch; the network part for 20 grasps at most 50 ms;
 --help under 0.5 s.
@@ -123,7 +125,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="OMP_NUM_THREADS of every timed process")
     ap.add_argument("--skip-metrics", action="store_true", help="time only the --no-metrics runs")
     ap.add_argument("--other-src", type=Path, default=None,
-                    help="also time the --no-metrics runs with this source tree's package (e.g. an export of main), in turn with ours")
+                    help="also time the --no-metrics runs (and, unless --skip-metrics, the one-mesh metrics runs) "
+                         "with this source tree's package (e.g. an export of main), in turn with ours")
     args = ap.parse_args()
 
     def env_for(src: Path) -> dict:
@@ -160,6 +163,11 @@ def main() -> None:
             "generate -n 20 (metrics + simulation)": (gen, half, env),
             "10 meshes x 20 --no-simulate (metrics)": ([*ten, "--no-simulate"], 1, env),
         })
+        if args.other_src is not None:
+            cases.update({
+                "other: generate -n 20 --no-simulate (metrics)": ([*gen, "--no-simulate"], half, other),
+                "other: generate -n 20 (metrics + simulation)": (gen, half, other),
+            })
     targets = {"generate -n 20": 1.0, "10 meshes": 3.0, "other: generate": 1.0, "other: 10 meshes": 3.0}
     results = timed_round_robin(cases)
     torch_s, torch_cpu = results[baseline]
