@@ -161,3 +161,29 @@ def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weigh
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip().splitlines()[-1] == "[]"
     assert (tmp_path / "run" / "scene.glb").is_file() and (tmp_path / "run" / "viewer.html").is_file()
+
+
+def test_generate_metrics_import_neither_trimesh_nor_matplotlib(tmp_path, random_weights):
+    """The default metrics read generate's own object.obj with numpy and draw the histograms
+    with Pillow: trimesh (~0.3 s) and matplotlib (~1 s) stay out (with the simulation, trimesh
+    stays out once the object's shape is in the user cache: tests/metrics/test_fast_paths.py)."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from regiongrasp_cli.cli import main\n"
+        f"sys.argv = ['regiongrasp', 'generate', {str(MUG)!r}, '--center', '0,-0.04,0.045', '-n', '2',\n"
+        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(random_weights)!r}, '--no-simulate']\n"
+        "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
+        "print(sorted(m for m in ('trimesh', 'networkx', 'matplotlib') if m in sys.modules))\n"
+    )
+    src = str(Path(__file__).resolve().parents[2] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH", "")) if p),
+           "OMP_NUM_THREADS": "1", "REGIONGRASP_CACHE": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=180)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "[]"
+    run = tmp_path / "run"
+    assert (run / "report.json").is_file() and (run / "report_histograms.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
