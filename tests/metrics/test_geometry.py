@@ -134,3 +134,31 @@ def test_occupancy_cache_file_round_trip(tmp_path):
     path.write_bytes(b"not an npz")  # a damaged cache is rebuilt, not trusted
     rebuilt = ObjectGeometry.build(ball.vertices, ball.faces, pts, np.arange(3)).occupancy(cache_file=str(path))
     assert rebuilt.volume_cm3() == first.volume_cm3()
+
+
+@pytest.mark.parametrize("shape", ["sphere", "overlapping_boxes", "open_box"])
+def test_mesh_distance_equals_libigl_signed_distance_bit_for_bit(shape):
+    """MeshDistance keeps libigl's trees between queries and must give exactly its
+    signed_distance (winding sign): meshes closed, self-overlapping (winding 2) and open."""
+    import trimesh
+
+    from regiongrasp_cli.metrics.geometry import MeshDistance, signed_distance
+
+    if shape == "sphere":
+        mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
+    elif shape == "overlapping_boxes":
+        mesh = trimesh.util.concatenate([trimesh.creation.box((0.04, 0.04, 0.04)),
+                                         trimesh.creation.box((0.04, 0.02, 0.02), trimesh.transformations.translation_matrix((0.02, 0, 0)))])
+    else:
+        mesh = trimesh.creation.box((0.04, 0.04, 0.04))
+        mesh = trimesh.Trimesh(mesh.vertices, mesh.faces[2:], process=False)  # one side missing
+    rng = np.random.default_rng(0)
+    q = np.concatenate([rng.uniform(-0.05, 0.05, (4000, 3)),
+                        np.asarray(mesh.vertices) + rng.normal(0, 1e-4, (len(mesh.vertices), 3)),
+                        np.asarray(mesh.vertices)])  # on the surface: d = 0
+    ref = signed_distance(q, mesh.vertices, mesh.faces, "winding")
+    md = MeshDistance(mesh.vertices, mesh.faces)
+    assert np.array_equal(md.signed_distance(q), ref)
+    assert np.array_equal(md.signed_distance(q[::7]), ref[::7])  # trees reused
+    assert np.array_equal(md.negative(q), ref < 0)
+    assert (ref < 0).any() and (ref > 0).any()

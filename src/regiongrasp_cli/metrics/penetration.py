@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from regiongrasp_cli.metrics.geometry import inside, signed_distance
+from regiongrasp_cli.metrics.geometry import MeshDistance, inside, signed_distance
 
 _M3_TO_CM3 = 1e6
 _CHILDREN = np.stack(np.meshgrid(*[np.arange(2)] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -191,6 +191,7 @@ def interpenetration_volume(
     starts = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(b0, b1)], indexing="ij"), -1).reshape(-1, 3) * size
     count = 0
     level = occ.top_level
+    hand = None  # the hand's distance trees, built at the first query and kept for every level
     while len(starts):
         blocks = starts // size
         any_in = occ.any_inside[level][blocks[:, 0], blocks[:, 1], blocks[:, 2]]
@@ -199,11 +200,14 @@ def interpenetration_volume(
             break
         # Cells outside [i0, i1) are outside the overlap box, hence outside one of the meshes'
         # boxes; a block is only counted in full if the hand surely contains it, so they add 0.
-        sd = signed_distance(_centres(occ.origin, starts, pitch, size), hv, hand_sealed_faces)
-        r = _radius(size, pitch)
+        if hand is None:
+            hand = MeshDistance(hv, hand_sealed_faces)  # = signed_distance(..., hv, faces), trees kept
+        centres = _centres(occ.origin, starts, pitch, size)
         if size == 1:
-            count += int(np.count_nonzero(sd < 0))  # any_inside at level 0 is the occupancy
+            count += int(np.count_nonzero(hand.negative(centres)))  # any_inside at level 0 is the occupancy
             break
+        sd = hand.signed_distance(centres)
+        r = _radius(size, pitch)
         full = (sd < -r) & occ.all_inside[level][blocks[:, 0], blocks[:, 1], blocks[:, 2]]
         count += int(full.sum()) * size**3
         size //= 2
