@@ -162,7 +162,7 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
     pad = 0.05 * (hi - lo)
     xlo, xhi = lo - pad, hi + pad
     top_count = max(1, int(counts.max()))
-    ymax = top_count * 1.1
+    ymax = top_count * 1.3  # headroom: the legend sits above the tallest bar
 
     def px(x):
         return x0 + (x - xlo) / (xhi - xlo) * (x1 - x0)
