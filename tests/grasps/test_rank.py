@@ -66,6 +66,7 @@ def test_top_k_without_metrics_still_scores(tmp_path, random_weights):
         (["--top-k", "5"], "more than the 4 grasps"),
         (["--refine-steps", "-1"], "--refine-steps"),
         (["--refine", "--refine-steps", "-1"], "--refine-steps"),
+        (["--threads", "0"], "--threads must be positive"),
     ],
 )
 def test_bad_values_are_one_line_exit_2_nothing_written(tmp_path, random_weights, args, message):
@@ -76,3 +77,20 @@ def test_bad_values_are_one_line_exit_2_nothing_written(tmp_path, random_weights
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and message in lines[0], result.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_generate_runs_torch_on_one_thread_unless_told(tmp_path, random_weights):
+    """One torch thread by default (more crawl on a busy machine), --threads N otherwise."""
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        for args, want in (([], 1), (["--threads", "2"], 2)):
+            torch.set_num_threads(3)
+            out = tmp_path / f"t{want}"
+            result = runner.invoke(app, ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "2", "--no-metrics",
+                                         "--weights", str(random_weights), "--out", str(out), *args])
+            assert result.exit_code == 0, result.output
+            assert torch.get_num_threads() == want
+    finally:
+        torch.set_num_threads(before)

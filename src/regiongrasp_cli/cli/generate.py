@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
+from regiongrasp_cli.cli._common import guarded, parse_vector, print_json, require_positive, set_torch_threads
 
 REFINE_STEPS = 40  # = grasps.refine.DEFAULT_STEPS (not imported: --help must not load torch)
 
@@ -60,6 +60,7 @@ def generate(
     hand: Annotated[str, typer.Option("--hand", help="Hand model: open (bundled) or mano (needs --mano-model).")] = "open",
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (or set REGIONGRASP_MANO_MODEL).")] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    threads: Annotated[int, typer.Option("--threads", help="CPU threads for torch. One is the default: the batches are small, and with more, torch's threads wait on each other on a busy machine (--refine of 20 took 204 s with torch's default against 16 s with one, both cores loaded).")] = 1,
     metrics: Annotated[bool, typer.Option("--metrics/--no-metrics", help="Measure the grasps and write report.json/report.md.")] = True,
     simulate: Annotated[bool, typer.Option("--simulate/--no-simulate", help="Include the pybullet displacement test in the metrics.")] = True,
     refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation: hands deeper than 2 mm inside the object are first moved out along its surface normal (translation only), then Adam steps on the synthesiser's energy (penetration out, finger pads and every hand segment within 2 cm pulled onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). A hand keeps its sampled pose when no step lowers its energy. The report gives the metrics before and after.")] = False,
@@ -85,6 +86,7 @@ def generate(
         raise InputError(f"--hand must be open or mano, got {hand!r}")
     if weights is not None and not weights.is_file():
         raise InputError(f"--weights file not found: {weights}")
+    require_positive(threads, "--threads")
     from regiongrasp_cli.grasps.rank import check_top_k
     from regiongrasp_cli.grasps.refine import RefineConfig
 
@@ -98,6 +100,8 @@ def generate(
         raise InputError("give at least one mesh (or --mesh-list)")
 
     from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate as run_generate
+
+    set_torch_threads(threads)
 
     regions = [RegionRequest(center=parse_vector(c, "--center")) for c in (center or [])]
     regions += [RegionRequest(point_index=i) for i in (point_index or [])]
