@@ -185,3 +185,15 @@ def test_paper_model_builds_and_runs_one_sample():
     pts, nb, ce, rm, rp, hand = _inputs(cfg, b=1)
     out = model(pts, nb, ce, rm, rp, hand, torch.randn(1, 64))
     assert out.hand.rotmats.shape == (1, 16, 3, 3)
+
+
+def test_region_distance_is_the_masked_nearest_point():
+    from regiongrasp_cli.model.losses import region_distance
+
+    points = torch.tensor([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]])
+    mask = torch.tensor([[False, True, True]])
+    v = torch.tensor([[[0.1, 0.0, 0.0], [0.0, 1.5, 0.0]]], requires_grad=True)
+    d = region_distance(v, points, mask)
+    torch.testing.assert_close(d, torch.tensor([[0.9, 0.5]]))  # point 0 is not in the region
+    d.sum().backward()
+    torch.testing.assert_close(v.grad, torch.tensor([[[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]]))

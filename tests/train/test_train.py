@@ -182,6 +182,28 @@ def test_penetration_term_is_logged_and_trains(hand_spec, tmp_path):
     assert rows and all(r["penetration"] != "" for r in rows)
 
 
+def test_prior_region_term_pulls_prior_samples_and_is_logged(hand_spec, tmp_path):
+    """loss.prior_region: a prior sample's thumb-pulp distance to the region, with gradient
+    into the decoder and the condition (not the posterior encoder, which it never sees)."""
+    from .conftest import make_dataset
+
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=3", "loss.prior_region=20", "train.log_every=1"])
+    trainer = Trainer(cfg, _data(cfg, root), hand_spec, tmp_path / "run", progress=False)
+    parts = trainer.losses(trainer._batch(trainer.epoch_batches(0)[0]))
+    assert 0 < float(parts["prior_region"].detach()) < 1.0  # metres
+    trainer.model.zero_grad()
+    parts["prior_region"].backward()
+    grads = {n: p.grad for n, p in trainer.model.named_parameters()}
+    assert any(g is not None and g.abs().sum() > 0 for n, g in grads.items() if n.startswith("vae_decoder"))
+    assert all(g is None or g.abs().sum() == 0 for n, g in grads.items() if n.startswith("vae_encoder"))
+    result = run_training(cfg, root, tmp_path / "run2", hand=hand_spec, region_fn=euclidean_region, progress=False)
+    rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
+    assert rows and all(r["prior_region"] != "" for r in rows)
+    with pytest.raises(InputError, match="prior_region"):
+        load_config("cpu", ["loss.prior_region=-1"])
+
+
 def test_negative_penetration_weight_is_refused():
     with pytest.raises(InputError, match="penetration"):
         load_config("cpu", ["loss.penetration=-1"])

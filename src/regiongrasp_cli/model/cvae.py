@@ -39,6 +39,7 @@ class CVAEOutput:
     hand: DecodedHand
     mean: torch.Tensor  # (B, L)
     logvar: torch.Tensor  # (B, L)
+    prior_hand: DecodedHand | None = None  # decoded from prior noise when the caller gave it
 
 
 def _mlp(widths: tuple[int, ...]) -> nn.Sequential:
@@ -146,17 +147,21 @@ class RegionGraspCVAE(nn.Module):
 
     def forward(self, obj_points: torch.Tensor, neighborhoods: torch.Tensor, centers: torch.Tensor,
                 region_mask: torch.Tensor, region_points: torch.Tensor, hand_points: torch.Tensor,
-                noise: torch.Tensor, obj_tokens: torch.Tensor | None = None) -> CVAEOutput:
+                noise: torch.Tensor, obj_tokens: torch.Tensor | None = None,
+                prior_noise: torch.Tensor | None = None) -> CVAEOutput:
         """Training pass: posterior from the ground-truth hand, reparameterised sample, decode.
 
-        noise (B, L) standard normal drawn by the caller from its own seeded generator.
+        noise (B, L) standard normal drawn by the caller from its own seeded generator;
+        prior_noise (B, L): also decode these prior samples under the same condition (for a
+        loss on what inference will produce).
         """
         z_c, tokens = self.condition(obj_points, neighborhoods, centers, region_mask, region_points, obj_tokens)
         f_i = self.interaction(hand_points, tokens, centers)
         mean, logvar = self.vae_encoder(torch.cat([f_i, z_c], dim=-1)).chunk(2, dim=-1)
         logvar = logvar.clamp(-20.0, 10.0)
         z = mean + noise * (0.5 * logvar).exp()
-        return CVAEOutput(self.decode(z, z_c), mean, logvar)
+        prior = None if prior_noise is None else self.decode(prior_noise, z_c)
+        return CVAEOutput(self.decode(z, z_c), mean, logvar, prior)
 
     @torch.no_grad()
     def sample(self, obj_points: torch.Tensor, neighborhoods: torch.Tensor, centers: torch.Tensor,

@@ -72,3 +72,13 @@ def point_penetration(vertices: torch.Tensor, points: torch.Tensor, normals: tor
 def penetration_loss(vertices: torch.Tensor, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
     """Mean penetration depth over hand points and batch (metres): (B,V,3), (B,N,3) x 2 -> scalar."""
     return point_penetration(vertices, points, normals).mean()
+
+
+def region_distance(vertices: torch.Tensor, points: torch.Tensor, in_region: torch.Tensor) -> torch.Tensor:
+    """Distance of each vertex to the nearest region point.
+
+    vertices (B, P, 3), points (B, N, 3), in_region (B, N) bool (at least one True per row)
+    -> (B, P) metres; differentiable in the vertices.
+    """
+    d = torch.cdist(vertices, points)  # (B, P, N)
+    return d.masked_fill(~in_region[:, None, :], float("inf")).amin(dim=-1)

@@ -29,6 +29,7 @@ class LossConfig:
     edges: float = 30.0
     kl: float = 0.005
     penetration: float = 0.0  # x mean depth (m) of the H-Enc hand points inside the object cloud
+    prior_region: float = 0.0  # x mean distance (m) of a prior sample's thumb pulp to the region
 
 
 @dataclass(frozen=True)
@@ -274,6 +275,8 @@ def validate(config: RunConfig) -> None:
         raise InputError("config model.o_enc.width must be divisible by pretrain.decoder_heads")
     if config.loss.penetration < 0.0:
         raise InputError("config loss.penetration must be >= 0")
+    if config.loss.prior_region < 0.0:
+        raise InputError("config loss.prior_region must be >= 0")
     if config.train.batch_size < 1 or config.pretrain.batch_size < 1:
         raise InputError("config batch sizes must be positive")
     if not 0.0 <= config.train.val_fraction < 1.0:

@@ -26,7 +26,7 @@ from torch import nn
 
 from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
-from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, penetration_loss, vertex_l1
+from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, penetration_loss, region_distance, vertex_l1
 from regiongrasp_cli.train.checkpoint import (
     latest_checkpoint, load_checkpoint, load_weights, restore_model_and_optimizer, save_checkpoint, save_weights,
 )
@@ -34,7 +34,7 @@ from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
 
-LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "val_cr", "seconds"]
+LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "val_cr", "seconds"]
 VAL_SEED = 1234
 
 
@@ -220,11 +220,14 @@ class Trainer:
         return b
 
     def losses(self, b: dict) -> dict[str, torch.Tensor]:
-        noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
-        out = self.net(b["obj_points"], b["neighborhoods"], b["centers"], b["region_mask"], b["region_points"],
-                       b["hand_points"], noise, b["obj_tokens"])
-        pred = self.hand.vertices(out.hand.rotmats, out.hand.betas, out.hand.transl)
         lc = self.config.loss
+        noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
+        prior_noise = None
+        if lc.prior_region > 0:
+            prior_noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
+        out = self.net(b["obj_points"], b["neighborhoods"], b["centers"], b["region_mask"], b["region_points"],
+                       b["hand_points"], noise, b["obj_tokens"], prior_noise)
+        pred = self.hand.vertices(out.hand.rotmats, out.hand.betas, out.hand.transl)
         verts = vertex_l1(pred, b["gt_vertices"])
         edges = edge_l1(pred, b["gt_vertices"], self.edges)
         kl = kl_standard_normal(out.mean, out.logvar)
@@ -234,6 +237,13 @@ class Trainer:
             idx = self.hand.point_idx.to(self.device)
             parts["penetration"] = penetration_loss(pred[:, idx], b["obj_points"], b["obj_normals"])
             loss = loss + lc.penetration * parts["penetration"]
+        if lc.prior_region > 0:
+            # The thumb of a prior sample (what `generate` decodes) pulled onto the region: the
+            # reconstruction alone lets the decoder take the thumb's place from the posterior code.
+            h = out.prior_hand
+            pulp = self.hand.vertices(h.rotmats, h.betas, h.transl)[:, self.hand.thumb_pulp.to(self.device)]
+            parts["prior_region"] = region_distance(pulp, b["obj_points"], b["region_points"]).mean()
+            loss = loss + lc.prior_region * parts["prior_region"]
         return {"loss": loss, **parts}
 
     def train_step(self, rows: torch.Tensor) -> dict[str, float]:
@@ -344,6 +354,7 @@ class Trainer:
                         log.write({"step": self.step, "epoch": epoch, "lr": f"{parts['lr']:.3e}", "loss": f"{parts['loss']:.6f}",
                                    "verts": f"{parts['verts']:.6f}", "edges": f"{parts['edges']:.6f}", "kl": f"{parts['kl']:.4f}",
                                    "penetration": f"{parts['penetration']:.6f}" if "penetration" in parts else "",
+                                   "prior_region": f"{parts['prior_region']:.6f}" if "prior_region" in parts else "",
                                    "val_cr": val_cr, "seconds": f"{time.perf_counter() - t0:.1f}"})
                     bar(self.step, parts["loss"], self.best_val_cr)
                     if tc.checkpoint_every and self.step % tc.checkpoint_every == 0:
