@@ -67,8 +67,9 @@ def test_tiny_overfit(hand_spec, tmp_path):
     from .conftest import make_dataset
 
     root = make_dataset(tmp_path / "g", num_grasps=4)
+    # The paper's losses only: the prior-sample term cannot be overfitted (fresh noise each step).
     cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=100", "optim.lr=3e-3", "optim.lr_h_enc=3e-3",
-                                                 "optim.lr_o_enc=1e-3"])
+                                                 "optim.lr_o_enc=1e-3", "loss.penetration=0", "loss.prior_region=0"])
     result = run_training(cfg, root, tmp_path / "run", hand=hand_spec, region_fn=euclidean_region, progress=False)
     first = np.mean(result.last_losses[:3])
     last = np.mean(result.last_losses[-5:])
