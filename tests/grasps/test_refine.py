@@ -33,7 +33,9 @@ def refined(sampled):
     from regiongrasp_cli.synth.hand import SynthHand
 
     sampler, grasps = sampled
-    return refine_grasps(grasps, SynthHand.from_asset(sampler.asset), RefineConfig(steps=10))
+    # The default 40 steps: after 10, a hand can still be on its way back to the region (v5's
+    # seed-3 hands 1 and 3: 7 -> 11 and 4 -> 12 mm from it at step 10, 3 and 7 mm at step 40).
+    return refine_grasps(grasps, SynthHand.from_asset(sampler.asset), RefineConfig())
 
 
 def _pulp_in_region(grasps) -> np.ndarray:
@@ -73,7 +75,7 @@ def test_refined_parameters_pose_the_refined_hands(sampled, refined):
     out = sampler.hand_model(global_orient=t(grasps.global_orient), hand_pose=t(grasps.hand_pose),
                              betas=t(grasps.betas), transl=t(grasps.transl))
     np.testing.assert_allclose(out.vertices.numpy(), grasps.vertices, atol=2e-5)
-    assert grasps.meta["refine"]["steps"] == 10 and len(grasps.unrefined) == len(grasps)
+    assert grasps.meta["refine"]["steps"] == RefineConfig().steps and len(grasps.unrefined) == len(grasps)
 
 
 def test_zero_steps_keep_the_sampled_hands(sampled):

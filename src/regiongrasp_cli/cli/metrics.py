@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import guarded, print_json
+from regiongrasp_cli.cli._common import guarded, print_json, set_torch_threads
 
 
 @guarded
@@ -54,6 +54,10 @@ def metrics(
             raise InputError("--benchmark generates its own grasps: give no OUTDIR")
         if refine_steps is not None and not refine:
             raise InputError("--refine-steps goes with --refine")
+        # One torch thread, as generate: with torch's default threads the test benchmark's
+        # sampling and refinement took 308 and 289 s on the busy 2 cores (v4), with one
+        # thread 29 and 24 s (v5, OMP_NUM_THREADS=1).
+        set_torch_threads(1)
         _benchmark(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
                    baseline=baseline, refine=refine, refine_steps=refine_steps, ground_truth=ground_truth, out=out, workers=workers, seed=seed,
                    json_out=json_out, simulate=simulate, strict=strict, gravity_axis=gravity_axis)

@@ -240,13 +240,10 @@ class Trainer:
         if lc.prior_region > 0:
             # The thumb of a prior sample (what `generate` decodes) pulled onto the region: the
             # reconstruction alone lets the decoder take the thumb's place from the posterior code.
-            # It moves the whole hand: the finger joints and the shape get no gradient from it
-            # (with them, the thumb reached the region through contorted fingers and extreme
-            # betas: model card, v6).
+            # Off in cpu.toml: at 20 it took the val CR to 93 % through crumpled hands and extreme
+            # betas, and with the finger joints and betas detached it did not train (model card).
             h = out.prior_hand
-            rot = torch.cat([h.rotmats[:, :1], h.rotmats[:, 1:].detach()], dim=1)
-            betas = None if h.betas is None else h.betas.detach()
-            pulp = self.hand.vertices(rot, betas, h.transl)[:, self.hand.thumb_pulp.to(self.device)]
+            pulp = self.hand.vertices(h.rotmats, h.betas, h.transl)[:, self.hand.thumb_pulp.to(self.device)]
             parts["prior_region"] = region_distance(pulp, b["obj_points"], b["region_points"]).mean()
             loss = loss + lc.prior_region * parts["prior_region"]
         return {"loss": loss, **parts}
