@@ -139,9 +139,8 @@ def test_preview_draws_a_sheet_and_embeds_it_in_the_report(tmp_path, random_weig
     assert (out / "viewer.html").is_file()
 
 
-def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weights):
-    """Start-up budget (issue 10): trimesh and networkx cost ~0.2-0.4 s to import; a plain
-    `generate --no-metrics` reads, samples, places the region and writes without them."""
+def _heavy_modules_after_generate(tmp_path, weights, flag: str, modules: tuple[str, ...], env_extra: dict) -> list[str]:
+    """Run `regiongrasp generate mug -n 2 FLAG` in a fresh interpreter; which of `modules` it imported."""
     import os
     import subprocess
     import sys
@@ -150,16 +149,25 @@ def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weigh
         "import sys\n"
         "from regiongrasp_cli.cli import main\n"
         f"sys.argv = ['regiongrasp', 'generate', {str(MUG)!r}, '--center', '0,-0.04,0.045', '-n', '2',\n"
-        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(random_weights)!r}, '--no-metrics']\n"
+        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(weights)!r}, {flag!r}]\n"
         "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
-        "print(sorted(m for m in ('trimesh', 'networkx', 'matplotlib', 'pybullet') if m in sys.modules))\n"
+        f"print(sorted(m for m in {modules!r} if m in sys.modules))\n"
     )
     src = str(Path(__file__).resolve().parents[2] / "src")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH", "")) if p),
-           "OMP_NUM_THREADS": "1"}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+           "OMP_NUM_THREADS": "1", **env_extra}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=180)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip().splitlines()[-1] == "[]"
+    import ast
+
+    return ast.literal_eval(done.stdout.strip().splitlines()[-1])  # the printed list of names
+
+
+def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weights):
+    """Start-up budget (issue 10): trimesh and networkx cost ~0.2-0.4 s to import; a plain
+    `generate --no-metrics` reads, samples, places the region and writes without them."""
+    assert _heavy_modules_after_generate(tmp_path, random_weights, "--no-metrics",
+                                         ("trimesh", "networkx", "matplotlib", "pybullet"), {}) == []
     assert (tmp_path / "run" / "scene.glb").is_file() and (tmp_path / "run" / "viewer.html").is_file()
 
 
@@ -167,23 +175,7 @@ def test_generate_metrics_import_neither_trimesh_nor_matplotlib(tmp_path, random
     """The default metrics read generate's own object.obj with numpy and draw the histograms
     with Pillow: trimesh (~0.3 s) and matplotlib (~1 s) stay out (with the simulation, trimesh
     stays out once the object's shape is in the user cache: tests/metrics/test_fast_paths.py)."""
-    import os
-    import subprocess
-    import sys
-
-    code = (
-        "import sys\n"
-        "from regiongrasp_cli.cli import main\n"
-        f"sys.argv = ['regiongrasp', 'generate', {str(MUG)!r}, '--center', '0,-0.04,0.045', '-n', '2',\n"
-        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(random_weights)!r}, '--no-simulate']\n"
-        "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
-        "print(sorted(m for m in ('trimesh', 'networkx', 'matplotlib') if m in sys.modules))\n"
-    )
-    src = str(Path(__file__).resolve().parents[2] / "src")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH", "")) if p),
-           "OMP_NUM_THREADS": "1", "REGIONGRASP_CACHE": str(tmp_path / "cache")}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=180)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip().splitlines()[-1] == "[]"
+    assert _heavy_modules_after_generate(tmp_path, random_weights, "--no-simulate", ("trimesh", "networkx", "matplotlib"),
+                                         {"REGIONGRASP_CACHE": str(tmp_path / "cache")}) == []
     run = tmp_path / "run"
     assert (run / "report.json").is_file() and (run / "report_histograms.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
