@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import guarded, parse_vector, print_json, require_positive, set_torch_threads
+from regiongrasp_cli.cli._common import guarded, parse_vector, print_json, set_torch_threads
 
 REFINE_STEPS = 40  # = grasps.refine.DEFAULT_STEPS (not imported: --help must not load torch)
 
@@ -86,7 +86,7 @@ def generate(
         raise InputError(f"--hand must be open or mano, got {hand!r}")
     if weights is not None and not weights.is_file():
         raise InputError(f"--weights file not found: {weights}")
-    require_positive(threads, "--threads")
+    set_torch_threads(threads)  # checks --threads before anything is read or written
     from regiongrasp_cli.grasps.rank import check_top_k
     from regiongrasp_cli.grasps.refine import RefineConfig
 
@@ -100,8 +100,6 @@ def generate(
         raise InputError("give at least one mesh (or --mesh-list)")
 
     from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate as run_generate
-
-    set_torch_threads(threads)
 
     regions = [RegionRequest(center=parse_vector(c, "--center")) for c in (center or [])]
     regions += [RegionRequest(point_index=i) for i in (point_index or [])]
