@@ -28,3 +28,21 @@ def test_gradient_pushes_vertices_out():
     penetration_loss(verts, points, normals).backward()
     assert torch.all(verts.grad[..., 2] < 0)  # descending the loss raises z: out of the object
     torch.testing.assert_close(verts.grad[..., :2], torch.zeros(1, 2, 2))
+
+
+def test_pose_prior_is_zero_inside_the_limits_and_grows_outside():
+    from regiongrasp_cli.model.losses import pose_prior
+
+    axes = torch.eye(3).expand(15, 3, 3)
+    limits = torch.tensor([-0.5, 0.5]).expand(15, 3, 2)
+    inside = torch.full((2, 45), 0.2)
+    assert torch.equal(pose_prior(inside, axes, limits), torch.zeros(2))
+    out = inside.clone()
+    out[0, 0] = 0.9  # joint 1, flexion 0.4 rad past its limit
+    out[1, 44] = -1.5  # joint 15, twist 1.0 rad below
+    assert torch.allclose(pose_prior(out, axes, limits), torch.tensor([0.4, 1.0]), atol=1e-6)
+    betas = torch.tensor([[1.0, -1.5], [3.0, -4.0]])  # within 2 sd; 1 and 2 beyond
+    assert torch.allclose(pose_prior(inside, axes, limits, betas), torch.tensor([0.0, 1.0 + 4.0]))
+    out.requires_grad_(True)
+    pose_prior(out, axes, limits).sum().backward()
+    assert out.grad[0, 0] > 0 and out.grad[1, 44] < 0 and out.grad[0, 1] == 0

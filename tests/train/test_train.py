@@ -19,6 +19,7 @@ from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_weights
 from regiongrasp_cli.train.config import load_config
 from regiongrasp_cli.train.dataset import load_training_data
 from regiongrasp_cli.train.loop import Trainer, condition_hit_rate, lr_factor, run_training
+from regiongrasp_cli.train.handspec import make_hand_spec
 
 from .conftest import euclidean_region, tiny_overrides
 
@@ -203,6 +204,69 @@ def test_prior_region_term_pulls_prior_samples_and_is_logged(hand_spec, tmp_path
     assert rows and all(r["prior_region"] != "" for r in rows)
     with pytest.raises(InputError, match="prior_region"):
         load_config("cpu", ["loss.prior_region=-1"])
+
+
+def test_prior_penetration_and_pose_terms_train_the_decoder_and_are_logged(tmp_path):
+    """loss.prior_penetration / loss.prior_pose act on a prior sample only: gradient into the
+    decoder, none into the posterior encoder; both are logged; a hand layer without joint
+    limits is refused by name."""
+    import torch
+
+    from .conftest import TinyHand, make_dataset
+
+    tiny = TinyHand()
+    tiny.register_buffer("joint_axes", torch.eye(3).expand(15, 3, 3).contiguous())
+    tiny.register_buffer("joint_limits", torch.tensor([0.1, 0.5]).expand(15, 3, 2).contiguous())
+    spec = make_hand_spec(tiny, "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48)
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=2", "loss.prior_penetration=30",
+                                                 "loss.prior_pose=1", "train.log_every=1"])
+    trainer = Trainer(cfg, _data(cfg, root), spec, tmp_path / "run", progress=False)
+    parts = trainer.losses(trainer._batch(trainer.epoch_batches(0)[0]))
+    assert float(parts["prior_pose"].detach()) > 0  # poses near the rest pose leave [0.1, 0.5] rad
+    assert float(parts["prior_penetration"].detach()) >= 0
+    trainer.model.zero_grad()
+    parts["prior_pose"].backward()
+    grads = {n: p.grad for n, p in trainer.model.named_parameters()}
+    assert any(g is not None and g.abs().sum() > 0 for n, g in grads.items() if n.startswith("vae_decoder"))
+    assert all(g is None or g.abs().sum() == 0 for n, g in grads.items() if n.startswith("vae_encoder"))
+    result = run_training(cfg, root, tmp_path / "run2", hand=spec, region_fn=euclidean_region, progress=False)
+    rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
+    assert rows and all(r["prior_pose"] != "" and r["prior_penetration"] != "" for r in rows)
+    bare = Trainer(cfg, _data(cfg, root), hand_spec_without_limits(), tmp_path / "run3", progress=False)
+    with pytest.raises(InputError, match="prior_pose"):
+        bare.losses(bare._batch(bare.epoch_batches(0)[0]))
+    for name in ("prior_penetration", "prior_pose"):
+        with pytest.raises(InputError, match=name):
+            load_config("cpu", [f"loss.{name}=-1"])
+
+
+def hand_spec_without_limits():
+    from .conftest import TinyHand
+
+    return make_hand_spec(TinyHand(), "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48)
+
+
+def test_train_init_starts_from_trained_weights_and_refuses_a_mismatch(hand_spec, tmp_path):
+    """train.init loads the whole model (float16 cast up); weights of another config are refused."""
+    import torch
+
+    from regiongrasp_cli.train.checkpoint import save_weights
+
+    from .conftest import make_dataset
+
+    root = make_dataset(tmp_path / "g", num_grasps=4)
+    cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=1"])
+    first = Trainer(cfg, _data(cfg, root), hand_spec, tmp_path / "a", progress=False)
+    state = {k: v.half() if v.is_floating_point() else v for k, v in first.model.state_dict().items()}
+    save_weights(tmp_path / "w.safetensors", state, first.metadata())
+    cfg_b = load_config("cpu", tiny_overrides() + ["train.max_steps=1", "train.seed=5", f"train.init={tmp_path / 'w.safetensors'}"])
+    second = Trainer(cfg_b, _data(cfg_b, root), hand_spec, tmp_path / "b", progress=False)
+    for k, v in state.items():
+        assert torch.equal(second.model.state_dict()[k], v.float()), k
+    cfg_c = load_config("cpu", tiny_overrides() + ["model.vae.latent=4", f"train.init={tmp_path / 'w.safetensors'}"])
+    with pytest.raises(InputError, match="do not match"):
+        Trainer(cfg_c, _data(cfg_c, root), hand_spec, tmp_path / "c", progress=False)
 
 
 def test_negative_penetration_weight_is_refused():

@@ -82,3 +82,20 @@ def region_distance(vertices: torch.Tensor, points: torch.Tensor, in_region: tor
     """
     d = torch.cdist(vertices, points)  # (B, P, N)
     return d.masked_fill(~in_region[:, None, :], float("inf")).amin(dim=-1)
+
+
+def pose_prior(hand_pose: torch.Tensor, axes: torch.Tensor, limits: torch.Tensor,
+               betas: torch.Tensor | None = None, betas_sd: float = 2.0) -> torch.Tensor:
+    """How far a hand is from an anatomical one: per sample, the angle (radians) by which its
+    finger joints leave their limits (summed over joints and axes) plus the squared excess of
+    each shape coefficient beyond `betas_sd` standard deviations (summed).
+
+    hand_pose (B, 45) axis-angle of joints 1-15; axes (15, 3, 3) rows (flexion, abduction,
+    twist); limits (15, 3, 2) radians (lo, hi); betas (B, nb) or None -> (B,). Differentiable.
+    """
+    ang = torch.einsum("bjc,jkc->bjk", hand_pose.reshape(hand_pose.shape[0], 15, 3), axes.to(hand_pose))
+    lim = limits.to(ang)
+    out = (torch.relu(lim[..., 0] - ang) + torch.relu(ang - lim[..., 1])).flatten(1).sum(1)
+    if betas is not None and betas.shape[1]:
+        out = out + torch.relu(betas.abs() - betas_sd).pow(2).sum(1)
+    return out

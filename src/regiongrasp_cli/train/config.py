@@ -30,6 +30,8 @@ class LossConfig:
     kl: float = 0.005
     penetration: float = 0.0  # x mean depth (m) of the H-Enc hand points inside the object cloud
     prior_region: float = 0.0  # x mean distance (m) of a prior sample's thumb pulp to the region
+    prior_penetration: float = 0.0  # x mean depth (m) of a prior sample's H-Enc points inside the cloud
+    prior_pose: float = 0.0  # x a prior sample's joint-limit excess (rad) + squared betas beyond 2 sd
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,7 @@ class TrainConfig:
     log_every: int = 20
     freeze_o_enc: bool = False  # True: O-Enc fixed (pretrained), its tokens cached per object
     o_enc_init: str = ""  # path to a pretrained O-Enc (safetensors from `regiongrasp pretrain`)
+    init: str = ""  # path to trained weights (the whole model) to fine-tune from, e.g. the bundled ones
     hand: str = "open"
     object_seed: int = 0  # seed of the 2048-point object resampling
 
@@ -275,8 +278,9 @@ def validate(config: RunConfig) -> None:
         raise InputError("config model.o_enc.width must be divisible by pretrain.decoder_heads")
     if config.loss.penetration < 0.0:
         raise InputError("config loss.penetration must be >= 0")
-    if config.loss.prior_region < 0.0:
-        raise InputError("config loss.prior_region must be >= 0")
+    for name in ("prior_region", "prior_penetration", "prior_pose"):
+        if getattr(config.loss, name) < 0.0:
+            raise InputError(f"config loss.{name} must be >= 0")
     if config.train.batch_size < 1 or config.pretrain.batch_size < 1:
         raise InputError("config batch sizes must be positive")
     if not 0.0 <= config.train.val_fraction < 1.0:

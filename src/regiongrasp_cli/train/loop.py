@@ -26,7 +26,10 @@ from torch import nn
 
 from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
-from regiongrasp_cli.model.losses import edge_l1, kl_standard_normal, penetration_loss, region_distance, vertex_l1
+from regiongrasp_cli.model.losses import (
+    edge_l1, kl_standard_normal, penetration_loss, pose_prior, region_distance, vertex_l1,
+)
+from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
 from regiongrasp_cli.train.checkpoint import (
     latest_checkpoint, load_checkpoint, load_weights, restore_model_and_optimizer, save_checkpoint, save_weights,
 )
@@ -34,7 +37,7 @@ from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
 
-LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "val_cr", "seconds"]
+LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "val_cr", "seconds"]
 VAL_SEED = 1234
 
 
@@ -155,13 +158,15 @@ class Trainer:
         torch.manual_seed(tc.seed + self.rank)
         self.model = RegionGraspCVAE(config.model, num_betas=hand.num_betas).to(self.device)
         self.o_enc_source = ""
+        if tc.init:
+            self._load_init(tc.init)
         if tc.o_enc_init:
             self._load_o_enc(tc.o_enc_init)
         self.obj_tokens: torch.Tensor | None = None
         if tc.freeze_o_enc:
             if not config.model.condition_net:
                 raise InputError("config train.freeze_o_enc needs model.condition_net = true")
-            if not tc.o_enc_init:
+            if not tc.o_enc_init and not tc.init:
                 warnings.warn("train.freeze_o_enc is set without train.o_enc_init: O-Enc stays at random init", RegionGraspWarning)
             for p in self.model.o_enc.parameters():
                 p.requires_grad_(False)
@@ -193,6 +198,16 @@ class Trainer:
             raise InputError(f"{path}: O-Enc weights do not match model.o_enc ({str(exc).splitlines()[0]})") from None
         self.o_enc_source = f"{Path(path).name}:{meta.get('step', '?')}"
 
+    def _load_init(self, path: str) -> None:
+        """train.init: the whole model from trained weights (float16 bundles are cast up)."""
+        state, meta = load_weights(path)
+        state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
+        try:
+            self.model.load_state_dict(state)
+        except RuntimeError as exc:
+            raise InputError(f"{path}: weights do not match this config's model ({str(exc).splitlines()[0]})") from None
+        self.o_enc_source = f"{Path(path).name}:{meta.get('step', '?')}"
+
     @torch.no_grad()
     def _cache_tokens(self) -> torch.Tensor:
         """Frozen O-Enc: its tokens once per object, (K, G, C)."""
@@ -222,8 +237,9 @@ class Trainer:
     def losses(self, b: dict) -> dict[str, torch.Tensor]:
         lc = self.config.loss
         noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
+        prior_terms = lc.prior_region > 0 or lc.prior_penetration > 0 or lc.prior_pose > 0
         prior_noise = None
-        if lc.prior_region > 0:
+        if prior_terms:
             prior_noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
         out = self.net(b["obj_points"], b["neighborhoods"], b["centers"], b["region_mask"], b["region_points"],
                        b["hand_points"], noise, b["obj_tokens"], prior_noise)
@@ -233,19 +249,31 @@ class Trainer:
         kl = kl_standard_normal(out.mean, out.logvar)
         parts = {"verts": verts, "edges": edges, "kl": kl}
         loss = lc.verts * verts + lc.edges * edges + lc.kl * kl
+        idx = self.hand.point_idx.to(self.device)
         if lc.penetration > 0:
-            idx = self.hand.point_idx.to(self.device)
             parts["penetration"] = penetration_loss(pred[:, idx], b["obj_points"], b["obj_normals"])
             loss = loss + lc.penetration * parts["penetration"]
-        if lc.prior_region > 0:
-            # The thumb of a prior sample (what `generate` decodes) pulled onto the region: the
-            # reconstruction alone lets the decoder take the thumb's place from the posterior code.
-            # Off in cpu.toml: at 20 it took the val CR to 93 % through crumpled hands and extreme
-            # betas, and with the finger joints and betas detached it did not train (model card).
+        if prior_terms:
+            # Terms on a prior sample (what `generate` decodes): the reconstruction alone lets the
+            # decoder take the thumb's place from the posterior code. The region term alone (v6,
+            # v8 in the model card) reached the region through crumpled hands, extreme betas and
+            # hands inside the object; the penetration and pose terms hold the sample to a hand.
             h = out.prior_hand
-            pulp = self.hand.vertices(h.rotmats, h.betas, h.transl)[:, self.hand.thumb_pulp.to(self.device)]
-            parts["prior_region"] = region_distance(pulp, b["obj_points"], b["region_points"]).mean()
-            loss = loss + lc.prior_region * parts["prior_region"]
+            prior_verts = self.hand.vertices(h.rotmats, h.betas, h.transl)
+            if lc.prior_region > 0:
+                pulp = prior_verts[:, self.hand.thumb_pulp.to(self.device)]
+                parts["prior_region"] = region_distance(pulp, b["obj_points"], b["region_points"]).mean()
+                loss = loss + lc.prior_region * parts["prior_region"]
+            if lc.prior_penetration > 0:
+                parts["prior_penetration"] = penetration_loss(prior_verts[:, idx], b["obj_points"], b["obj_normals"])
+                loss = loss + lc.prior_penetration * parts["prior_penetration"]
+            if lc.prior_pose > 0:
+                hm = self.hand.model
+                if not hasattr(hm, "joint_axes") or not hasattr(hm, "joint_limits"):
+                    raise InputError("config loss.prior_pose needs a hand layer with joint_axes and joint_limits")
+                pose = matrix_to_axis_angle(h.rotmats[:, 1:]).flatten(1)  # (B, 45)
+                parts["prior_pose"] = pose_prior(pose, hm.joint_axes, hm.joint_limits, h.betas).mean()
+                loss = loss + lc.prior_pose * parts["prior_pose"]
         return {"loss": loss, **parts}
 
     def train_step(self, rows: torch.Tensor) -> dict[str, float]:
@@ -356,7 +384,7 @@ class Trainer:
                         log.write({"step": self.step, "epoch": epoch, "lr": f"{parts['lr']:.3e}", "loss": f"{parts['loss']:.6f}",
                                    "verts": f"{parts['verts']:.6f}", "edges": f"{parts['edges']:.6f}", "kl": f"{parts['kl']:.4f}",
                                    "penetration": f"{parts['penetration']:.6f}" if "penetration" in parts else "",
-                                   "prior_region": f"{parts['prior_region']:.6f}" if "prior_region" in parts else "",
+                                   **{k: f"{parts[k]:.6f}" if k in parts else "" for k in ("prior_region", "prior_penetration", "prior_pose")},
                                    "val_cr": val_cr, "seconds": f"{time.perf_counter() - t0:.1f}"})
                     bar(self.step, parts["loss"], self.best_val_cr)
                     if tc.checkpoint_every and self.step % tc.checkpoint_every == 0:
