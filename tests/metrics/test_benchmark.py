@@ -179,3 +179,18 @@ def test_refine_options_need_benchmark_and_refine(capsys):
         assert exc.value.code == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and needle in err, err
+
+
+def test_screened_row_follows_the_model_row(tiny, tmp_path, monkeypatch):
+    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows: None)
+    result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1",
+                                      "--samples", "2", "--weights", str(tiny), "--oversample", "3",
+                                      "--no-sim", "--workers", "1", "--json", "--baseline", "none"])
+    assert result.exit_code == 0, result.output
+    table = json.loads(result.stdout)
+    assert [r["kind"] for r in table["rows"]] == ["model", "screened"]
+    raw, screened = table["rows"]
+    assert screened["method"] == f"{raw['method']}, screened x3" and screened["grasps"] == 2
+    assert table["settings"]["oversample"] == 3
+    bad = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--oversample", "0"])
+    assert bad.exit_code == 2 and "--oversample must be at least 1" in bad.output

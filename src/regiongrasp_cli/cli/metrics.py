@@ -31,6 +31,7 @@ def metrics(
     baseline: Annotated[Optional[list[str]], typer.Option("--baseline", metavar="NAME", help="--benchmark: baseline rows for each weights: no-region (the same model with the region mask removed) or none [default: no-region].", show_default=False)] = None,
     refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row 'NAME, refined' after each weights' row NAME: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
     refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: 40, as generate].", show_default=False)] = None,
+    oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: also a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept).", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
@@ -48,7 +49,8 @@ def metrics(
     if gravity_axis not in GRAVITY_DIRECTIONS:
         raise InputError(f"--gravity-axis must be one of {', '.join(GRAVITY_DIRECTIONS)}, got {gravity_axis!r}")
     given = {"--objects": objects, "--regions": regions, "--samples": samples, "--weights": weights,
-             "--baseline": baseline, "--refine": refine or None, "--refine-steps": refine_steps}
+             "--baseline": baseline, "--refine": refine or None, "--refine-steps": refine_steps,
+             "--oversample": oversample}
     if benchmark is not None:
         if outdirs:
             raise InputError("--benchmark generates its own grasps: give no OUTDIR")
@@ -60,7 +62,7 @@ def metrics(
         set_torch_threads(1)
         _benchmark(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
                    baseline=baseline, refine=refine, refine_steps=refine_steps, ground_truth=ground_truth, out=out, workers=workers, seed=seed,
-                   json_out=json_out, simulate=simulate, strict=strict, gravity_axis=gravity_axis)
+                   oversample=oversample, json_out=json_out, simulate=simulate, strict=strict, gravity_axis=gravity_axis)
         return
     for name, value in given.items():
         if value is not None:
@@ -149,7 +151,7 @@ def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground
 
 
 def _benchmark(split, *, objects, regions, samples, weights, baseline, refine, refine_steps, ground_truth, out,
-               workers, seed, json_out, simulate, strict, gravity_axis) -> None:
+               workers, seed, oversample, json_out, simulate, strict, gravity_axis) -> None:
     """`--benchmark SPLIT`: one library call (metrics.benchmark.run_benchmark), then the table."""
     import sys
 
@@ -185,6 +187,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, refine, r
         workers=default_workers() if workers is None else workers,
         metrics=MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis), seed=seed),
         refine=refine_config,
+        oversample=1 if oversample is None else oversample,
     )
     options.check()
     err = Console(stderr=True)

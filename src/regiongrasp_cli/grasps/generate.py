@@ -55,6 +55,7 @@ class GenerateOptions:
     refine: "RefineConfig | None" = None  # test-time refinement; None: the sampled hands as they are
     top_k: int | None = None  # keep the best K of num_grasps; None: keep all
     rank_metrics: "MetricsOptions | None" = None  # how --top-k measures (default: MetricsOptions())
+    oversample: int = 1  # decode oversample x num_grasps, keep num_grasps that pass `grasps.screen`
 
 
 def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
@@ -65,6 +66,21 @@ def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
 
     aa = matrix_to_axis_angle(torch.as_tensor(sampled.rotmats, dtype=torch.float64)).numpy()  # (K, 16, 3)
     return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
+
+
+def _screened(sampled: SampledHands, obj, region, asset, keep: int) -> tuple[SampledHands, dict]:
+    """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did."""
+    from regiongrasp_cli.grasps.screen import screen, screen_values
+
+    start = time.perf_counter()
+    values = screen_values(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
+                           obj.sample.normals, region.point_ids)
+    result = screen(values, keep)
+    kept = result.kept
+    out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
+    meta = {"drawn": len(values.cr), "passed": int(result.passed.sum()), "kept_passing": result.accepted,
+            "sample_index": kept.tolist(), "timing_s": {"screen": round(time.perf_counter() - start, 4)}}
+    return out, meta
 
 
 def grasp_set_for(
@@ -78,8 +94,13 @@ def grasp_set_for(
 ) -> GraspSet:
     """Sample, (refine), (measure) the grasps of one object and one region."""
     start = time.perf_counter()
-    sampled = sampler.sample(obj, region, options.num_grasps, seed=seed, mask_region=options.mask_region)
+    # The region-agnostic baseline (mask_region) knows no region, so it is not screened either.
+    oversample = 1 if options.mask_region else options.oversample
+    sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
     network_s = time.perf_counter() - start
+    screen_meta = {}
+    if oversample > 1:
+        sampled, screen_meta = _screened(sampled, obj, region, sampler.asset, options.num_grasps)
     global_orient, hand_pose = _to_params(sampled)
     asset = sampler.asset
     grasps = GraspSet(
@@ -101,7 +122,8 @@ def grasp_set_for(
             "seed": seed,
             "num_grasps": options.num_grasps,
             "weights": {k: sampler.metadata.get(k, "") for k in ("version", "hand_id", "dataset_hash", "step")},
-            "timing_s": {"network": round(network_s, 4)},
+            "timing_s": {"network": round(network_s, 4), **screen_meta.pop("timing_s", {})},
+            **({"screen": screen_meta} if screen_meta else {}),
             **options.extra_meta,
         },
     )
@@ -141,6 +163,8 @@ def generate(
     from regiongrasp_cli.grasps.rank import check_top_k
 
     check_top_k(options.top_k, options.num_grasps)
+    if options.oversample < 1:
+        raise InputError(f"--oversample must be at least 1, got {options.oversample}")
     m = sampler.config.model
     # Load, resample and place every region first: bad input fails before any output exists.
     jobs = []

@@ -18,6 +18,9 @@ Protocol (`regiongrasp metrics --benchmark SPLIT`):
   refined by `grasps.refine.refine_grasps` as `generate --refine` does
   (`grasps.generate.refiner`: one SDF scene per object), scored as a further row; the raw
   and refined rows are paired grasp for grasp.
+- Screened (`--oversample M`): each weights' grasps as `generate --oversample M` gives them
+  (M x S decoded with the same seed, the first S that pass `grasps.screen` kept), a further
+  row; the model row stays the network's own samples.
 - Ground truth (`--gt DATASET`): the dataset's grasps on the same objects (every region the
   dataset has for them), scored the same way; GDR of a row = its mean GD / their mean GD.
 - Every grasp is scored by `metrics.run` (the definitions in metrics/README.md); one
@@ -81,13 +84,15 @@ class BenchmarkOptions:
     metrics: MetricsOptions = field(default_factory=MetricsOptions)
     object_ids: tuple[str, ...] | None = None
     refine: "RefineConfig | None" = None
+    oversample: int = 1  # > 1: also a row "NAME, screened xM" per weights (`generate --oversample M`)
 
     def check(self) -> None:
         """Raise InputError (one line, naming the option) for anything unusable."""
         if self.split not in BENCHMARK_SPLITS:
             raise InputError(f"--benchmark must be one of {', '.join(BENCHMARK_SPLITS)}, got {self.split!r}")
         for name, value in (("--objects", self.num_objects), ("--regions", self.regions),
-                            ("--samples", self.samples), ("--workers", self.workers)):
+                            ("--samples", self.samples), ("--workers", self.workers),
+                            ("--oversample", self.oversample)):
             if value < 1:
                 raise InputError(f"{name} must be at least 1, got {value}")
         if not 1 <= self.region_size <= 128:
@@ -114,7 +119,7 @@ class BenchmarkOptions:
 
 @dataclass(frozen=True)
 class BenchmarkRow:
-    """One table row: label, kind ("model", "refined", "baseline" or "ground truth"), the weights file
+    """One table row: label, kind ("model", "screened", "refined", "baseline" or "ground truth"), the weights file
     (None for the ground truth), the grasps scored, the column values and the run summary."""
 
     label: str
@@ -241,6 +246,9 @@ def run_benchmark(
         if len(weights) > 1:
             stem = f"{i + 1}: {stem}"
         rows_spec.append((stem, "model", i, False, _slug(f"{i + 1}-{w.stem}")))
+        if options.oversample > 1:
+            rows_spec.append((f"{stem}, screened x{options.oversample}", "screened", i, False,
+                              _slug(f"{i + 1}-{w.stem}-screened")))
         if refiners:
             rows_spec.append((f"{stem}, refined", "refined", i, False, _slug(f"{i + 1}-{w.stem}-refined")))
         for b in options.baselines:
@@ -278,6 +286,7 @@ def run_benchmark(
                     else:
                         gen = GenerateOptions(num_grasps=options.samples, seed=seed, region_size=options.region_size,
                                               mask_region=mask, extra_meta=tag,
+                                              oversample=options.oversample if kind == "screened" else 1,
                                               command=f"regiongrasp metrics --benchmark {options.split}")
                         grasps = grasp_set_for(samplers[wi], obj, region, gen, seed)
                     if kind == "model":
@@ -355,6 +364,7 @@ def run_benchmark(
                     "region_size": options.region_size, "seed": options.seed, "workers": options.workers,
                     "baselines": list(options.baselines), "weights": [str(w) for w in weights],
                     "refine_steps": None if options.refine is None else options.refine.steps,
+                    "oversample": options.oversample,
                     "ground_truth": None if options.ground_truth is None else str(options.ground_truth),
                     "simulate": metrics.simulate, "strict": metrics.strict, "gravity_axis": metrics.sim.gravity_axis}
         result = BenchmarkResult(options.split, tuple(object_ids), regions, tuple(table_rows), settings, seconds,

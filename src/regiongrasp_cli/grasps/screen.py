@@ -1,0 +1,106 @@
+"""Screened sampling: draw M x K latent samples, keep K whose thumb is on the region.
+
+The CVAE's prior samples miss the region or sink into the object at a rate the benchmark
+measures (the model card's "network" rows). `generate --oversample M` decodes M times the
+asked-for number and keeps, in the order they were drawn, the first K that pass a check on
+the object's resampled cloud alone (no mesh, no physics: a few milliseconds):
+
+- thumb on the region: the paper's CR of the sample (the share of the thumb pulp's nearest
+  cloud points that lie in the region) is at least `min_cr`;
+- thumb touching: some thumb-pulp vertex lies within `max_gap` of the surface, judged
+  against its nearest cloud point's tangent plane (negative inside);
+- not sunk: no hand vertex lies deeper than `max_depth` below the tangent plane of its
+  nearest cloud point.
+
+Taking the first K that pass is rejection sampling: the kept grasps are the model's own
+distribution restricted to the check, so their diversity is what the model gives there. When
+fewer than K pass, the rest are filled with the failing samples that come closest
+(`screen_score`), so a run always returns K grasps; `ScreenResult.accepted` says how many
+passed.
+
+Shapes: M candidates, V hand vertices, P thumb-pulp vertices, N cloud points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+MIN_CR = 0.5
+MAX_GAP_M = 0.005  # the strict region-contact distance of the metrics
+MAX_DEPTH_M = 0.01
+
+
+@dataclass(frozen=True)
+class ScreenValues:
+    """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
+    closest vertex; depth (m, >= 0) of the deepest hand vertex."""
+
+    cr: np.ndarray
+    gap: np.ndarray
+    depth: np.ndarray
+
+
+@dataclass(frozen=True)
+class ScreenResult:
+    """kept (K,) candidate indices in draw order; passed (M,) bool; accepted = passed among
+    the kept (<= K)."""
+
+    kept: np.ndarray
+    passed: np.ndarray
+    accepted: int
+    values: ScreenValues
+
+
+def plane_distance(vertices: np.ndarray, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """vertices (M, V, 3), points (N, 3), normals (N, 3) -> the signed distance of each vertex
+    to the tangent plane of its nearest cloud point (M, V), and that point's index (M, V)."""
+    from scipy.spatial import cKDTree
+
+    flat = vertices.reshape(-1, 3)
+    nearest = cKDTree(points).query(flat)[1]
+    signed = np.einsum("ij,ij->i", flat - points[nearest], normals[nearest])
+    return signed.reshape(vertices.shape[:2]), nearest.reshape(vertices.shape[:2])
+
+
+def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                  region_point_ids: np.ndarray) -> ScreenValues:
+    """The check's three numbers for each of M hands: vertices (M, V, 3), thumb_pulp (P,)
+    vertex ids, points / normals (N, 3) in the hands' frame, region_point_ids (R,)."""
+    points = np.asarray(points, dtype=np.float64)
+    signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64), points, np.asarray(normals, dtype=np.float64))
+    pulp = np.asarray(thumb_pulp, dtype=np.int64)
+    in_region = np.zeros(len(points), dtype=bool)
+    in_region[np.asarray(region_point_ids, dtype=np.int64)] = True
+    cr = np.empty(len(signed))
+    for i, picked in enumerate(nearest[:, pulp]):  # P_o2t of each hand, duplicates once
+        unique = np.unique(picked)
+        cr[i] = in_region[unique].mean()
+    gap = signed[:, pulp].min(axis=1)
+    depth = np.maximum(-signed, 0.0).max(axis=1)
+    return ScreenValues(cr, gap, depth)
+
+
+def screen_score(values: ScreenValues) -> np.ndarray:
+    """(M,) higher is closer to passing: cr minus the gap and depth beyond their limits, each in
+    units of its limit."""
+    gap_over = np.maximum(values.gap - MAX_GAP_M, 0.0) / MAX_GAP_M
+    depth_over = np.maximum(values.depth - MAX_DEPTH_M, 0.0) / MAX_DEPTH_M
+    return values.cr - gap_over - depth_over
+
+
+def screen(values: ScreenValues, keep: int) -> ScreenResult:
+    """The first `keep` passing candidates in draw order, filled up with the best-scoring
+    failures when too few pass; the kept indices are returned in draw order."""
+    count = len(values.cr)
+    if not 0 < keep <= count:
+        raise ValueError(f"keep must be in 1..{count}, got {keep}")
+    passed = (values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
+    chosen = np.flatnonzero(passed)[:keep]
+    accepted = len(chosen)
+    if accepted < keep:
+        failed = np.flatnonzero(~passed)
+        order = failed[np.argsort(-screen_score(values)[failed], kind="stable")]
+        chosen = np.concatenate([chosen, order[: keep - accepted]])
+    return ScreenResult(np.sort(chosen), passed, accepted, values)

@@ -1,0 +1,86 @@
+"""Screened sampling (`generate --oversample`): the check on known geometry, the choice, and
+the pipeline with the tiny random weights."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from regiongrasp_cli.cli import app
+from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
+from regiongrasp_cli.grasps.sampler import GraspSampler
+from regiongrasp_cli.grasps.screen import MAX_DEPTH_M, MAX_GAP_M, ScreenValues, screen, screen_values
+
+MUG = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
+runner = CliRunner()
+
+
+def _plane(n: int = 21):
+    """A 10 cm square of z = 0 (normals +z); the region is the points with x < 0."""
+    g = np.linspace(-0.05, 0.05, n)
+    xx, yy = np.meshgrid(g, g)
+    points = np.stack([xx.ravel(), yy.ravel(), np.zeros(n * n)], 1)
+    normals = np.tile([0.0, 0.0, 1.0], (n * n, 1))
+    return points, normals, np.flatnonzero(points[:, 0] < -1e-9)
+
+
+def test_screen_values_on_a_plane():
+    points, normals, region = _plane()
+    # Hand 0: "thumb" (vertices 0-1) 2 mm above the region, the rest 3 cm up.
+    # Hand 1: thumb over the region but 2 cm up; hand 2: thumb on the far side (x > 0) touching;
+    # hand 3: thumb on the region, one vertex 15 mm below the plane.
+    hands = np.zeros((4, 4, 3))
+    hands[:, :, 2] = 0.03
+    hands[0, :2] = [[-0.03, 0.0, 0.002], [-0.02, 0.01, 0.002]]
+    hands[1, :2] = [[-0.03, 0.0, 0.02], [-0.02, 0.01, 0.02]]
+    hands[2, :2] = [[0.03, 0.0, 0.001], [0.02, 0.01, 0.001]]
+    hands[3, :2] = [[-0.03, 0.0, 0.001], [-0.02, 0.01, 0.001]]
+    hands[3, 3] = [-0.01, 0.0, -0.015]
+    v = screen_values(hands, np.array([0, 1]), points, normals, region)
+    np.testing.assert_allclose(v.cr, [1.0, 1.0, 0.0, 1.0])
+    np.testing.assert_allclose(v.gap, [0.002, 0.02, 0.001, 0.001], atol=1e-9)
+    np.testing.assert_allclose(v.depth, [0.0, 0.0, 0.0, 0.015], atol=1e-9)
+    result = screen(v, 1)
+    assert result.passed.tolist() == [True, False, False, False] and result.kept.tolist() == [0]
+
+
+def test_screen_keeps_the_first_passing_in_draw_order_and_fills_with_the_closest():
+    ok = dict(cr=1.0, gap=0.0, depth=0.0)
+    rows = [ok, dict(cr=0.2, gap=0.0, depth=0.0), ok, dict(cr=1.0, gap=0.05, depth=0.0),
+            dict(cr=1.0, gap=MAX_GAP_M * 2, depth=0.0), ok, dict(cr=1.0, gap=0.0, depth=MAX_DEPTH_M * 3)]
+    v = ScreenValues(*(np.array([r[k] for r in rows]) for k in ("cr", "gap", "depth")))
+    two = screen(v, 2)
+    assert two.kept.tolist() == [0, 2] and two.accepted == 2
+    assert screen(v, 3).kept.tolist() == [0, 2, 5]
+    five = screen(v, 5)  # 3 pass; the closest failures are 4 (gap 2x: -1) and 1 (cr 0.2)
+    assert five.accepted == 3 and five.kept.tolist() == [0, 1, 2, 4, 5]
+    with pytest.raises(ValueError):
+        screen(v, 8)
+
+
+def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weights, tmp_path):
+    sampler = GraspSampler.load(random_weights, device="cpu")
+    regions = [RegionRequest(center=(0.0, -0.04, 0.045))]
+    raw = generate([MUG], regions, sampler, GenerateOptions(num_grasps=12, seed=3))[0][2]
+    screened = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
+    meta = screened.meta["screen"]
+    assert len(screened) == 3 and meta["drawn"] == 12 and 0 <= meta["kept_passing"] <= 3
+    assert "screen" in screened.meta["timing_s"]
+    # The kept hands are the drawn hands of those indices (12 drawn with the same seed).
+    np.testing.assert_allclose(screened.vertices, raw.vertices[meta["sample_index"]], atol=1e-6)
+    baseline = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4, mask_region=True))[0][2]
+    assert "screen" not in baseline.meta  # the region-agnostic baseline knows no region to screen for
+
+
+def test_cli_oversample(random_weights, tmp_path):
+    out = tmp_path / "run"
+    args = ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "2", "--weights", str(random_weights),
+            "--no-metrics", "--out", str(out)]
+    result = runner.invoke(app, args + ["--oversample", "3"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads((out / "grasps.json").read_text())
+    assert doc["screen"]["drawn"] == 6 and len(doc["grasps"]) == 2
+    bad = runner.invoke(app, args[:-1] + [str(tmp_path / "bad"), "--oversample", "0"])
+    assert bad.exit_code != 0 and "--oversample" in bad.output and not (tmp_path / "bad").exists()
