@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from regiongrasp_cli.cli import app
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
 from regiongrasp_cli.grasps.sampler import GraspSampler
-from regiongrasp_cli.grasps.screen import MAX_DEPTH_M, MAX_GAP_M, ScreenValues, screen, screen_values
+from regiongrasp_cli.grasps.screen import MAX_DEPTH_M, MAX_GAP_M, ScreenValues, screen, screen_hands, screen_values
 
 MUG = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
 runner = CliRunner()
@@ -46,6 +46,21 @@ def test_screen_values_on_a_plane():
     assert result.passed.tolist() == [True, False, False, False] and result.kept.tolist() == [0]
 
 
+def test_checking_in_chunks_stops_early_and_chooses_as_checking_all():
+    """screen_hands checks `keep` hands at a time and stops once enough pass; its choice is
+    that of screening every hand, also when too few pass and failures fill up."""
+    points, normals, region = _plane()
+    rng = np.random.default_rng(0)
+    hands = rng.uniform(-0.05, 0.05, (24, 6, 3))
+    hands[:, :, 2] = rng.uniform(-0.02, 0.02, (24, 6))
+    for keep in (1, 3, 5, 12, 24):
+        full = screen(screen_values(hands, np.array([0, 1]), points, normals, region), keep)
+        chunked = screen_hands(hands, np.array([0, 1]), points, normals, region, keep)
+        assert chunked.kept.tolist() == full.kept.tolist() and chunked.accepted == full.accepted, keep
+    few = screen_hands(hands, np.array([0, 1]), points, normals, region, 1)
+    assert np.isnan(few.values.cr).sum() > 0  # stopped before the end
+
+
 def test_screen_keeps_the_first_passing_in_draw_order_and_fills_with_the_closest():
     ok = dict(cr=1.0, gap=0.0, depth=0.0)
     rows = [ok, dict(cr=0.2, gap=0.0, depth=0.0), ok, dict(cr=1.0, gap=0.05, depth=0.0),
@@ -67,6 +82,7 @@ def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weigh
     screened = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
     meta = screened.meta["screen"]
     assert len(screened) == 3 and meta["drawn"] == 12 and 0 <= meta["kept_passing"] <= 3
+    assert 3 <= meta["checked"] <= 12
     assert "screen" in screened.meta["timing_s"]
     # The kept hands are the drawn hands of those indices (12 drawn with the same seed).
     np.testing.assert_allclose(screened.vertices, raw.vertices[meta["sample_index"]], atol=1e-6)
@@ -84,3 +100,13 @@ def test_cli_oversample(random_weights, tmp_path):
     assert doc["screen"]["drawn"] == 6 and len(doc["grasps"]) == 2
     bad = runner.invoke(app, args[:-1] + [str(tmp_path / "bad"), "--oversample", "0"])
     assert bad.exit_code != 0 and "--oversample" in bad.output and not (tmp_path / "bad").exists()
+
+
+def test_cli_defaults_repeat_the_library_defaults():
+    """cli/generate.py repeats two library defaults so --help stays light; they must agree."""
+    from regiongrasp_cli.cli import generate as cli_generate
+    from regiongrasp_cli.grasps.refine import RefineConfig
+    from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+
+    assert cli_generate.OVERSAMPLE == DEFAULT_OVERSAMPLE == GenerateOptions().oversample
+    assert cli_generate.REFINE_STEPS == RefineConfig().steps

@@ -12,6 +12,7 @@ import typer
 from regiongrasp_cli.cli._common import guarded, parse_vector, print_json, set_torch_threads
 
 REFINE_STEPS = 40  # = grasps.refine.DEFAULT_STEPS (not imported: --help must not load torch)
+OVERSAMPLE = 8  # = grasps.screen.DEFAULT_OVERSAMPLE (not imported, as above)
 
 
 def _read_lines(path: Path, what: str) -> list[str]:
@@ -66,7 +67,7 @@ def generate(
     refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation: hands deeper than 2 mm inside the object are first moved out along its surface normal (translation only), then Adam steps on the synthesiser's energy (penetration out, finger pads and every hand segment within 2 cm pulled onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). A hand keeps its sampled pose when no step lowers its energy. The report gives the metrics before and after.")] = False,
     refine_steps: Annotated[int, typer.Option("--refine-steps", help="Adam steps of --refine (0: refine nothing, no push-out either).", show_default=True)] = REFINE_STEPS,
     top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by score = [region contact] + CR + fingers in contact/5 - IV/2 cm^3 - depth/0.5 cm - min(GD, 10 cm)/3 cm (src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured even with --no-metrics; with --no-simulate the score has no GD term.", show_default=False)] = None,
-    oversample: Annotated[int, typer.Option("--oversample", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (thumb pulp's CR >= 0.5, thumb within 5 mm of the surface, no vertex deeper than 1 cm); short of N, the closest failures fill up. 1: the network's samples as they are. grasps.json's `screen` says how many passed.")] = 1,
+    oversample: Annotated[int, typer.Option("--oversample", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (thumb pulp's CR >= 0.5, thumb within 5 mm of the surface, no vertex deeper than 1 cm); short of N, the closest failures fill up. 1: the network's samples as they are. grasps.json's `screen` says how many passed.")] = OVERSAMPLE,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:

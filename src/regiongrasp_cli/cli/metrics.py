@@ -31,7 +31,7 @@ def metrics(
     baseline: Annotated[Optional[list[str]], typer.Option("--baseline", metavar="NAME", help="--benchmark: baseline rows for each weights: no-region (the same model with the region mask removed) or none [default: no-region].", show_default=False)] = None,
     refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row 'NAME, refined' after each weights' row NAME: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
     refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: 40, as generate].", show_default=False)] = None,
-    oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: also a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept).", show_default=False)] = None,
+    oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept); --refine then refines these. 1: no such row [default: generate's, 8].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
@@ -187,7 +187,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, refine, r
         workers=default_workers() if workers is None else workers,
         metrics=MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis), seed=seed),
         refine=refine_config,
-        oversample=1 if oversample is None else oversample,
+        oversample=bm.OVERSAMPLE if oversample is None else oversample,
     )
     options.check()
     err = Console(stderr=True)

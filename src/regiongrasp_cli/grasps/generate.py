@@ -24,6 +24,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
+from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
 
 if TYPE_CHECKING:
     from regiongrasp_cli.grasps.refine import RefineConfig
@@ -55,7 +56,7 @@ class GenerateOptions:
     refine: "RefineConfig | None" = None  # test-time refinement; None: the sampled hands as they are
     top_k: int | None = None  # keep the best K of num_grasps; None: keep all
     rank_metrics: "MetricsOptions | None" = None  # how --top-k measures (default: MetricsOptions())
-    oversample: int = 1  # decode oversample x num_grasps, keep num_grasps that pass `grasps.screen`
+    oversample: int = DEFAULT_OVERSAMPLE  # decode oversample x num_grasps, keep num_grasps that pass `grasps.screen`; 1: all as decoded
 
 
 def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
@@ -70,15 +71,15 @@ def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
 
 def _screened(sampled: SampledHands, obj, region, asset, keep: int) -> tuple[SampledHands, dict]:
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did."""
-    from regiongrasp_cli.grasps.screen import screen, screen_values
+    from regiongrasp_cli.grasps.screen import screen_hands
 
     start = time.perf_counter()
-    values = screen_values(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
-                           obj.sample.normals, region.point_ids)
-    result = screen(values, keep)
+    result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
+                          obj.sample.normals, region.point_ids, keep)
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
-    meta = {"drawn": len(values.cr), "passed": int(result.passed.sum()), "kept_passing": result.accepted,
+    meta = {"drawn": len(result.passed), "checked": int(np.isfinite(result.values.cr).sum()),
+            "kept_passing": result.accepted,
             "sample_index": kept.tolist(), "timing_s": {"screen": round(time.perf_counter() - start, 4)}}
     return out, meta
 

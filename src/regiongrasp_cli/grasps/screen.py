@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+DEFAULT_OVERSAMPLE = 8  # generate's --oversample (cli/generate.py repeats it for a light --help)
 MIN_CR = 0.5
 MAX_GAP_M = 0.005  # the strict region-contact distance of the metrics
 MAX_DEPTH_M = 0.01
@@ -53,33 +54,58 @@ class ScreenResult:
     values: ScreenValues
 
 
-def plane_distance(vertices: np.ndarray, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """vertices (M, V, 3), points (N, 3), normals (N, 3) -> the signed distance of each vertex
-    to the tangent plane of its nearest cloud point (M, V), and that point's index (M, V)."""
-    from scipy.spatial import cKDTree
-
+def plane_distance(vertices: np.ndarray, tree, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """vertices (M, V, 3); tree a scipy cKDTree over points (N, 3); normals (N, 3) -> the
+    signed distance of each vertex to the tangent plane of its nearest cloud point (M, V),
+    and that point's index (M, V)."""
     flat = vertices.reshape(-1, 3)
-    nearest = cKDTree(points).query(flat)[1]
+    nearest = tree.query(flat)[1]
     signed = np.einsum("ij,ij->i", flat - points[nearest], normals[nearest])
     return signed.reshape(vertices.shape[:2]), nearest.reshape(vertices.shape[:2])
 
 
 def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
-                  region_point_ids: np.ndarray) -> ScreenValues:
+                  region_point_ids: np.ndarray, tree=None) -> ScreenValues:
     """The check's three numbers for each of M hands: vertices (M, V, 3), thumb_pulp (P,)
-    vertex ids, points / normals (N, 3) in the hands' frame, region_point_ids (R,)."""
+    vertex ids, points / normals (N, 3) in the hands' frame, region_point_ids (R,); `tree`: a
+    cKDTree over `points` to reuse (built here when None)."""
+    from scipy.spatial import cKDTree
+
     points = np.asarray(points, dtype=np.float64)
-    signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64), points, np.asarray(normals, dtype=np.float64))
+    tree = cKDTree(points) if tree is None else tree
+    signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64), tree, points,
+                                     np.asarray(normals, dtype=np.float64))
     pulp = np.asarray(thumb_pulp, dtype=np.int64)
     in_region = np.zeros(len(points), dtype=bool)
     in_region[np.asarray(region_point_ids, dtype=np.int64)] = True
-    cr = np.empty(len(signed))
-    for i, picked in enumerate(nearest[:, pulp]):  # P_o2t of each hand, duplicates once
-        unique = np.unique(picked)
-        cr[i] = in_region[unique].mean()
+    cr = np.array([in_region[np.unique(picked)].mean() for picked in nearest[:, pulp]])  # P_o2t, duplicates once
     gap = signed[:, pulp].min(axis=1)
     depth = np.maximum(-signed, 0.0).max(axis=1)
     return ScreenValues(cr, gap, depth)
+
+
+def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                 region_point_ids: np.ndarray, keep: int) -> ScreenResult:
+    """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
+    have passed: the same choice as checking all M first, at the cost of the hands it needs.
+    Values of hands never checked are NaN (and they do not pass)."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(np.asarray(points, dtype=np.float64))
+    count = len(vertices)
+    values = ScreenValues(*(np.full(count, np.nan) for _ in range(3)))
+    for start in range(0, count, keep):
+        part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree)
+        for name in ("cr", "gap", "depth"):
+            getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
+        if passing(values).sum() >= keep:
+            break
+    return screen(values, keep)
+
+
+def passing(values: ScreenValues) -> np.ndarray:
+    """(M,) bool: the candidates that pass all three checks (NaN: not checked, does not pass)."""
+    return (values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
 
 
 def screen_score(values: ScreenValues) -> np.ndarray:
@@ -96,11 +122,11 @@ def screen(values: ScreenValues, keep: int) -> ScreenResult:
     count = len(values.cr)
     if not 0 < keep <= count:
         raise ValueError(f"keep must be in 1..{count}, got {keep}")
-    passed = (values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
+    passed = passing(values)
     chosen = np.flatnonzero(passed)[:keep]
     accepted = len(chosen)
     if accepted < keep:
-        failed = np.flatnonzero(~passed)
+        failed = np.flatnonzero(~passed)  # all were checked: too few passed
         order = failed[np.argsort(-screen_score(values)[failed], kind="stable")]
         chosen = np.concatenate([chosen, order[: keep - accepted]])
     return ScreenResult(np.sort(chosen), passed, accepted, values)

@@ -14,13 +14,14 @@ Protocol (`regiongrasp metrics --benchmark SPLIT`):
   seed + 1000 x object index + region index), and the same again with the region mask
   removed (the `no-region` baseline: the same model and noise, an all-False region, as
   `GraspSampler.sample(mask_region=True)`).
-- Refined (`--refine`): each weights' sampled grasps (the model row's, the very same hands)
-  refined by `grasps.refine.refine_grasps` as `generate --refine` does
-  (`grasps.generate.refiner`: one SDF scene per object), scored as a further row; the raw
-  and refined rows are paired grasp for grasp.
-- Screened (`--oversample M`): each weights' grasps as `generate --oversample M` gives them
-  (M x S decoded with the same seed, the first S that pass `grasps.screen` kept), a further
-  row; the model row stays the network's own samples.
+- Screened (`--oversample M`, default generate's): each weights' grasps as `generate
+  --oversample M` gives them (M x S decoded with the same seed, the first S that pass
+  `grasps.screen` kept), a further row; the model row stays the network's own samples.
+  `--oversample 1` leaves the row out.
+- Refined (`--refine`): each weights' screened grasps (the model row's with
+  `--oversample 1`: the very same hands) refined by `grasps.refine.refine_grasps` as
+  `generate --refine` does (`grasps.generate.refiner`: one SDF scene per object), scored as a
+  further row; the refined row is paired grasp for grasp with the row above it.
 - Ground truth (`--gt DATASET`): the dataset's grasps on the same objects (every region the
   dataset has for them), scored the same way; GDR of a row = its mean GD / their mean GD.
 - Every grasp is scored by `metrics.run` (the definitions in metrics/README.md); one
@@ -42,6 +43,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE as OVERSAMPLE
 from regiongrasp_cli.metrics.run import MetricsOptions
 
 if TYPE_CHECKING:
@@ -84,7 +86,7 @@ class BenchmarkOptions:
     metrics: MetricsOptions = field(default_factory=MetricsOptions)
     object_ids: tuple[str, ...] | None = None
     refine: "RefineConfig | None" = None
-    oversample: int = 1  # > 1: also a row "NAME, screened xM" per weights (`generate --oversample M`)
+    oversample: int = OVERSAMPLE  # > 1: also a row "NAME, screened xM" per weights (`generate --oversample M`)
 
     def check(self) -> None:
         """Raise InputError (one line, naming the option) for anything unusable."""
@@ -249,8 +251,9 @@ def run_benchmark(
         if options.oversample > 1:
             rows_spec.append((f"{stem}, screened x{options.oversample}", "screened", i, False,
                               _slug(f"{i + 1}-{w.stem}-screened")))
-        if refiners:
-            rows_spec.append((f"{stem}, refined", "refined", i, False, _slug(f"{i + 1}-{w.stem}-refined")))
+        if refiners:  # refines the grasps of the row above it (screened when there is that row)
+            screened = f", screened x{options.oversample}" if options.oversample > 1 else ""
+            rows_spec.append((f"{stem}{screened}, refined", "refined", i, False, _slug(f"{i + 1}-{w.stem}-refined")))
         for b in options.baselines:
             rows_spec.append((f"{stem}, region mask removed", "baseline", i, True, _slug(f"{i + 1}-{w.stem}-{b}")))
 
@@ -291,6 +294,7 @@ def run_benchmark(
                         grasps = grasp_set_for(samplers[wi], obj, region, gen, seed)
                     if kind == "model":
                         network_s.append(grasps.meta["timing_s"]["network"])
+                    if kind in ("model", "screened"):  # the refined row refines the last of these
                         sampled[wi] = grasps
                     folders[name].append(write_grasp_set(grasps, work / name / f"{oid}_r{j}"))
                     done += 1
