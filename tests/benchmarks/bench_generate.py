@@ -5,7 +5,9 @@ in-process time of the network part.
 
     python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W] [--skip-metrics] [--other-src DIR]
 
-The metrics cases run `--repeats // 2` times each (use --repeats 10 for medians of 5).
+The metrics cases run `--repeats // 2` times each (use --repeats 10 for medians of 5): the
+default outputs, `--no-simulate` and `--simulate`. `profile_generate.py` splits one run into
+its stages.
 
 Targets (issue 10): generate -n 20 at most 1.0 s over importing torch; ten meshes x 20 grasps
 in one call at most 3 s over importing torch; the network part for 20 grasps at most 50 ms;
@@ -158,15 +160,19 @@ def main() -> None:
             "other: 10 meshes x 20 --no-metrics": ([*ten, "--no-metrics"], half, other),
         })
     if not args.skip_metrics:
+        # The default outputs, and the metrics with and without the simulation said outright
+        # (so that two trees whose defaults differ are compared on the same work too).
         cases.update({
+            "generate -n 20 (default outputs)": (gen, half, env),
             "generate -n 20 --no-simulate (metrics)": ([*gen, "--no-simulate"], half, env),
-            "generate -n 20 (metrics + simulation)": (gen, half, env),
+            "generate -n 20 --simulate (metrics + sim)": ([*gen, "--simulate"], half, env),
             "10 meshes x 20 --no-simulate (metrics)": ([*ten, "--no-simulate"], 1, env),
         })
         if args.other_src is not None:
             cases.update({
+                "other: generate -n 20 (default outputs)": (gen, half, other),
                 "other: generate -n 20 --no-simulate (metrics)": ([*gen, "--no-simulate"], half, other),
-                "other: generate -n 20 (metrics + simulation)": (gen, half, other),
+                "other: generate -n 20 --simulate (metrics + sim)": ([*gen, "--simulate"], half, other),
             })
     targets = {"generate -n 20": 1.0, "10 meshes": 3.0, "other: generate": 1.0, "other: 10 meshes": 3.0}
     results = timed_round_robin(cases)
