@@ -87,3 +87,25 @@ def test_capped_hull_keeps_the_extremes():
     hull = capped_hull(ball.vertices, 64)
     assert len(hull.vertices) <= 64 and hull.is_watertight
     assert hull.volume == pytest.approx(ball.volume, rel=0.15)
+
+
+def test_each_grasp_simulates_the_same_in_a_fresh_world(cube):
+    """One client serves every grasp of a process (bodies added, stepped, removed); a grasp's
+    GD must not depend on what ran before it: a fresh client per grasp gives the same bits
+    (measured on the mug's 20 generated grasps too, README "Speed")."""
+    from regiongrasp_cli.physics.simulate import Simulator
+
+    tilted = clamp(0.0004)
+    tilted = tilted.copy()
+    tilted.apply_transform(trimesh.transformations.rotation_matrix(0.3, (0, 1, 0)))
+    hands = [clamp(0.001), tilted, box((0.01, 0.08, 0.08), (0.5, 0.0, 0.0)), clamp(0.0002)]
+    shared = get_simulator()
+    first = [shared.displacement(h.vertices, h.faces, "cube", cube).displacement_cm for h in hands]
+    again = [shared.displacement(h.vertices, h.faces, "cube", cube).displacement_cm for h in reversed(hands)][::-1]
+    fresh = []
+    for h in hands:
+        sim = Simulator()
+        fresh.append(sim.displacement(h.vertices, h.faces, "cube", cube).displacement_cm)
+        sim.close()
+    assert first == again == fresh
+    assert len(set(first)) == len(first)  # four different outcomes, not one value four times
