@@ -63,7 +63,11 @@ def test_thumb_stays_in_the_region(refined):
     grasps, info = refined
     assert np.isin(info.target_ids, grasps.region.point_ids).all()
     assert _pulp_in_region(grasps).sum() >= _pulp_in_region(grasps.unrefined).sum()
-    assert info.terms_after["thumb"].mean() <= info.terms_before["thumb"].mean() + 1e-4
+    # Held near its target: a thumb that starts on it (the screened samples of generate's
+    # default, 1-4 mm from it) may give a millimetre or two to the contact and penetration
+    # terms (v9, seed 3: 3.1 -> 3.9 mm mean), one sampled off it is pulled back.
+    assert info.terms_after["thumb"].mean() <= info.terms_before["thumb"].mean() + 0.002
+    assert info.terms_after["thumb"].max() <= max(0.01, info.terms_before["thumb"].max())
 
 
 def test_refined_parameters_pose_the_refined_hands(sampled, refined):

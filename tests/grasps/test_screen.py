@@ -78,7 +78,7 @@ def test_screen_keeps_the_first_passing_in_draw_order_and_fills_with_the_closest
 def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weights, tmp_path):
     sampler = GraspSampler.load(random_weights, device="cpu")
     regions = [RegionRequest(center=(0.0, -0.04, 0.045))]
-    raw = generate([MUG], regions, sampler, GenerateOptions(num_grasps=12, seed=3))[0][2]
+    raw = generate([MUG], regions, sampler, GenerateOptions(num_grasps=12, seed=3, oversample=1))[0][2]
     screened = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
     meta = screened.meta["screen"]
     assert len(screened) == 3 and meta["drawn"] == 12 and 0 <= meta["kept_passing"] <= 3
@@ -104,7 +104,9 @@ def test_cli_oversample(random_weights, tmp_path):
 
 def test_cli_defaults_repeat_the_library_defaults():
     """cli/generate.py repeats two library defaults so --help stays light; they must agree."""
-    from regiongrasp_cli.cli import generate as cli_generate
+    import importlib
+
+    cli_generate = importlib.import_module("regiongrasp_cli.cli.generate")
     from regiongrasp_cli.grasps.refine import RefineConfig
     from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
 

@@ -60,11 +60,12 @@ def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch)
     assert table["columns"] == ["CR (%)", "CCA/IV (cm^-1)", "IV (cm^3)", "GD (cm)", "GDR", "DivDist (mm)",
                                 "region contact (%)", "CA (cm^2)"]
     kinds = [r["kind"] for r in table["rows"]]
-    assert kinds == ["model", "baseline", "ground truth"]
-    model, baseline, gt = table["rows"]
-    assert model["grasps"] == baseline["grasps"] == 4 and gt["grasps"] == 2
+    assert kinds == ["model", "screened", "baseline", "ground truth"]  # screened: generate's default --oversample
+    model, screened, baseline, gt = table["rows"]
+    assert model["grasps"] == screened["grasps"] == baseline["grasps"] == 4 and gt["grasps"] == 2
+    assert screened["method"] == f"{model['method']}, screened x8"
     assert "region mask removed" in baseline["method"]
-    for row in (model, baseline):
+    for row in (model, screened, baseline):
         for col in ("CR (%)", "IV (cm^3)", "GD (cm)", "GDR", "DivDist (mm)", "CA (cm^2)"):
             assert _finite(row[col]), (row["method"], col, row[col])
         assert 0.0 <= row["CR (%)"] <= 100.0 and row["DivDist (mm)"] > 0.0
@@ -76,7 +77,8 @@ def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch)
     # The per-run outputs: a generate folder per object and region, a report per row.
     assert (out / "table.md").is_file() and json.loads((out / "benchmark.json").read_text())["rows"]
     row_dirs = sorted(p.name for p in out.iterdir() if p.is_dir())
-    assert row_dirs == ["1-regiongrasp-open-cpu", "1-regiongrasp-open-cpu-no-region", "ground-truth"]
+    assert row_dirs == ["1-regiongrasp-open-cpu", "1-regiongrasp-open-cpu-no-region", "1-regiongrasp-open-cpu-screened",
+                        "ground-truth"]
     report = json.loads((out / "1-regiongrasp-open-cpu" / "report.json").read_text())
     assert [i["name"] for i in report["inputs"]] == [f"{OBJECT}_r0", f"{OBJECT}_r1"]
     assert (out / "1-regiongrasp-open-cpu" / f"{OBJECT}_r0" / "grasps.npz").is_file()
@@ -92,8 +94,8 @@ def test_benchmark_without_ground_truth_has_no_gdr(capsys):
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     assert header[:5] == ["method", "split", "grasps", "CR (%)", "CCA/IV (cm^-1)"] and "GDR" not in header
     assert "DivDist (mm)" in header and "IV (cm^3)" in header
-    assert len(lines) == 4  # header, rule, the weights, the no-region baseline
-    assert "(bundled)" in lines[2] and "region mask removed" in lines[3]
+    assert len(lines) == 5  # header, rule, the weights, their screened grasps, the no-region baseline
+    assert "(bundled)" in lines[2] and "screened x8" in lines[3] and "region mask removed" in lines[4]
     for line in lines[2:]:
         cells = dict(zip(header, (c.strip() for c in line.strip("|").split("|"))))
         assert cells["split"] == "test" and cells["grasps"] == "2"
@@ -148,6 +150,7 @@ def test_refined_row_is_paired_with_the_raw_row_and_lowers_iv(tiny, tmp_path, mo
     out = tmp_path / "bench"
     result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1",
                                       "--samples", "3", "--weights", str(tiny), "--refine", "--refine-steps", "5",
+                                      "--oversample", "1",
                                       "--no-sim", "--workers", "1", "--json", "--out", str(out)])
     assert result.exit_code == 0, result.output
     table = json.loads(result.stdout)
