@@ -96,7 +96,12 @@ def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> di
     points, neigh, centers, mask, region_points = sampler._object_tensors(obj, region)
     noise = torch.randn(num_grasps, sampler.model.latent_dim, generator=torch.Generator().manual_seed(0))
     nb = sampler.asset.num_betas
-    parts: dict[str, list[tuple[float, float]]] = {"sample (all three)": [], "condition": [], "decode": [], "hand layer": []}
+    parts: dict[str, list[tuple[float, float]]] = {"sample (all three)": [], "condition": [], "decode": [], "hand layer": [],
+                                                   "screened x8": []}
+    from regiongrasp_cli.grasps.generate import GenerateOptions, grasp_set_for
+    from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+
+    screened = GenerateOptions(num_grasps=num_grasps, oversample=DEFAULT_OVERSAMPLE)
 
     def clock() -> tuple[float, float]:
         return time.perf_counter(), time.thread_time()
@@ -113,8 +118,10 @@ def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> di
             betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
             sampler.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
             c4 = clock()
+            grasp_set_for(sampler, obj, region, screened, seed=i)  # generate's default: decode 8 x, screen
+            c5 = clock()
             if i >= 5:
-                for key, (a, b) in zip(parts, ((c0, c1), (c1, c2), (c2, c3), (c3, c4))):
+                for key, (a, b) in zip(parts, ((c0, c1), (c1, c2), (c2, c3), (c3, c4), (c4, c5))):
                     parts[key].append((b[0] - a[0], b[1] - a[1]))
     return {key: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for key, v in parts.items()}
 
@@ -194,7 +201,8 @@ def main() -> None:
     for label, seconds, note in rows:
         print(f"{label:40s} {seconds:6.2f} s   {note}")
     for label, (seconds, cpu) in net.items():
-        note = "(target <= 50 ms)" if label.startswith("sample") else ""
+        note = {"sample": "(target <= 50 ms)", "screened": "(generate's default: up to 160 decoded, the screen, the parameters)"}.get(
+            label.split(" ")[0], "")
         print(f"network part, 20 grasps: {label:19s} {seconds * 1000:6.1f} ms, CPU {cpu * 1000:6.1f} ms  {note}")
 
 

@@ -1,8 +1,8 @@
 """`generate` end to end, as one library call:
 
     mesh -> N resampled points -> region (centre or vertex index) -> ConditionNet once ->
-    K latent samples decoded in one batch -> hand layer -> (refinement) -> (best K of N) ->
-    metrics -> files
+    M x K latent samples decoded in batches -> hand layer -> screen (the first K whose thumb
+    is on the region, `grasps.screen`) -> (refinement) -> (best K of N) -> metrics -> files
 
 Refinement (`GenerateOptions.refine`, `grasps.refine`) runs in the model frame on each
 object's mesh; ranking (`GenerateOptions.top_k`, `grasps.rank`) measures all N grasps and
@@ -69,13 +69,13 @@ def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
     return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
 
 
-def _screened(sampled: SampledHands, obj, region, asset, keep: int) -> tuple[SampledHands, dict]:
+def _screened(sampled: SampledHands, obj, region, asset, keep: int, probe: np.ndarray | None) -> tuple[SampledHands, dict]:
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did."""
     from regiongrasp_cli.grasps.screen import screen_hands
 
     start = time.perf_counter()
     result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
-                          obj.sample.normals, region.point_ids, keep)
+                          obj.sample.normals, region.point_ids, keep, probe)
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
     meta = {"drawn": len(result.passed), "checked": int(np.isfinite(result.values.cr).sum()),
@@ -101,7 +101,7 @@ def grasp_set_for(
     network_s = time.perf_counter() - start
     screen_meta = {}
     if oversample > 1:
-        sampled, screen_meta = _screened(sampled, obj, region, sampler.asset, options.num_grasps)
+        sampled, screen_meta = _screened(sampled, obj, region, sampler.asset, options.num_grasps, sampler.hand_point_idx)
     global_orient, hand_pose = _to_params(sampled)
     asset = sampler.asset
     grasps = GraspSet(

@@ -60,8 +60,10 @@ class GraspSampler:
 
     decode_batch = 128
 
-    def __init__(self, model, config, hand_model, asset, metadata: dict, device: str = "cpu"):
+    def __init__(self, model, config, hand_model, asset, metadata: dict, device: str = "cpu",
+                 hand_point_idx: np.ndarray | None = None):
         self.model = model
+        self.hand_point_idx = hand_point_idx  # (Vh,) the vertices the H-Enc saw in training, or None
         self.config = config
         self.hand_model = hand_model
         self.asset = asset
@@ -82,7 +84,8 @@ class GraspSampler:
         if trained.hand_id and trained.hand_id != asset.hand_id:
             raise InputError(f"{path.name} was trained for hand {trained.hand_id!r}, not {asset.hand_id!r}; use matching --weights/--hand")
         hand_model = HandModel(asset).to(device)
-        return cls(trained.model, trained.config, hand_model, asset, trained.metadata, device)
+        idx = trained.hand_point_idx.numpy() if len(trained.hand_point_idx) else None
+        return cls(trained.model, trained.config, hand_model, asset, trained.metadata, device, idx)
 
     def _object_tensors(self, obj, region):
         import torch

@@ -6,11 +6,11 @@ asked-for number and keeps, in the order they were drawn, the first K that pass 
 the object's resampled cloud alone (no mesh, no physics: a few milliseconds):
 
 - thumb on the region: the paper's CR of the sample (the share of the thumb pulp's nearest
-  cloud points that lie in the region) is at least `min_cr`;
-- thumb touching: some thumb-pulp vertex lies within `max_gap` of the surface, judged
+  cloud points that lie in the region) is at least `MIN_CR`;
+- thumb touching: some thumb-pulp vertex lies within `MAX_GAP_M` of the surface, judged
   against its nearest cloud point's tangent plane (negative inside);
-- not sunk: no hand vertex lies deeper than `max_depth` below the tangent plane of its
-  nearest cloud point.
+- not sunk: no hand vertex (of an even spread of a few hundred, the model's H-Enc points)
+  lies deeper than `MAX_DEPTH_M` below the tangent plane of its nearest cloud point.
 
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
@@ -65,17 +65,22 @@ def plane_distance(vertices: np.ndarray, tree, points: np.ndarray, normals: np.n
 
 
 def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
-                  region_point_ids: np.ndarray, tree=None) -> ScreenValues:
+                  region_point_ids: np.ndarray, tree=None, probe_ids: np.ndarray | None = None) -> ScreenValues:
     """The check's three numbers for each of M hands: vertices (M, V, 3), thumb_pulp (P,)
     vertex ids, points / normals (N, 3) in the hands' frame, region_point_ids (R,); `tree`: a
-    cKDTree over `points` to reuse (built here when None)."""
+    cKDTree over `points` to reuse (built here when None); `probe_ids`: the vertices whose
+    depth is checked (None: all; `generate` passes the model's H-Enc points, an even spread).
+    """
     from scipy.spatial import cKDTree
 
     points = np.asarray(points, dtype=np.float64)
     tree = cKDTree(points) if tree is None else tree
-    signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64), tree, points,
-                                     np.asarray(normals, dtype=np.float64))
     pulp = np.asarray(thumb_pulp, dtype=np.int64)
+    probe = np.arange(vertices.shape[1]) if probe_ids is None else np.asarray(probe_ids, dtype=np.int64)
+    checked = np.unique(np.concatenate([pulp, probe]))
+    signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64)[:, checked], tree, points,
+                                     np.asarray(normals, dtype=np.float64))
+    pulp = np.searchsorted(checked, pulp)  # columns of the checked vertices
     in_region = np.zeros(len(points), dtype=bool)
     in_region[np.asarray(region_point_ids, dtype=np.int64)] = True
     cr = np.array([in_region[np.unique(picked)].mean() for picked in nearest[:, pulp]])  # P_o2t, duplicates once
@@ -85,7 +90,7 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
 
 
 def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
-                 region_point_ids: np.ndarray, keep: int) -> ScreenResult:
+                 region_point_ids: np.ndarray, keep: int, probe_ids: np.ndarray | None = None) -> ScreenResult:
     """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
     have passed: the same choice as checking all M first, at the cost of the hands it needs.
     Values of hands never checked are NaN (and they do not pass)."""
@@ -95,7 +100,7 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
     count = len(vertices)
     values = ScreenValues(*(np.full(count, np.nan) for _ in range(3)))
     for start in range(0, count, keep):
-        part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree)
+        part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree, probe_ids)
         for name in ("cr", "gap", "depth"):
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
