@@ -46,3 +46,16 @@ def test_pose_prior_is_zero_inside_the_limits_and_grows_outside():
     out.requires_grad_(True)
     pose_prior(out, axes, limits).sum().backward()
     assert out.grad[0, 0] > 0 and out.grad[1, 44] < 0 and out.grad[0, 1] == 0
+
+
+def test_finger_contact_distance_takes_the_two_closest_fingers():
+    from regiongrasp_cli.model.losses import finger_contact_distance
+
+    points, _ = _plane()  # z = 0
+    verts = torch.zeros(1, 8, 3)
+    verts[0, :, 2] = torch.tensor([0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08])
+    tips = [torch.tensor([0, 7]), torch.tensor([2]), torch.tensor([3, 4]), torch.tensor([6])]  # 1, 3, 4, 7 cm
+    d = finger_contact_distance(verts.requires_grad_(True), points, tips)
+    assert torch.allclose(d, torch.tensor([0.02]), atol=1e-6)  # mean of 1 and 3 cm
+    d.sum().backward()
+    assert verts.grad[0, 0, 2] > 0 and verts.grad[0, 2, 2] > 0 and verts.grad[0, 3, 2] == 0

@@ -206,10 +206,10 @@ def test_prior_region_term_pulls_prior_samples_and_is_logged(hand_spec, tmp_path
         load_config("cpu", ["loss.prior_region=-1"])
 
 
-def test_prior_penetration_and_pose_terms_train_the_decoder_and_are_logged(tmp_path):
-    """loss.prior_penetration / loss.prior_pose act on a prior sample only: gradient into the
-    decoder, none into the posterior encoder; both are logged; a hand layer without joint
-    limits is refused by name."""
+def test_prior_penetration_pose_and_contact_terms_train_the_decoder_and_are_logged(tmp_path):
+    """loss.prior_penetration / prior_pose / prior_contact act on a prior sample only: gradient
+    into the decoder, none into the posterior encoder; all are logged; a hand layer without
+    joint limits or fingertips is refused by name."""
     import torch
 
     from .conftest import TinyHand, make_dataset
@@ -217,14 +217,16 @@ def test_prior_penetration_and_pose_terms_train_the_decoder_and_are_logged(tmp_p
     tiny = TinyHand()
     tiny.register_buffer("joint_axes", torch.eye(3).expand(15, 3, 3).contiguous())
     tiny.register_buffer("joint_limits", torch.tensor([0.1, 0.5]).expand(15, 3, 2).contiguous())
-    spec = make_hand_spec(tiny, "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48)
+    tips = (np.array([0, 1]), np.array([20]), np.array([40, 41]), np.array([60]))
+    spec = make_hand_spec(tiny, "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48, tips)
     root = make_dataset(tmp_path / "g", num_grasps=4)
     cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=2", "loss.prior_penetration=30",
-                                                 "loss.prior_pose=1", "train.log_every=1"])
+                                                 "loss.prior_pose=1", "loss.prior_contact=5", "train.log_every=1"])
     trainer = Trainer(cfg, _data(cfg, root), spec, tmp_path / "run", progress=False)
     parts = trainer.losses(trainer._batch(trainer.epoch_batches(0)[0]))
     assert float(parts["prior_pose"].detach()) > 0  # poses near the rest pose leave [0.1, 0.5] rad
     assert float(parts["prior_penetration"].detach()) >= 0
+    assert 0 < float(parts["prior_contact"].detach()) < 1.0  # metres
     trainer.model.zero_grad()
     parts["prior_pose"].backward()
     grads = {n: p.grad for n, p in trainer.model.named_parameters()}
@@ -232,11 +234,15 @@ def test_prior_penetration_and_pose_terms_train_the_decoder_and_are_logged(tmp_p
     assert all(g is None or g.abs().sum() == 0 for n, g in grads.items() if n.startswith("vae_encoder"))
     result = run_training(cfg, root, tmp_path / "run2", hand=spec, region_fn=euclidean_region, progress=False)
     rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
-    assert rows and all(r["prior_pose"] != "" and r["prior_penetration"] != "" for r in rows)
+    assert rows and all(r["prior_pose"] != "" and r["prior_penetration"] != "" and r["prior_contact"] != "" for r in rows)
     bare = Trainer(cfg, _data(cfg, root), hand_spec_without_limits(), tmp_path / "run3", progress=False)
     with pytest.raises(InputError, match="prior_pose"):
         bare.losses(bare._batch(bare.epoch_batches(0)[0]))
-    for name in ("prior_penetration", "prior_pose"):
+    no_tips = Trainer(load_config("cpu", tiny_overrides() + ["loss.prior_contact=5"]), _data(cfg, root),
+                      make_hand_spec(tiny, "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48), tmp_path / "run4", progress=False)
+    with pytest.raises(InputError, match="prior_contact"):
+        no_tips.losses(no_tips._batch(no_tips.epoch_batches(0)[0]))
+    for name in ("prior_penetration", "prior_pose", "prior_contact"):
         with pytest.raises(InputError, match=name):
             load_config("cpu", [f"loss.{name}=-1"])
 

@@ -99,3 +99,15 @@ def pose_prior(hand_pose: torch.Tensor, axes: torch.Tensor, limits: torch.Tensor
     if betas is not None and betas.shape[1]:
         out = out + torch.relu(betas.abs() - betas_sd).pow(2).sum(1)
     return out
+
+
+def finger_contact_distance(vertices: torch.Tensor, points: torch.Tensor, tips: list[torch.Tensor],
+                            fingers: int = 2) -> torch.Tensor:
+    """How far a hand's closest fingers are from the object: each finger's distance is that of
+    its nearest tip vertex to the cloud; per hand, the mean of the `fingers` smallest.
+
+    vertices (B, V, 3), points (B, N, 3), tips: F tensors of tip vertex ids -> (B,) metres;
+    differentiable in the vertices.
+    """
+    per_finger = torch.stack([torch.cdist(vertices[:, t], points).amin(dim=(1, 2)) for t in tips], dim=1)  # (B, F)
+    return per_finger.topk(min(fingers, per_finger.shape[1]), dim=1, largest=False).values.mean(dim=1)

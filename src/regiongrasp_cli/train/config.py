@@ -32,6 +32,7 @@ class LossConfig:
     prior_region: float = 0.0  # x mean distance (m) of a prior sample's thumb pulp to the region
     prior_penetration: float = 0.0  # x mean depth (m) of a prior sample's H-Enc points inside the cloud
     prior_pose: float = 0.0  # x a prior sample's joint-limit excess (rad) + squared betas beyond 2 sd
+    prior_contact: float = 0.0  # x mean distance (m) of a prior sample's two closest fingertips to the cloud
 
 
 @dataclass(frozen=True)
@@ -278,7 +279,7 @@ def validate(config: RunConfig) -> None:
         raise InputError("config model.o_enc.width must be divisible by pretrain.decoder_heads")
     if config.loss.penetration < 0.0:
         raise InputError("config loss.penetration must be >= 0")
-    for name in ("prior_region", "prior_penetration", "prior_pose"):
+    for name in ("prior_region", "prior_penetration", "prior_pose", "prior_contact"):
         if getattr(config.loss, name) < 0.0:
             raise InputError(f"config loss.{name} must be >= 0")
     if config.train.batch_size < 1 or config.pretrain.batch_size < 1:

@@ -27,6 +27,7 @@ class HandSpec:
     edges: torch.Tensor  # (E, 2) long
     thumb_pulp: torch.Tensor  # (P,) long vertex ids
     point_idx: torch.Tensor  # (Vh,) long: the vertices fed to the H-Enc (FPS over the rest pose)
+    finger_tips: tuple[torch.Tensor, ...] = ()  # per finger but the thumb, its tip vertex ids (loss.prior_contact)
 
     def vertices(self, rotmats: torch.Tensor, betas: torch.Tensor | None, transl: torch.Tensor) -> torch.Tensor:
         """(B, 16, 3, 3), (B, nb) | None, (B, 3) -> (B, V, 3)."""
@@ -43,8 +44,10 @@ def pose_rotmats(global_orient: torch.Tensor, hand_pose: torch.Tensor) -> torch.
     return axis_angle_to_matrix(aa)
 
 
-def make_hand_spec(model: nn.Module, hand_id: str, num_betas: int, thumb_pulp: np.ndarray, num_points: int) -> HandSpec:
-    """Gather what training needs; `num_points` hand vertices are picked by FPS on the rest pose."""
+def make_hand_spec(model: nn.Module, hand_id: str, num_betas: int, thumb_pulp: np.ndarray, num_points: int,
+                   finger_tips: tuple[np.ndarray, ...] = ()) -> HandSpec:
+    """Gather what training needs; `num_points` hand vertices are picked by FPS on the rest pose.
+    finger_tips: the tip vertex ids of the four fingers (only `loss.prior_contact` needs them)."""
     faces = torch.as_tensor(np.asarray(model.faces), dtype=torch.long)
     with torch.no_grad():
         eye = torch.eye(3).expand(1, 16, 3, 3).contiguous()
@@ -54,7 +57,9 @@ def make_hand_spec(model: nn.Module, hand_id: str, num_betas: int, thumb_pulp: n
     if num_points > v:
         raise InputError(f"model.h_enc.num_points = {num_points} exceeds the hand's {v} vertices")
     point_idx = torch.arange(v) if num_points == v else farthest_point_sample(rest, num_points)[0]
-    return HandSpec(model, hand_id, num_betas, unique_edges(faces), torch.as_tensor(np.asarray(thumb_pulp), dtype=torch.long), point_idx)
+    tips = tuple(torch.as_tensor(np.asarray(t), dtype=torch.long) for t in finger_tips)
+    return HandSpec(model, hand_id, num_betas, unique_edges(faces), torch.as_tensor(np.asarray(thumb_pulp), dtype=torch.long),
+                    point_idx, tips)
 
 
 def load_hand_spec(name: str, num_points: int, mano_model: str | None = None) -> HandSpec:
@@ -65,4 +70,5 @@ def load_hand_spec(name: str, num_points: int, mano_model: str | None = None) ->
         raise InputError("the hand layer (regiongrasp_cli.hand) is not installed in this build") from None
     asset = load_hand(name, mano_model=mano_model) if mano_model else load_hand(name)
     model = HandModel(asset)
-    return make_hand_spec(model, asset.hand_id, int(asset.num_betas), asset.vertex_sets["thumb_pulp"], num_points)
+    tips = tuple(asset.vertex_sets[f"tip_{f}"] for f in ("index", "middle", "ring", "little"))
+    return make_hand_spec(model, asset.hand_id, int(asset.num_betas), asset.vertex_sets["thumb_pulp"], num_points, tips)

@@ -27,7 +27,7 @@ from torch import nn
 from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
 from regiongrasp_cli.model.losses import (
-    edge_l1, kl_standard_normal, penetration_loss, pose_prior, region_distance, vertex_l1,
+    edge_l1, finger_contact_distance, kl_standard_normal, penetration_loss, pose_prior, region_distance, vertex_l1,
 )
 from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
 from regiongrasp_cli.train.checkpoint import (
@@ -37,7 +37,7 @@ from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
 
-LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "val_cr", "seconds"]
+LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "prior_contact", "val_cr", "seconds"]
 VAL_SEED = 1234
 
 
@@ -237,7 +237,7 @@ class Trainer:
     def losses(self, b: dict) -> dict[str, torch.Tensor]:
         lc = self.config.loss
         noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
-        prior_terms = lc.prior_region > 0 or lc.prior_penetration > 0 or lc.prior_pose > 0
+        prior_terms = any(w > 0 for w in (lc.prior_region, lc.prior_penetration, lc.prior_pose, lc.prior_contact))
         prior_noise = None
         if prior_terms:
             prior_noise = torch.randn(len(b["transl"]), self.model.latent_dim, generator=self.noise_gen).to(self.device)
@@ -274,6 +274,12 @@ class Trainer:
                 pose = matrix_to_axis_angle(h.rotmats[:, 1:]).flatten(1)  # (B, 45)
                 parts["prior_pose"] = pose_prior(pose, hm.joint_axes, hm.joint_limits, h.betas).mean()
                 loss = loss + lc.prior_pose * parts["prior_pose"]
+            if lc.prior_contact > 0:
+                if not self.hand.finger_tips:
+                    raise InputError("config loss.prior_contact needs the hand's fingertip vertex sets")
+                tips = [t.to(self.device) for t in self.hand.finger_tips]
+                parts["prior_contact"] = finger_contact_distance(prior_verts, b["obj_points"], tips).mean()
+                loss = loss + lc.prior_contact * parts["prior_contact"]
         return {"loss": loss, **parts}
 
     def train_step(self, rows: torch.Tensor) -> dict[str, float]:
@@ -384,7 +390,7 @@ class Trainer:
                         log.write({"step": self.step, "epoch": epoch, "lr": f"{parts['lr']:.3e}", "loss": f"{parts['loss']:.6f}",
                                    "verts": f"{parts['verts']:.6f}", "edges": f"{parts['edges']:.6f}", "kl": f"{parts['kl']:.4f}",
                                    "penetration": f"{parts['penetration']:.6f}" if "penetration" in parts else "",
-                                   **{k: f"{parts[k]:.6f}" if k in parts else "" for k in ("prior_region", "prior_penetration", "prior_pose")},
+                                   **{k: f"{parts[k]:.6f}" if k in parts else "" for k in ("prior_region", "prior_penetration", "prior_pose", "prior_contact")},
                                    "val_cr": val_cr, "seconds": f"{time.perf_counter() - t0:.1f}"})
                     bar(self.step, parts["loss"], self.best_val_cr)
                     if tc.checkpoint_every and self.step % tc.checkpoint_every == 0:
