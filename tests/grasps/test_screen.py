@@ -46,6 +46,25 @@ def test_screen_values_on_a_plane():
     assert result.passed.tolist() == [True, False, False, False] and result.kept.tolist() == [0]
 
 
+def test_overlap_counts_cloud_points_inside_the_hand():
+    """A closed box 'hand' (2 x 2 x 2 cm, outward faces) around part of a plane's cloud: the
+    cloud points more than 4 mm inside it count as overlap; the same box moved off the plane
+    overlaps nothing."""
+    import trimesh
+
+    from regiongrasp_cli.grasps.screen import OVERLAP_MARGIN_M, overlap_counts
+
+    box = trimesh.creation.box(extents=(0.02, 0.02, 0.02)).subdivide().subdivide()
+    points, _, _ = _plane(41)  # 2.5 mm spacing
+    inside = np.asarray(box.vertices)[None]
+    away = inside + np.array([0.0, 0.0, 0.03])
+    counts = overlap_counts(np.concatenate([inside, away]), np.asarray(box.faces), points, np.arange(len(box.vertices)))
+    # Points of z = 0 with |x|, |y| < 1 cm - 4 mm are more than 4 mm inside the box.
+    half = 0.01 - OVERLAP_MARGIN_M
+    expected = int(((np.abs(points[:, 0]) < half - 1e-9) & (np.abs(points[:, 1]) < half - 1e-9)).sum())
+    assert counts[1] == 0 and abs(counts[0] - expected) <= 0.2 * expected and expected > 10
+
+
 def test_checking_in_chunks_stops_early_and_chooses_as_checking_all():
     """screen_hands checks `keep` hands at a time and stops once enough pass; its choice is
     that of screening every hand, also when too few pass and failures fill up."""
@@ -65,7 +84,7 @@ def test_screen_keeps_the_first_passing_in_draw_order_and_fills_with_the_closest
     ok = dict(cr=1.0, gap=0.0, depth=0.0)
     rows = [ok, dict(cr=0.2, gap=0.0, depth=0.0), ok, dict(cr=1.0, gap=0.05, depth=0.0),
             dict(cr=1.0, gap=MAX_GAP_M * 2, depth=0.0), ok, dict(cr=1.0, gap=0.0, depth=MAX_DEPTH_M * 3)]
-    v = ScreenValues(*(np.array([r[k] for r in rows]) for k in ("cr", "gap", "depth")))
+    v = ScreenValues(*(np.array([r[k] for r in rows]) for k in ("cr", "gap", "depth")), np.zeros(len(rows)))
     two = screen(v, 2)
     assert two.kept.tolist() == [0, 2] and two.accepted == 2
     assert screen(v, 3).kept.tolist() == [0, 2, 5]

@@ -75,7 +75,7 @@ def _screened(sampled: SampledHands, obj, region, asset, keep: int, probe: np.nd
 
     start = time.perf_counter()
     result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
-                          obj.sample.normals, region.point_ids, keep, probe)
+                          obj.sample.normals, region.point_ids, keep, probe, np.asarray(asset.faces))
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
     meta = {"drawn": len(result.passed), "checked": int(np.isfinite(result.values.cr).sum()),

@@ -10,7 +10,11 @@ the object's resampled cloud alone (no mesh, no physics: a few milliseconds):
 - thumb touching: some thumb-pulp vertex lies within `MAX_GAP_M` of the surface, judged
   against its nearest cloud point's tangent plane (negative inside);
 - not sunk: no hand vertex (of an even spread of a few hundred, the model's H-Enc points)
-  lies deeper than `MAX_DEPTH_M` below the tangent plane of its nearest cloud point.
+  lies deeper than `MAX_DEPTH_M` below the tangent plane of its nearest cloud point;
+- not through a thin wall: at most `MAX_OVERLAP_POINTS` cloud points lie more than
+  `OVERLAP_MARGIN_M` inside the hand, judged against the tangent plane of their nearest of
+  those hand vertices (the depth test alone misses a bowl's wall passing through a hand:
+  no vertex is deeper than half the wall, yet the hand overlaps it by 20 cm^3).
 
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
@@ -31,16 +35,20 @@ DEFAULT_OVERSAMPLE = 8  # generate's --oversample (cli/generate.py repeats it fo
 MIN_CR = 0.5
 MAX_GAP_M = 0.005  # the strict region-contact distance of the metrics
 MAX_DEPTH_M = 0.01
+OVERLAP_MARGIN_M = 0.004  # a cloud point this far inside the hand counts as overlap
+MAX_OVERLAP_POINTS = 10
 
 
 @dataclass(frozen=True)
 class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
-    closest vertex; depth (m, >= 0) of the deepest hand vertex."""
+    closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
+    the hand (float, NaN when not checked)."""
 
     cr: np.ndarray
     gap: np.ndarray
     depth: np.ndarray
+    overlap: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -64,12 +72,42 @@ def plane_distance(vertices: np.ndarray, tree, points: np.ndarray, normals: np.n
     return signed.reshape(vertices.shape[:2]), nearest.reshape(vertices.shape[:2])
 
 
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """(M, V, 3) posed hands, (F, 3) faces, (P,) vertex ids -> (M, P, 3) unit area-weighted
+    normals of those vertices (outward for the hand's outward-wound faces)."""
+    from scipy.sparse import csr_matrix
+
+    rows = np.repeat(np.arange(len(faces)), 3)
+    incidence = csr_matrix((np.ones(len(rows)), (faces.reshape(-1), rows)), shape=(vertices.shape[1], len(faces)))[ids]
+    a, b, c = (vertices[:, faces[:, k]] for k in range(3))
+    face_n = np.cross(b - a, c - a)  # (M, F, 3), length = twice the area
+    out = np.stack([incidence @ f for f in face_n])  # (M, P, 3)
+    return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-12)
+
+
+def overlap_counts(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, probe: np.ndarray) -> np.ndarray:
+    """(M,) how many cloud points (N, 3) lie more than OVERLAP_MARGIN_M inside each hand, judged
+    against the tangent plane of their nearest probe vertex (M hands (M, V, 3), faces (F, 3))."""
+    from scipy.spatial import cKDTree
+
+    normals = vertex_normals(vertices, faces, probe)
+    counts = np.zeros(len(vertices))
+    for i, (hand, n) in enumerate(zip(vertices[:, probe], normals)):
+        near = points[np.all((points >= hand.min(0) - 0.01) & (points <= hand.max(0) + 0.01), axis=1)]
+        if len(near):
+            nearest = cKDTree(hand).query(near)[1]
+            counts[i] = (np.einsum("ij,ij->i", near - hand[nearest], n[nearest]) < -OVERLAP_MARGIN_M).sum()
+    return counts
+
+
 def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
-                  region_point_ids: np.ndarray, tree=None, probe_ids: np.ndarray | None = None) -> ScreenValues:
-    """The check's three numbers for each of M hands: vertices (M, V, 3), thumb_pulp (P,)
-    vertex ids, points / normals (N, 3) in the hands' frame, region_point_ids (R,); `tree`: a
-    cKDTree over `points` to reuse (built here when None); `probe_ids`: the vertices whose
-    depth is checked (None: all; `generate` passes the model's H-Enc points, an even spread).
+                  region_point_ids: np.ndarray, tree=None, probe_ids: np.ndarray | None = None,
+                  faces: np.ndarray | None = None) -> ScreenValues:
+    """The check's numbers for each of M hands: vertices (M, V, 3), thumb_pulp (P,) vertex ids,
+    points / normals (N, 3) in the hands' frame, region_point_ids (R,); `tree`: a cKDTree over
+    `points` to reuse (built here when None); `probe_ids`: the vertices whose depth is checked
+    (None: all; `generate` passes the model's H-Enc points, an even spread); `faces` (F, 3):
+    the hand's, for the overlap check (None: overlap not checked, 0).
     """
     from scipy.spatial import cKDTree
 
@@ -86,11 +124,15 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     cr = np.array([in_region[np.unique(picked)].mean() for picked in nearest[:, pulp]])  # P_o2t, duplicates once
     gap = signed[:, pulp].min(axis=1)
     depth = np.maximum(-signed, 0.0).max(axis=1)
-    return ScreenValues(cr, gap, depth)
+    overlap = np.zeros(len(cr))
+    if faces is not None:
+        overlap = overlap_counts(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64), points, probe)
+    return ScreenValues(cr, gap, depth, overlap)
 
 
 def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
-                 region_point_ids: np.ndarray, keep: int, probe_ids: np.ndarray | None = None) -> ScreenResult:
+                 region_point_ids: np.ndarray, keep: int, probe_ids: np.ndarray | None = None,
+                 faces: np.ndarray | None = None) -> ScreenResult:
     """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
     have passed: the same choice as checking all M first, at the cost of the hands it needs.
     Values of hands never checked are NaN (and they do not pass)."""
@@ -98,10 +140,11 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
 
     tree = cKDTree(np.asarray(points, dtype=np.float64))
     count = len(vertices)
-    values = ScreenValues(*(np.full(count, np.nan) for _ in range(3)))
+    values = ScreenValues(*(np.full(count, np.nan) for _ in range(4)))
     for start in range(0, count, keep):
-        part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree, probe_ids)
-        for name in ("cr", "gap", "depth"):
+        part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree,
+                             probe_ids, faces)
+        for name in ("cr", "gap", "depth", "overlap"):
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
             break
@@ -110,15 +153,17 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
 
 def passing(values: ScreenValues) -> np.ndarray:
     """(M,) bool: the candidates that pass all three checks (NaN: not checked, does not pass)."""
-    return (values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
+    return ((values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
+            & (values.overlap <= MAX_OVERLAP_POINTS))
 
 
 def screen_score(values: ScreenValues) -> np.ndarray:
-    """(M,) higher is closer to passing: cr minus the gap and depth beyond their limits, each in
-    units of its limit."""
+    """(M,) higher is closer to passing: cr minus the gap, depth and overlap beyond their
+    limits, each in units of its limit."""
     gap_over = np.maximum(values.gap - MAX_GAP_M, 0.0) / MAX_GAP_M
     depth_over = np.maximum(values.depth - MAX_DEPTH_M, 0.0) / MAX_DEPTH_M
-    return values.cr - gap_over - depth_over
+    overlap_over = np.maximum(values.overlap - MAX_OVERLAP_POINTS, 0.0) / MAX_OVERLAP_POINTS
+    return values.cr - gap_over - depth_over - overlap_over
 
 
 def screen(values: ScreenValues, keep: int) -> ScreenResult:
