@@ -43,7 +43,7 @@ MAX_OVERLAP_POINTS = 10
 class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
-    the hand (float, NaN when not checked)."""
+    the hand (float; NaN when not checked: hands that fail another check are not)."""
 
     cr: np.ndarray
     gap: np.ndarray
@@ -125,8 +125,12 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     gap = signed[:, pulp].min(axis=1)
     depth = np.maximum(-signed, 0.0).max(axis=1)
     overlap = np.zeros(len(cr))
-    if faces is not None:
-        overlap = overlap_counts(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64), points, probe)
+    if faces is not None:  # the costliest check, only for the hands that pass the others (NaN: not needed)
+        overlap[:] = np.nan
+        rest = np.flatnonzero((cr >= MIN_CR) & (gap <= MAX_GAP_M) & (depth <= MAX_DEPTH_M))
+        if len(rest):
+            overlap[rest] = overlap_counts(np.asarray(vertices, dtype=np.float64)[rest], np.asarray(faces, dtype=np.int64),
+                                           points, probe)
     return ScreenValues(cr, gap, depth, overlap)
 
 
@@ -162,7 +166,7 @@ def screen_score(values: ScreenValues) -> np.ndarray:
     limits, each in units of its limit."""
     gap_over = np.maximum(values.gap - MAX_GAP_M, 0.0) / MAX_GAP_M
     depth_over = np.maximum(values.depth - MAX_DEPTH_M, 0.0) / MAX_DEPTH_M
-    overlap_over = np.maximum(values.overlap - MAX_OVERLAP_POINTS, 0.0) / MAX_OVERLAP_POINTS
+    overlap_over = np.nan_to_num(np.maximum(values.overlap - MAX_OVERLAP_POINTS, 0.0) / MAX_OVERLAP_POINTS)
     return values.cr - gap_over - depth_over - overlap_over
 
 
