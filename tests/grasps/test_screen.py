@@ -131,3 +131,22 @@ def test_cli_defaults_repeat_the_library_defaults():
 
     assert cli_generate.OVERSAMPLE == DEFAULT_OVERSAMPLE == GenerateOptions().oversample
     assert cli_generate.REFINE_STEPS == RefineConfig().steps
+
+
+def test_fill_up_ranks_failures_with_their_overlap():
+    """When no hand passes, the fill-up ranks the failures by score, overlap included (it is
+    computed for them then): of two boxes off the region, the one a plane passes through loses."""
+    import trimesh
+
+    from regiongrasp_cli.grasps.screen import screen_hands
+
+    box = trimesh.creation.box(extents=(0.02, 0.02, 0.02)).subdivide().subdivide()
+    points, normals, _ = _plane(41)
+    region = np.flatnonzero(points[:, 0] > 0.045)  # far from both boxes: CR 0, both fail
+    through = np.asarray(box.vertices)  # the plane z = 0 cuts it in half
+    above = through + np.array([0.0, 0.0, 0.011])  # resting 1 mm above the plane
+    pulp = np.array([int(np.argmin(through[:, 2]))])
+    result = screen_hands(np.stack([through, above]), pulp, points, normals, region, keep=1,
+                          faces=np.asarray(box.faces))
+    assert result.accepted == 0 and result.kept.tolist() == [1]
+    assert result.values.overlap[0] > 10 and result.values.overlap[1] == 0

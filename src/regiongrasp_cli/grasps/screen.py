@@ -152,6 +152,12 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
             break
+    else:  # too few passed: the failures fill up by score, which needs every one's overlap
+        todo = np.flatnonzero(np.isnan(values.overlap)) if faces is not None else []
+        if len(todo):
+            probe = np.arange(vertices.shape[1]) if probe_ids is None else np.asarray(probe_ids, dtype=np.int64)
+            values.overlap[todo] = overlap_counts(np.asarray(vertices, dtype=np.float64)[todo],
+                                                  np.asarray(faces, dtype=np.int64), np.asarray(points, dtype=np.float64), probe)
     return screen(values, keep)
 
 
