@@ -184,6 +184,16 @@ def test_penetration_term_is_logged_and_trains(hand_spec, tmp_path):
     assert rows and all(r["penetration"] != "" for r in rows)
 
 
+def _assert_trains_decoder_not_encoder(trainer, term) -> None:
+    """A prior-sample term: gradient into the decoder, none into the posterior encoder (which
+    a prior sample never passes through)."""
+    trainer.model.zero_grad()
+    term.backward()
+    grads = {n: p.grad for n, p in trainer.model.named_parameters()}
+    assert any(g is not None and g.abs().sum() > 0 for n, g in grads.items() if n.startswith("vae_decoder"))
+    assert all(g is None or g.abs().sum() == 0 for n, g in grads.items() if n.startswith("vae_encoder"))
+
+
 def test_prior_region_term_pulls_prior_samples_and_is_logged(hand_spec, tmp_path):
     """loss.prior_region: a prior sample's thumb-pulp distance to the region, with gradient
     into the decoder and the condition (not the posterior encoder, which it never sees)."""
@@ -194,11 +204,7 @@ def test_prior_region_term_pulls_prior_samples_and_is_logged(hand_spec, tmp_path
     trainer = Trainer(cfg, _data(cfg, root), hand_spec, tmp_path / "run", progress=False)
     parts = trainer.losses(trainer._batch(trainer.epoch_batches(0)[0]))
     assert 0 < float(parts["prior_region"].detach()) < 1.0  # metres
-    trainer.model.zero_grad()
-    parts["prior_region"].backward()
-    grads = {n: p.grad for n, p in trainer.model.named_parameters()}
-    assert any(g is not None and g.abs().sum() > 0 for n, g in grads.items() if n.startswith("vae_decoder"))
-    assert all(g is None or g.abs().sum() == 0 for n, g in grads.items() if n.startswith("vae_encoder"))
+    _assert_trains_decoder_not_encoder(trainer, parts["prior_region"])
     result = run_training(cfg, root, tmp_path / "run2", hand=hand_spec, region_fn=euclidean_region, progress=False)
     rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
     assert rows and all(r["prior_region"] != "" for r in rows)
@@ -227,11 +233,7 @@ def test_prior_penetration_pose_and_contact_terms_train_the_decoder_and_are_logg
     assert float(parts["prior_pose"].detach()) > 0  # poses near the rest pose leave [0.1, 0.5] rad
     assert float(parts["prior_penetration"].detach()) >= 0
     assert 0 < float(parts["prior_contact"].detach()) < 1.0  # metres
-    trainer.model.zero_grad()
-    parts["prior_pose"].backward()
-    grads = {n: p.grad for n, p in trainer.model.named_parameters()}
-    assert any(g is not None and g.abs().sum() > 0 for n, g in grads.items() if n.startswith("vae_decoder"))
-    assert all(g is None or g.abs().sum() == 0 for n, g in grads.items() if n.startswith("vae_encoder"))
+    _assert_trains_decoder_not_encoder(trainer, parts["prior_pose"])
     result = run_training(cfg, root, tmp_path / "run2", hand=spec, region_fn=euclidean_region, progress=False)
     rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
     assert rows and all(r["prior_pose"] != "" and r["prior_penetration"] != "" and r["prior_contact"] != "" for r in rows)
