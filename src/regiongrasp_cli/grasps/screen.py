@@ -3,7 +3,7 @@
 The CVAE's prior samples miss the region or sink into the object at a rate the benchmark
 measures (the model card's "network" rows). `generate --oversample M` decodes M times the
 asked-for number and keeps, in the order they were drawn, the first K that pass a check on
-the object's resampled cloud alone (no mesh, no physics: a few milliseconds):
+the object's resampled cloud alone (no mesh, no physics: 20-60 ms for 20 on the examples):
 
 - thumb on the region: the paper's CR of the sample (the share of the thumb pulp's nearest
   cloud points that lie in the region) is at least `MIN_CR`;
@@ -14,7 +14,7 @@ the object's resampled cloud alone (no mesh, no physics: a few milliseconds):
 - not through a thin wall: at most `MAX_OVERLAP_POINTS` cloud points lie more than
   `OVERLAP_MARGIN_M` inside the hand, judged against the tangent plane of their nearest of
   those hand vertices (the depth test alone misses a bowl's wall passing through a hand:
-  no vertex is deeper than half the wall, yet the hand overlaps it by 20 cm^3).
+  no vertex is deeper than half the wall, yet the hand overlaps it by 20-34 cm^3).
 
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
