@@ -237,13 +237,11 @@ def test_prior_penetration_pose_and_contact_terms_train_the_decoder_and_are_logg
     result = run_training(cfg, root, tmp_path / "run2", hand=spec, region_fn=euclidean_region, progress=False)
     rows = list(csv.DictReader((result.run_dir / "log.csv").open()))
     assert rows and all(r["prior_pose"] != "" and r["prior_penetration"] != "" and r["prior_contact"] != "" for r in rows)
-    bare = Trainer(cfg, _data(cfg, root), hand_spec_without_limits(), tmp_path / "run3", progress=False)
-    with pytest.raises(InputError, match="prior_pose"):
-        bare.losses(bare._batch(bare.epoch_batches(0)[0]))
-    no_tips = Trainer(load_config("cpu", tiny_overrides() + ["loss.prior_contact=5"]), _data(cfg, root),
-                      make_hand_spec(tiny, "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48), tmp_path / "run4", progress=False)
+    with pytest.raises(InputError, match="prior_pose"):  # refused before any step
+        Trainer(cfg, _data(cfg, root), hand_spec_without_limits(), tmp_path / "run3", progress=False)
     with pytest.raises(InputError, match="prior_contact"):
-        no_tips.losses(no_tips._batch(no_tips.epoch_batches(0)[0]))
+        Trainer(load_config("cpu", tiny_overrides() + ["loss.prior_contact=5"]), _data(cfg, root),
+                make_hand_spec(tiny, "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48), tmp_path / "run4", progress=False)
     for name in ("prior_penetration", "prior_pose", "prior_contact"):
         with pytest.raises(InputError, match=name):
             load_config("cpu", [f"loss.{name}=-1"])

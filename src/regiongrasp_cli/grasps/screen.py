@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from regiongrasp_cli.metrics.contact import share_in_region
+
 DEFAULT_OVERSAMPLE = 8  # generate's --oversample (cli/generate.py repeats it for a light --help)
 MIN_CR = 0.5
 MAX_GAP_M = 0.005  # the strict region-contact distance of the metrics
@@ -100,6 +102,11 @@ def overlap_counts(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, 
     return counts
 
 
+def _probe(vertices: np.ndarray, probe_ids: np.ndarray | None) -> np.ndarray:
+    """The vertex ids whose depth and overlap are checked: probe_ids, or all V."""
+    return np.arange(vertices.shape[1]) if probe_ids is None else np.asarray(probe_ids, dtype=np.int64)
+
+
 def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
                   region_point_ids: np.ndarray, tree=None, probe_ids: np.ndarray | None = None,
                   faces: np.ndarray | None = None) -> ScreenValues:
@@ -114,14 +121,14 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     points = np.asarray(points, dtype=np.float64)
     tree = cKDTree(points) if tree is None else tree
     pulp = np.asarray(thumb_pulp, dtype=np.int64)
-    probe = np.arange(vertices.shape[1]) if probe_ids is None else np.asarray(probe_ids, dtype=np.int64)
+    probe = _probe(vertices, probe_ids)
     checked = np.unique(np.concatenate([pulp, probe]))
     signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64)[:, checked], tree, points,
                                      np.asarray(normals, dtype=np.float64))
     pulp = np.searchsorted(checked, pulp)  # columns of the checked vertices
     in_region = np.zeros(len(points), dtype=bool)
     in_region[np.asarray(region_point_ids, dtype=np.int64)] = True
-    cr = np.array([in_region[np.unique(picked)].mean() for picked in nearest[:, pulp]])  # P_o2t, duplicates once
+    cr = np.array([share_in_region(picked, in_region) for picked in nearest[:, pulp]])  # the metrics' CR
     gap = signed[:, pulp].min(axis=1)
     depth = np.maximum(-signed, 0.0).max(axis=1)
     overlap = np.zeros(len(cr))
@@ -142,12 +149,14 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
     Values of hands never checked are NaN (and they do not pass)."""
     from scipy.spatial import cKDTree
 
-    tree = cKDTree(np.asarray(points, dtype=np.float64))
+    points = np.asarray(points, dtype=np.float64)
+    tree = cKDTree(points)
+    probe = _probe(vertices, probe_ids)
     count = len(vertices)
     values = ScreenValues(*(np.full(count, np.nan) for _ in range(4)))
     for start in range(0, count, keep):
         part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree,
-                             probe_ids, faces)
+                             probe, faces)
         for name in ("cr", "gap", "depth", "overlap"):
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
@@ -155,9 +164,8 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
     else:  # too few passed: the failures fill up by score, which needs every one's overlap
         todo = np.flatnonzero(np.isnan(values.overlap)) if faces is not None else []
         if len(todo):
-            probe = np.arange(vertices.shape[1]) if probe_ids is None else np.asarray(probe_ids, dtype=np.int64)
             values.overlap[todo] = overlap_counts(np.asarray(vertices, dtype=np.float64)[todo],
-                                                  np.asarray(faces, dtype=np.int64), np.asarray(points, dtype=np.float64), probe)
+                                                  np.asarray(faces, dtype=np.int64), points, probe)
     return screen(values, keep)
 
 

@@ -29,7 +29,13 @@ def condition_ratio(thumb_pulp: np.ndarray, tree, region_mask: np.ndarray) -> fl
     P_o2t of picked points (duplicates counted once) is compared with the region:
     CR = |P_c intersect P_o2t| / |P_o2t|.
     """
-    picked = np.unique(nearest_point_ids(thumb_pulp, tree))
+    return share_in_region(nearest_point_ids(thumb_pulp, tree), region_mask)
+
+
+def share_in_region(picked: np.ndarray, region_mask: np.ndarray) -> float:
+    """CR from the thumb pulp's nearest cloud point ids (n,): the share of the distinct ones
+    that lie in the region (N,) bool; NaN for none."""
+    picked = np.unique(picked)
     if picked.size == 0:
         return float("nan")
     return float(np.count_nonzero(region_mask[picked]) / picked.size)

@@ -93,9 +93,9 @@ def pose_prior(hand_pose: torch.Tensor, axes: torch.Tensor, limits: torch.Tensor
     hand_pose (B, 45) axis-angle of joints 1-15; axes (15, 3, 3) rows (flexion, abduction,
     twist); limits (15, 3, 2) radians (lo, hi); betas (B, nb) or None -> (B,). Differentiable.
     """
-    ang = torch.einsum("bjc,jkc->bjk", hand_pose.reshape(hand_pose.shape[0], 15, 3), axes.to(hand_pose))
-    lim = limits.to(ang)
-    out = (torch.relu(lim[..., 0] - ang) + torch.relu(ang - lim[..., 1])).flatten(1).sum(1)
+    from regiongrasp_cli.hand.limits import joint_limit_violation
+
+    out = joint_limit_violation(hand_pose, axes, limits)
     if betas is not None and betas.shape[1]:
         out = out + torch.relu(betas.abs() - betas_sd).pow(2).sum(1)
     return out

@@ -143,6 +143,10 @@ class Trainer:
         tc = config.train
         if data.hand_id and data.hand_id != hand.hand_id:
             raise InputError(f"the dataset was made with hand {data.hand_id!r}, training uses {hand.hand_id!r}")
+        if config.loss.prior_pose > 0 and not (hasattr(hand.model, "joint_axes") and hasattr(hand.model, "joint_limits")):
+            raise InputError("config loss.prior_pose needs a hand layer with joint_axes and joint_limits")
+        if config.loss.prior_contact > 0 and not hand.finger_tips:
+            raise InputError("config loss.prior_contact needs the hand's fingertip vertex sets")
         train_ids, val_ids = split_by_object(data.objects.ids, tc.val_fraction, tc.seed)
         obj_names = [data.objects.ids[i] for i in data.object_index.tolist()]
         train_rows = torch.tensor([i for i, o in enumerate(obj_names) if o in train_ids], dtype=torch.long)
@@ -269,14 +273,10 @@ class Trainer:
                 loss = loss + lc.prior_penetration * parts["prior_penetration"]
             if lc.prior_pose > 0:
                 hm = self.hand.model
-                if not hasattr(hm, "joint_axes") or not hasattr(hm, "joint_limits"):
-                    raise InputError("config loss.prior_pose needs a hand layer with joint_axes and joint_limits")
                 pose = matrix_to_axis_angle(h.rotmats[:, 1:]).flatten(1)  # (B, 45)
                 parts["prior_pose"] = pose_prior(pose, hm.joint_axes, hm.joint_limits, h.betas).mean()
                 loss = loss + lc.prior_pose * parts["prior_pose"]
             if lc.prior_contact > 0:
-                if not self.hand.finger_tips:
-                    raise InputError("config loss.prior_contact needs the hand's fingertip vertex sets")
                 tips = [t.to(self.device) for t in self.hand.finger_tips]
                 parts["prior_contact"] = finger_contact_distance(prior_verts, b["obj_points"], tips).mean()
                 loss = loss + lc.prior_contact * parts["prior_contact"]
