@@ -11,7 +11,17 @@ from typer.testing import CliRunner
 from regiongrasp_cli.cli import app
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
 from regiongrasp_cli.grasps.sampler import GraspSampler
-from regiongrasp_cli.grasps.screen import MAX_DEPTH_M, MAX_GAP_M, ScreenValues, screen, screen_hands, screen_values
+from regiongrasp_cli.grasps.screen import (
+    passing,
+    MAX_DEPTH_M,
+    MAX_GAP_M,
+    MIN_OPPOSITION,
+    ScreenValues,
+    contact_opposition,
+    screen,
+    screen_hands,
+    screen_values,
+)
 
 MUG = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
 runner = CliRunner()
@@ -26,14 +36,24 @@ def _plane(n: int = 21):
     return points, normals, np.flatnonzero(points[:, 0] < -1e-9)
 
 
-def test_screen_values_on_a_plane():
-    points, normals, region = _plane()
-    # Hand 0: "thumb" (vertices 0-1) 2 mm above the region, the rest 3 cm up.
-    # Hand 1: thumb over the region but 2 cm up; hand 2: thumb on the far side (x > 0) touching;
-    # hand 3: thumb on the region, one vertex 15 mm below the plane.
+def _slab(n: int = 21, thickness: float = 0.05):
+    """The plane's cloud as the top of a slab -thickness < z < 0, plus its bottom face (normals
+    -z): a surface with opposite sides to grasp. Region: top points with x < 0."""
+    top, up, region = _plane(n)
+    bottom = top - np.array([0.0, 0.0, thickness])
+    return np.concatenate([top, bottom]), np.concatenate([up, -up]), region
+
+
+def test_screen_values_on_a_slab():
+    points, normals, region = _slab()
+    # Hand 0: "thumb" (vertices 0-1) 2 mm above the region, vertex 3 2 mm under the bottom face
+    # (opposed contacts), vertex 2 3 cm up. Hand 1: thumb over the region but 2 cm up; hand 2:
+    # thumb on the far side (x > 0) touching; hand 3: thumb on the region, one vertex 15 mm
+    # below the top face (nearer the top than the bottom).
     hands = np.zeros((4, 4, 3))
     hands[:, :, 2] = 0.03
     hands[0, :2] = [[-0.03, 0.0, 0.002], [-0.02, 0.01, 0.002]]
+    hands[0, 3] = [-0.02, 0.0, -0.052]
     hands[1, :2] = [[-0.03, 0.0, 0.02], [-0.02, 0.01, 0.02]]
     hands[2, :2] = [[0.03, 0.0, 0.001], [0.02, 0.01, 0.001]]
     hands[3, :2] = [[-0.03, 0.0, 0.001], [-0.02, 0.01, 0.001]]
@@ -42,8 +62,25 @@ def test_screen_values_on_a_plane():
     np.testing.assert_allclose(v.cr, [1.0, 1.0, 0.0, 1.0])
     np.testing.assert_allclose(v.gap, [0.002, 0.02, 0.001, 0.001], atol=1e-9)
     np.testing.assert_allclose(v.depth, [0.0, 0.0, 0.0, 0.015], atol=1e-9)
+    # Only hand 0 touches both faces; the others touch the top alone (or nothing).
+    np.testing.assert_allclose(v.opposition, [1.0, -1.0, -1.0, -1.0])
     result = screen(v, 1)
     assert result.passed.tolist() == [True, False, False, False] and result.kept.tolist() == [0]
+    # Without the bottom contact hand 0 would pass every check but the opposition.
+    one_sided = screen_values(hands[:1, :3], np.array([0, 1]), points, normals, region)
+    assert one_sided.opposition[0] == -1.0 and not screen(one_sided, 1).passed[0]
+
+
+def test_contact_opposition_is_the_most_opposed_pair_of_contact_normals():
+    """Contacts (signed distance <= MAX_GAP_M) on faces at 0, 90 and 135 degrees: -cos 135 deg;
+    a far-off vertex on the opposite face does not count."""
+    a = np.radians(135.0)
+    normals = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [np.cos(a), np.sin(a), 0.0], [-1.0, 0.0, 0.0]])
+    nearest = np.array([[0, 1, 2, 3]])
+    signed = np.array([[0.001, -0.003, MAX_GAP_M, 0.03]])
+    np.testing.assert_allclose(contact_opposition(signed, nearest, normals), [-np.cos(a)])
+    assert contact_opposition(signed[:, :1], nearest[:, :1], normals)[0] == -1.0  # one contact
+    assert -np.cos(a) >= MIN_OPPOSITION > -np.cos(np.radians(90.0))  # 135 degrees passes, 90 does not
 
 
 def test_overlap_counts_cloud_points_inside_the_hand():
@@ -68,30 +105,35 @@ def test_overlap_counts_cloud_points_inside_the_hand():
 def test_checking_in_chunks_stops_early_and_chooses_as_checking_all():
     """screen_hands checks `keep` hands at a time and stops once enough pass; its choice is
     that of screening every hand, also when too few pass and failures fill up."""
-    points, normals, region = _plane()
+    points, normals, region = _slab()
     rng = np.random.default_rng(0)
     hands = rng.uniform(-0.05, 0.05, (24, 6, 3))
-    hands[:, :, 2] = rng.uniform(-0.02, 0.02, (24, 6))
+    hands[:, :, 2] = rng.uniform(-0.005, 0.006, (24, 6))  # near the top face
+    hands[:, 5, 2] = rng.choice([-0.053, 0.02], 24)  # under the bottom face (opposed) or in the air
     for keep in (1, 3, 5, 12, 24):
         full = screen(screen_values(hands, np.array([0, 1]), points, normals, region), keep)
         chunked = screen_hands(hands, np.array([0, 1]), points, normals, region, keep)
         assert chunked.kept.tolist() == full.kept.tolist() and chunked.accepted == full.accepted, keep
     few = screen_hands(hands, np.array([0, 1]), points, normals, region, 1)
     assert np.isnan(few.values.cr).sum() > 0  # stopped before the end
+    assert 1 < passing(screen_values(hands, np.array([0, 1]), points, normals, region)).sum() < 24
 
 
 def test_screen_keeps_the_first_passing_in_draw_order_and_fills_with_the_closest():
-    ok = dict(cr=1.0, gap=0.0, depth=0.0)
-    rows = [ok, dict(cr=0.2, gap=0.0, depth=0.0), ok, dict(cr=1.0, gap=0.05, depth=0.0),
-            dict(cr=1.0, gap=MAX_GAP_M * 2, depth=0.0), ok, dict(cr=1.0, gap=0.0, depth=MAX_DEPTH_M * 3)]
-    v = ScreenValues(*(np.array([r[k] for r in rows]) for k in ("cr", "gap", "depth")), np.zeros(len(rows)))
+    ok = dict(cr=1.0, gap=0.0, depth=0.0, opposition=1.0)
+    rows = [ok, dict(ok, cr=0.2), ok, dict(ok, gap=0.05), dict(ok, gap=MAX_GAP_M * 2), ok,
+            dict(ok, depth=MAX_DEPTH_M * 3), dict(ok, opposition=MIN_OPPOSITION - 1.5)]
+    v = ScreenValues(*(np.array([r[k] for r in rows]) for k in ("cr", "gap", "depth")), np.zeros(len(rows)),
+                     np.array([r["opposition"] for r in rows]))
     two = screen(v, 2)
     assert two.kept.tolist() == [0, 2] and two.accepted == 2
     assert screen(v, 3).kept.tolist() == [0, 2, 5]
     five = screen(v, 5)  # 3 pass; the closest failures are 4 (gap 2x: -1) and 1 (cr 0.2)
     assert five.accepted == 3 and five.kept.tolist() == [0, 1, 2, 4, 5]
+    six = screen(v, 6)  # then 7 (opposition 1.5 short: cr - 1.5), before 6 (depth 3x: -2)
+    assert six.kept.tolist() == [0, 1, 2, 4, 5, 7]
     with pytest.raises(ValueError):
-        screen(v, 8)
+        screen(v, 9)
 
 
 def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weights, tmp_path):

@@ -14,7 +14,16 @@ the object's resampled cloud alone (no mesh, no physics: 20-60 ms for 20 on the 
 - not through a thin wall: at most `MAX_OVERLAP_POINTS` cloud points lie more than
   `OVERLAP_MARGIN_M` inside the hand, judged against the tangent plane of their nearest of
   those hand vertices (the depth test alone misses a bowl's wall passing through a hand:
-  no vertex is deeper than half the wall, yet the hand overlaps it by 20-34 cm^3).
+  no vertex is deeper than half the wall, yet the hand overlaps it by 20-34 cm^3);
+- opposed contacts: among the checked vertices that touch (within `MAX_GAP_M` of their
+  tangent plane, or inside), two lie on surface normals at least acos(-MIN_OPPOSITION)
+  apart (`contact_opposition`: -min n_i . n_j). A hand that touches the object from one side
+  only cannot squeeze it, and the simulation lets the object slide out. Of the per-grasp
+  numbers tried on the v11 weights' samples (400 a split), it separated held grasps (GD < 2
+  cm) from dropped ones best: AUC 0.70 on val and 0.75 on test, against 0.58 / 0.57 for
+  contact area and 0.62 / 0.59 for fingers in contact. The limit was chosen on val, where
+  0.5, 0.7 and 0.9 gave the same median GD (1.13-1.15 cm against 1.31 without the check):
+  the least strict of them.
 
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
@@ -39,18 +48,21 @@ MAX_GAP_M = 0.005  # the strict region-contact distance of the metrics
 MAX_DEPTH_M = 0.01
 OVERLAP_MARGIN_M = 0.004  # a cloud point this far inside the hand counts as overlap
 MAX_OVERLAP_POINTS = 10
+MIN_OPPOSITION = 0.5  # -cos 120 degrees: two contact normals at least 120 degrees apart
 
 
 @dataclass(frozen=True)
 class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
-    the hand (float; NaN when not checked: hands that fail another check are not)."""
+    the hand (float; NaN when not checked: hands that fail another check are not);
+    opposition in [-1, 1] (`contact_opposition`)."""
 
     cr: np.ndarray
     gap: np.ndarray
     depth: np.ndarray
     overlap: np.ndarray
+    opposition: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -131,6 +143,7 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     cr = np.array([share_in_region(picked, in_region) for picked in nearest[:, pulp]])  # the metrics' CR
     gap = signed[:, pulp].min(axis=1)
     depth = np.maximum(-signed, 0.0).max(axis=1)
+    opposition = contact_opposition(signed, nearest, np.asarray(normals, dtype=np.float64))
     overlap = np.zeros(len(cr))
     if faces is not None:  # the costliest check, only for the hands that pass the others (NaN: not needed)
         overlap[:] = np.nan
@@ -138,7 +151,18 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
         if len(rest):
             overlap[rest] = overlap_counts(np.asarray(vertices, dtype=np.float64)[rest], np.asarray(faces, dtype=np.int64),
                                            points, probe)
-    return ScreenValues(cr, gap, depth, overlap)
+    return ScreenValues(cr, gap, depth, overlap, opposition)
+
+
+def contact_opposition(signed: np.ndarray, nearest: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(M,) the most opposed pair of surface normals under the hand's contacts: -min n_i . n_j
+    over checked vertices within MAX_GAP_M of the surface (or inside); -1 with fewer than two."""
+    out = np.full(len(signed), -1.0)
+    for i in range(len(signed)):
+        n = normals[nearest[i, signed[i] <= MAX_GAP_M]]
+        if len(n) >= 2:
+            out[i] = -float((n @ n.T).min())
+    return out
 
 
 def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
@@ -153,11 +177,11 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
     tree = cKDTree(points)
     probe = _probe(vertices, probe_ids)
     count = len(vertices)
-    values = ScreenValues(*(np.full(count, np.nan) for _ in range(4)))
+    values = ScreenValues(*(np.full(count, np.nan) for _ in range(5)))
     for start in range(0, count, keep):
         part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree,
                              probe, faces)
-        for name in ("cr", "gap", "depth", "overlap"):
+        for name in ("cr", "gap", "depth", "overlap", "opposition"):
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
             break
@@ -170,18 +194,19 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
 
 
 def passing(values: ScreenValues) -> np.ndarray:
-    """(M,) bool: the candidates that pass all three checks (NaN: not checked, does not pass)."""
+    """(M,) bool: the candidates that pass every check (NaN: not checked, does not pass)."""
     return ((values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
-            & (values.overlap <= MAX_OVERLAP_POINTS))
+            & (values.overlap <= MAX_OVERLAP_POINTS) & (values.opposition >= MIN_OPPOSITION))
 
 
 def screen_score(values: ScreenValues) -> np.ndarray:
     """(M,) higher is closer to passing: cr minus the gap, depth and overlap beyond their
-    limits, each in units of its limit."""
+    limits, each in units of its limit, and minus the opposition's shortfall."""
     gap_over = np.maximum(values.gap - MAX_GAP_M, 0.0) / MAX_GAP_M
     depth_over = np.maximum(values.depth - MAX_DEPTH_M, 0.0) / MAX_DEPTH_M
     overlap_over = np.nan_to_num(np.maximum(values.overlap - MAX_OVERLAP_POINTS, 0.0) / MAX_OVERLAP_POINTS)
-    return values.cr - gap_over - depth_over - overlap_over
+    opp_short = np.nan_to_num(np.maximum(MIN_OPPOSITION - values.opposition, 0.0))
+    return values.cr - gap_over - depth_over - overlap_over - opp_short
 
 
 def screen(values: ScreenValues, keep: int) -> ScreenResult:
