@@ -43,6 +43,22 @@ def _centres_from_csv(path: Path) -> list[tuple[float, float, float]]:
     return centres
 
 
+def _metrics_tier(metrics: str | None, no_metrics: bool, simulate: bool | None, top_k: int | None) -> str:
+    """The report's tier from --metrics / --no-metrics, checked against --simulate."""
+    from regiongrasp_cli.errors import InputError
+
+    if no_metrics:
+        if metrics not in (None, "none"):
+            raise InputError(f"--no-metrics is --metrics none; it cannot go with --metrics {metrics}")
+        metrics = "none"
+    tier = metrics if metrics is not None else ("full" if top_k is not None else "quick")
+    if tier not in ("quick", "full", "none"):
+        raise InputError(f"--metrics must be quick, full or none, got {tier!r}")
+    if simulate and tier != "full" and top_k is None:
+        raise InputError(f"--simulate goes with --metrics full or --top-k: the {tier} report has no simulation")
+    return tier
+
+
 @guarded
 def generate(
     meshes: Annotated[Optional[list[Path]], typer.Argument(help="Object meshes (OBJ, PLY, STL, OFF, GLB, GLTF; PLY point clouds too).", show_default=False)] = None,
@@ -62,18 +78,20 @@ def generate(
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (or set REGIONGRASP_MANO_MODEL).")] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     threads: Annotated[int, typer.Option("--threads", help="CPU threads for torch. One is the default: the batches are small, and with more, torch's threads wait on each other on a busy machine (--refine of 20 took 204 s with torch's default against 16 s with one, both cores loaded).")] = 1,
-    metrics: Annotated[bool, typer.Option("--metrics/--no-metrics", help="Measure the grasps and write report.json/report.md.")] = True,
-    simulate: Annotated[bool, typer.Option("--simulate/--no-simulate", help="Include the pybullet displacement test in the metrics.")] = True,
+    metrics: Annotated[Optional[str], typer.Option("--metrics", metavar="quick|full|none", help="The metrics report (report.json/.md, and each grasp's metrics in grasps.json). quick [the default]: every metric but IV and the simulation (CR, region contact, contact area, fingers in contact, depth, joint limits, DivDist, cluster entropy; the same values as the full report's); the report names what it left out and the command that adds it, `regiongrasp metrics OUTDIR`, which writes the full report in place. full: also IV, CCA/IV and the pybullet displacement test GD (about 2.5 s more for 20 grasps on the mug). none: no report. With --top-k the default is full (the ranking has measured the full set anyway).", show_default=False)] = None,
+    no_metrics: Annotated[bool, typer.Option("--no-metrics", help="The same as --metrics none.")] = False,
+    simulate: Annotated[Optional[bool], typer.Option("--simulate/--no-simulate", help="Whether the full metrics (--metrics full, and --top-k's ranking) include the pybullet displacement test [default: they do]. The quick report never simulates, so --simulate without --metrics full or --top-k is refused.", show_default=False)] = None,
     refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation: hands deeper than 2 mm inside the object are first moved out along its surface normal (translation only), then Adam steps on the synthesiser's energy (penetration out, finger pads and every hand segment within 2 cm pulled onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). A hand keeps its sampled pose when no step lowers its energy. The report gives the metrics before and after.")] = False,
     refine_steps: Annotated[int, typer.Option("--refine-steps", help="Adam steps of --refine (0: refine nothing, no push-out either).", show_default=True)] = REFINE_STEPS,
-    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by score = [region contact] + CR + fingers in contact/5 - IV/2 cm^3 - depth/0.5 cm - min(GD, 10 cm)/3 cm (src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured even with --no-metrics; with --no-simulate the score has no GD term.", show_default=False)] = None,
+    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by score = [region contact] + CR + fingers in contact/5 - IV/2 cm^3 - depth/0.5 cm - min(GD, 10 cm)/3 cm (src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured with the full metrics whatever --metrics says (also with --no-metrics); with --no-simulate the score has no GD term.", show_default=False)] = None,
     oversample: Annotated[int, typer.Option("--oversample", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (thumb pulp's CR >= 0.5, thumb within 5 mm of the surface, none of the hand points the model was trained on deeper than 1 cm); short of N, the closest failures fill up. 1: the network's samples as they are. grasps.json's `screen` says how many passed.")] = OVERSAMPLE,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:
     """Sample hand grasps whose thumb touches the region around each centre, and write them
     per mesh and region: grasps.json/.npz, one OBJ per hand, object.obj, region.ply, scene.glb,
-    viewer.html (open it in any browser), and the metrics report (report.json/.md)."""
+    viewer.html (open it in any browser), and the metrics report (report.json/.md): by default
+    the quick one, whose missing values (IV, GD) `regiongrasp metrics OUTDIR` adds in place."""
     from regiongrasp_cli.errors import InputError
     from regiongrasp_cli.grasps.write import check_output_dir
     from regiongrasp_cli.mesh.load import UNIT_SCALE
@@ -90,6 +108,8 @@ def generate(
         raise InputError(f"--hand must be open or mano, got {hand!r}")
     if weights is not None and not weights.is_file():
         raise InputError(f"--weights file not found: {weights}")
+    tier = _metrics_tier(metrics, no_metrics, simulate, top_k)
+    simulate = simulate is not False
     set_torch_threads(threads)  # checks --threads before anything is read or written
     from regiongrasp_cli.grasps.rank import check_top_k
     from regiongrasp_cli.grasps.refine import RefineConfig
@@ -149,21 +169,23 @@ def generate(
     region_index = {id(r): j for j, r in enumerate(regions)}
 
     reports: dict[str, dict] = {}
-    if metrics:
+    if tier != "none":
         from regiongrasp_cli.grasps.measure import measure_folder
-        from regiongrasp_cli.metrics.run import MetricsOptions
+        from regiongrasp_cli.metrics.run import tier_options
 
-        metric_options = MetricsOptions(simulate=simulate, seed=seed)
+        metric_options = tier_options(tier, simulate=simulate, seed=seed)
 
     def write(mesh: Path, request, grasps) -> None:
         target = targets[(str(mesh), region_index[id(request)])]
 
         def finalize(folder: Path) -> None:
-            from regiongrasp_cli.view import write_viewer
+            if tier != "none":  # viewer.html shows grasps.json's metrics, so it is written after them
+                reports[str(target)] = measure_folder(folder, metric_options, name=target.name, viewer=True,
+                                                      full_command=shlex.join(["regiongrasp", "metrics", str(target)]))
+            else:
+                from regiongrasp_cli.view import write_viewer
 
-            if metrics:
-                reports[str(target)] = measure_folder(folder, metric_options, name=target.name)
-            write_viewer(folder)  # reads grasps.json, so after the metrics are in it
+                write_viewer(folder)
             if preview:
                 from regiongrasp_cli.view.render import render_sheet
 

@@ -104,10 +104,9 @@ def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts
 
     k is capped at K. k-means runs `restarts` times from k-means++ starts drawn from
     default_rng(seed); the clustering with the least squared distance to the centres is kept.
-    Entropy in nats of the histogram of cluster sizes.
+    Entropy in nats of the histogram of cluster sizes. With k = K distinct samples the answer
+    is known without running k-means (`singleton_clusters`).
     """
-    from scipy.cluster.vq import kmeans2
-
     x = np.asarray(features, dtype=np.float64).reshape(len(features), -1)
     n = len(x)
     if n == 0:
@@ -115,6 +114,31 @@ def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts
     k = int(min(k, n))
     if k < 2:
         return ClusterDiversity(0.0, 0.0, 0.0, k, n)
+    if k == n and len(np.unique(x, axis=0)) == n:
+        centroids, label = singleton_clusters(x)
+    else:
+        centroids, label = best_kmeans(x, k, seed, restarts)
+    return cluster_stats(x, centroids, label, k)
+
+
+def singleton_clusters(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What k-means with k = K finds for K distinct samples (K, D): each sample its own cluster.
+
+    k-means++ never draws a chosen sample again (its distance to the centres is 0, and so its
+    probability), so the K centres are the K samples; each sample's nearest centre is then
+    itself, at distance 0, and every restart ends at inertia 0 with these clusters, up to
+    their order (`cluster_stats` does not depend on it). `generate`'s 20 grasps with k = 20
+    are this case: ten k-means runs that found it cost 0.05-0.09 s of every run
+    (tests/metrics/test_diversity.py checks the equality with `best_kmeans`)."""
+    return x, np.arange(len(x))
+
+
+def best_kmeans(x: np.ndarray, k: int, seed: int = 0, restarts: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """scipy kmeans2 from `restarts` k-means++ starts drawn from default_rng(seed); the
+    clustering with the least squared distance to the centres. x : (K, D) -> centres (k, D),
+    labels (K,)."""
+    from scipy.cluster.vq import kmeans2
+
     rng = np.random.default_rng(seed)
     best = None
     with _one_blas_thread(), warnings.catch_warnings():
@@ -124,7 +148,12 @@ def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts
             inertia = float(((x - c[lab]) ** 2).sum())
             if best is None or inertia < best[0]:
                 best = (inertia, c, lab)
-    _, centroids, label = best
+    return best[1], best[2]
+
+
+def cluster_stats(x: np.ndarray, centroids: np.ndarray, label: np.ndarray, k: int) -> ClusterDiversity:
+    """Entropy of the cluster sizes and mean distance to the centre of a clustering of x (K, D)."""
+    n = len(x)
     counts = np.bincount(label, minlength=k).astype(np.float64)
     prob = counts[counts > 0] / n
     entropy = float(-(prob * np.log(prob)).sum())

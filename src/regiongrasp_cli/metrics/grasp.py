@@ -93,6 +93,7 @@ def evaluate_grasp(
     threshold: float = CONTACT_THRESHOLD_M,
     occupancy_cache: str | None = None,
     object_sd: np.ndarray | None = None,
+    iv: bool = True,
 ) -> GraspMetrics:
     """All metrics of one grasp.
 
@@ -105,7 +106,9 @@ def evaluate_grasp(
     pass them only for the same vertices). `occupancy_cache`: npz path for the object's IV
     occupancy grid (see ObjectGeometry.occupancy). `object_sd` : (V,) the vertices' signed
     distances to `obj` when the caller has them (`object_signed_distances` answers many
-    grasps in one libigl call: the same values, the object's trees built once).
+    grasps in one libigl call: the same values, the object's trees built once). `iv` False
+    leaves IV out (None; the quick report of `generate`, metrics.run.TIERS): every other value
+    is the same as with it.
     """
     t = {}
     t0 = time.perf_counter()
@@ -135,10 +138,12 @@ def evaluate_grasp(
     )
     t["contact"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    metrics["iv_cm3"] = interpenetration_volume(verts, sealed_faces, obj.vertices, obj.faces,
-                                                occupancy=obj.occupancy(cache_file=occupancy_cache))
-    t["iv"] = time.perf_counter() - t0
+    metrics["iv_cm3"] = None
+    if iv:
+        t0 = time.perf_counter()
+        metrics["iv_cm3"] = interpenetration_volume(verts, sealed_faces, obj.vertices, obj.faces,
+                                                    occupancy=obj.occupancy(cache_file=occupancy_cache))
+        t["iv"] = time.perf_counter() - t0
 
     if simulator is not None and parts is not None:
         t0 = time.perf_counter()

@@ -74,12 +74,30 @@ def refinement_lines(report: dict) -> list[str]:
     return lines
 
 
+VALUE_NAMES = {"iv_cm3": "IV (interpenetration volume)", "cca_iv": "CCA/IV", "gd_cm": "GD (simulated displacement)",
+               "sim_failed": "sim_failed", "gd_stable": "gd_stable"}
+
+
+def left_out_lines(report: dict) -> list[str]:
+    """report.md lines naming the values a report left out and the command that adds them."""
+    missing = report.get("left_out")
+    if not missing:
+        return []
+    names = ", ".join(VALUE_NAMES.get(k, k) for k in missing["values"])
+    title = "Quick report" if report.get("tier") == "quick" else "Partial report"
+    lines = ["", f"**{title}.** Left out (not computed, shown as -): {names}."]
+    if missing.get("command"):
+        lines.append(f"For the full report (it replaces this one): `{missing['command']}`")
+    return lines
+
+
 def markdown(report: dict, histogram_file: str | None) -> str:
     """report.md: headline table, every figure with mean and median, finger rates, definitions."""
     s = report["summary"]
     lines = ["# regiongrasp metrics report", ""]
     lines.append(f"{s['num_grasps']} grasps from {len(report['inputs'])} run folder(s): "
                  + ", ".join(f"`{i['name']}` ({i['num_grasps']})" for i in report["inputs"]) + ".")
+    lines += left_out_lines(report)
     lines += ["", "## Headline (the paper's Table 1 layout)", ""]
     head = headline(s)
     lines.append("| " + " | ".join(head) + " |")

@@ -39,7 +39,9 @@ TASKS_PER_WORKER = 50
 
 @dataclass(frozen=True)
 class MetricsOptions:
-    """What to compute. `cloud_only` allows point-cloud objects (CR and diversity only)."""
+    """What to compute. `cloud_only` allows point-cloud objects (CR and diversity only); `iv`
+    False leaves out IV (and with it CCA/IV), `simulate` False the displacement test: the
+    other values are computed by the same code either way (`tier_options` names the two tiers)."""
 
     simulate: bool = True
     strict: bool = False
@@ -48,6 +50,47 @@ class MetricsOptions:
     kmeans_k: int = 20
     cloud_only: bool = False
     convex_hull_only: bool = False
+    iv: bool = True
+
+    @property
+    def tier(self) -> str:
+        """"full" (IV and the simulation), "quick" (neither) or "partial" (one of them)."""
+        if self.iv and self.simulate:
+            return "full"
+        return "quick" if not self.iv and not self.simulate else "partial"
+
+
+TIERS = ("quick", "full")
+"""The metric sets of `generate --metrics`. quick (generate's default): CR, region contact, in
+contact, contact area, finger contact, depth, joint limits (all from one signed-distance query
+of the hand vertices), DivDist and the cluster entropy; about 0.3 s for 20 grasps on the mug.
+full (`--metrics full`, `regiongrasp metrics OUTDIR`): also IV (with CCA/IV) and the pybullet
+displacement test (GD, sim_failed, gd_stable), about 2.5 s more (the simulation's definition,
+35 steps with the hand a static concave mesh, costs 0.1 s a grasp)."""
+
+
+def tier_options(tier: str, *, simulate: bool = True, seed: int = 0) -> MetricsOptions:
+    """MetricsOptions of a tier: "quick" (no IV, no simulation) or "full" (IV; the simulation
+    unless `simulate` is False)."""
+    if tier not in TIERS:
+        raise InputError(f"metrics tier must be one of {', '.join(TIERS)}, got {tier!r}")
+    if tier == "quick":
+        return MetricsOptions(simulate=False, iv=False, seed=seed)
+    return MetricsOptions(simulate=simulate, seed=seed)
+
+
+LEFT_OUT = {  # option -> the report's values it adds
+    "iv": ("iv_cm3", "cca_iv"),
+    "simulate": ("gd_cm", "sim_failed", "gd_stable"),
+}
+
+
+def left_out(options: MetricsOptions) -> list[str]:
+    """The report values that `options` leaves out (empty for the full set; `strict` and
+    ground truth are extras, not counted)."""
+    if options.cloud_only:
+        return []  # a point cloud has no surface metrics at all (the report's note says so)
+    return [key for flag, keys in LEFT_OUT.items() if not getattr(options, flag) for key in keys]
 
 
 @dataclass(frozen=True, eq=False)
@@ -393,7 +436,7 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
             tree=tree, region_mask=mask, simulator=simulator, parts=parts,
             object_key=run.object_key, strict=options.strict,
             joint_limit_violation=None if jlv is None else jlv[n], occupancy_cache=cache,
-            object_sd=None if object_sd is None else object_sd[n],
+            object_sd=None if object_sd is None else object_sd[n], iv=options.iv,
         )
         if object_sd is not None:  # the shared query's time, split evenly
             g.timings["contact"] = g.timings.get("contact", 0.0) + sd_share
@@ -448,7 +491,7 @@ def evaluate_runs(
         # read them from the disk caches instead of building them side by side.
         for run in runs:
             _, geom = _state(str(run.folder), options.cloud_only, run.variant)
-            if geom is not None:
+            if geom is not None and options.iv:
                 geom.occupancy(cache_file=occupancy_cache_file(run))
                 if options.simulate:
                     _convex_parts(run, options.convex_hull_only)
@@ -509,8 +552,12 @@ def build_report(
     options: MetricsOptions,
     gd_ground_truth: Sequence[float] | None = None,
     notes: Sequence[str] = (),
+    full_command: str | None = None,
 ) -> dict:
-    """The report document: inputs, settings, definitions, summary and every per-grasp row."""
+    """The report document: inputs, settings, definitions, summary and every per-grasp row.
+
+    When `options` leave values out (`left_out`), `left_out` lists them and gives
+    `full_command`, the command that writes the full report (e.g. `regiongrasp metrics DIR`)."""
     from regiongrasp_cli import __version__
 
     summary = summarise(rows, gd_ground_truth)
@@ -529,12 +576,15 @@ def build_report(
         k: float(np.median([r["timings"][k] for r in rows if k in r.get("timings", {})])) for k in timing_keys
     }
     summary["seconds_per_grasp"]["total"] = float(np.median([sum(r.get("timings", {}).values()) for r in rows]))
+    missing = left_out(options)
     return {
         "format": REPORT_FORMAT,
         "tool_version": __version__,
+        "tier": options.tier,
+        "left_out": {"values": missing, "command": full_command} if missing else None,
         "inputs": [{"folder": str(r.folder), "name": r.name, "num_grasps": r.num_grasps, "hand_id": r.hand_id,
                     "object_sha256": r.object_key, "point_cloud": r.is_point_cloud} for r in runs],
-        "settings": {"simulate": options.simulate, "strict": options.strict, "seed": options.seed,
+        "settings": {"simulate": options.simulate, "iv": options.iv, "strict": options.strict, "seed": options.seed,
                      "kmeans_k": options.kmeans_k, "cloud_only": options.cloud_only,
                      "convex_parts": "convex hull, 64 vertices" if options.convex_hull_only or not convex_decomposition_available()
                      else "objects.cache (V-HACD, <= 64 vertices a part)",
