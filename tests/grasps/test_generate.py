@@ -25,7 +25,8 @@ def sampler(random_weights):
 def test_cli_writes_a_consistent_run(tmp_path, random_weights):
     out = tmp_path / "run"
     result = runner.invoke(app, ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "4",
-                                 "--weights", str(random_weights), "--out", str(out), "--json", "--no-simulate"])
+                                 "--weights", str(random_weights), "--out", str(out), "--json", "--metrics", "full",
+                                 "--no-simulate"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["runs"][0]["num_grasps"] == 4
@@ -139,8 +140,9 @@ def test_preview_draws_a_sheet_and_embeds_it_in_the_report(tmp_path, random_weig
     assert (out / "viewer.html").is_file()
 
 
-def _heavy_modules_after_generate(tmp_path, weights, flag: str, modules: tuple[str, ...], env_extra: dict) -> list[str]:
-    """Run `regiongrasp generate mug -n 2 FLAG` in a fresh interpreter; which of `modules` it imported."""
+def _heavy_modules_after_generate(tmp_path, weights, flags: tuple[str, ...], modules: tuple[str, ...],
+                                  env_extra: dict) -> list[str]:
+    """Run `regiongrasp generate mug -n 2 FLAGS` in a fresh interpreter; which of `modules` it imported."""
     import os
     import subprocess
     import sys
@@ -149,7 +151,7 @@ def _heavy_modules_after_generate(tmp_path, weights, flag: str, modules: tuple[s
         "import sys\n"
         "from regiongrasp_cli.cli import main\n"
         f"sys.argv = ['regiongrasp', 'generate', {str(MUG)!r}, '--center', '0,-0.04,0.045', '-n', '2',\n"
-        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(weights)!r}, {flag!r}]\n"
+        f"            '--out', {str(tmp_path / 'run')!r}, '--weights', {str(weights)!r}, *{list(flags)!r}]\n"
         "try:\n    main()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
         f"print(sorted(m for m in {modules!r} if m in sys.modules))\n"
     )
@@ -166,16 +168,19 @@ def _heavy_modules_after_generate(tmp_path, weights, flag: str, modules: tuple[s
 def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weights):
     """Start-up budget (issue 10): trimesh and networkx cost ~0.2-0.4 s to import; a plain
     `generate --no-metrics` reads, samples, places the region and writes without them."""
-    assert _heavy_modules_after_generate(tmp_path, random_weights, "--no-metrics",
+    assert _heavy_modules_after_generate(tmp_path, random_weights, ("--no-metrics",),
                                          ("trimesh", "networkx", "matplotlib", "pybullet"), {}) == []
     assert (tmp_path / "run" / "scene.glb").is_file() and (tmp_path / "run" / "viewer.html").is_file()
 
 
-def test_generate_metrics_import_neither_trimesh_nor_matplotlib(tmp_path, random_weights):
-    """The default metrics read generate's own object.obj with numpy and draw the histograms
-    with Pillow: trimesh (~0.3 s) and matplotlib (~1 s) stay out (with the simulation, trimesh
-    stays out once the object's shape is in the user cache: tests/metrics/test_fast_paths.py)."""
-    assert _heavy_modules_after_generate(tmp_path, random_weights, "--no-simulate", ("trimesh", "networkx", "matplotlib"),
+@pytest.mark.parametrize("flags", [(), ("--metrics", "full", "--no-simulate")], ids=["quick", "full-no-sim"])
+def test_generate_metrics_import_neither_trimesh_nor_matplotlib(tmp_path, random_weights, flags):
+    """The metrics (the default quick report, and the full one) read generate's own object.obj
+    with numpy and draw the histograms with Pillow: trimesh (~0.3 s) and matplotlib (~1 s) stay
+    out (with the simulation, trimesh stays out once the object's shape is in the user cache:
+    tests/metrics/test_fast_paths.py); the quick report imports no pybullet either."""
+    modules = ("trimesh", "networkx", "matplotlib") + (("pybullet",) if not flags else ())
+    assert _heavy_modules_after_generate(tmp_path, random_weights, flags, modules,
                                          {"REGIONGRASP_CACHE": str(tmp_path / "cache")}) == []
     run = tmp_path / "run"
     assert (run / "report.json").is_file() and (run / "report_histograms.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

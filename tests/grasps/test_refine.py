@@ -103,7 +103,7 @@ def test_negative_steps_are_refused():
 def test_cli_refine_reports_before_and_after(tmp_path, random_weights):
     out = tmp_path / "run"
     result = runner.invoke(app, ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "2", "--refine",
-                                 "--refine-steps", "3", "--no-simulate", "--weights", str(random_weights),
+                                 "--refine-steps", "3", "--metrics", "full", "--no-simulate", "--weights", str(random_weights),
                                  "--out", str(out)])
     assert result.exit_code == 0, result.output
     data = np.load(out / "grasps.npz")

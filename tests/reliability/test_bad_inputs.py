@@ -122,7 +122,7 @@ def non_manifold(env):
     b.apply_translation((0.06, 0.05, 0))
     fin = trimesh.Trimesh([[0, 0, 0.02], [0.03, 0, 0.05], [0, 0.025, 0.02]], [[0, 1, 2]])
     mesh = trimesh.util.concatenate([a, b, fin])
-    return [a for a in gen(env, env.file("nonmanifold.obj", mesh.export(file_type="obj"))) if a != "--no-metrics"] + ["--no-simulate"]
+    return [a for a in gen(env, env.file("nonmanifold.obj", mesh.export(file_type="obj"))) if a != "--no-metrics"] + ["--metrics", "full", "--no-simulate"]
 
 
 def far_center(env):

@@ -21,7 +21,7 @@ def metrics(
     gravity_axis: Annotated[str, typer.Option("--gravity-axis", help="Gravity direction in the object frame: -z, +z, -y, +y, -x or +x.")] = "-z",
     ground_truth: Annotated[Optional[list[Path]], typer.Option("--ground-truth", "--gt", help="Ground-truth grasps: run folder(s) in the same format or a grasp dataset folder (e.g. data/synth-test-v0); gives GDR. With --benchmark: one grasp dataset folder, whose grasps on the benchmark's objects make the ground-truth row.")] = None,
     cloud_only: Annotated[bool, typer.Option("--cloud-only", help="Accept point-cloud objects: CR and diversity only.")] = False,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the DivDist split and k-means; with --benchmark also of the sampled grasps.")] = 0,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of the DivDist split and k-means; with --benchmark also of the sampled grasps [default: 0; for one generate folder scored in place, its run's --seed, as generate's own report].", show_default=False)] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary (with --benchmark: the table) as JSON on stdout.")] = False,
     benchmark: Annotated[Optional[str], typer.Option("--benchmark", metavar="SPLIT", help="Generate on the first --objects objects of this object-library split (test, val or ood), --regions regions each, --samples grasps per region, score them and print a table in the layout of the paper's Table 1.", show_default=False)] = None,
     objects: Annotated[Optional[int], typer.Option("--objects", metavar="K", help="--benchmark: number of objects of the split [default: 4, a few minutes on 2 cores; 18 covers every family of the test split once].", show_default=False)] = None,
@@ -35,7 +35,9 @@ def metrics(
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
-    Writes report.json (every value) and report.md (tables, histograms).
+    Writes report.json (every value) and report.md (tables, histograms); on one `generate`
+    folder, in place, also each grasp's metrics in grasps.json and viewer.html: the full report
+    replacing the quick one of `generate`.
 
     `--benchmark SPLIT` generates on a split of the object library instead and prints one
     table row per weights, its refined grasps with --refine, and baseline (and the ground truth
@@ -61,7 +63,7 @@ def metrics(
         # thread 29 and 24 s (v5, OMP_NUM_THREADS=1).
         set_torch_threads(1)
         _benchmark(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
-                   baseline=baseline, refine=refine, refine_steps=refine_steps, ground_truth=ground_truth, out=out, workers=workers, seed=seed,
+                   baseline=baseline, refine=refine, refine_steps=refine_steps, ground_truth=ground_truth, out=out, workers=workers, seed=seed or 0,
                    oversample=oversample, json_out=json_out, simulate=simulate, strict=strict, gravity_axis=gravity_axis)
         return
     for name, value in given.items():
@@ -79,10 +81,28 @@ def metrics(
                json_out=json_out)
 
 
+def _report_seed(folder: Path) -> int:
+    """The seed of FOLDER/report.json (generate's: its --seed), or 0 without a readable one."""
+    import json
+
+    try:
+        seed = json.loads((folder / "report.json").read_text())["settings"]["seed"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
+    return seed if isinstance(seed, int) else 0
+
+
 def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground_truth, cloud_only, seed,
            json_out) -> None:
-    """Score run folders (and grasp datasets, written as run folders under tmp) into one report."""
+    """Score run folders (and grasp datasets, written as run folders under tmp) into one report.
+
+    A single generate folder scored into itself (the default --out) gets what `generate` writes
+    (`grasps.measure.measure_folder`): the report, each grasp's metrics in grasps.json and
+    viewer.html, every file replaced atomically, report.json last. That is how the full report
+    replaces generate's quick one."""
+    import json
     import os
+    import shlex
     import sys
 
     from regiongrasp_cli.errors import InputError
@@ -114,26 +134,47 @@ def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground
         warn_once_about_parts,
     )
 
-    options = MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis),
-                             seed=seed, cloud_only=cloud_only)
     runs = [load_run(f, cloud_only=cloud_only) for f in folders]
     gt_runs = [load_run(f) for f in gt_folders]
+    # One generate folder scored into itself: the report of `generate` again (its before/after
+    # blocks of a --refine run, each grasp's metrics in grasps.json, viewer.html), with the seed
+    # of the report it replaces unless --seed says otherwise, so a quick report becomes the
+    # full one in place.
+    in_place = (len(folders) == 1 and not gt_runs and folders[0] == outdirs[0] and folders[0].resolve() == out.resolve()
+                and (out / "grasps.json").is_file())
+    refined = in_place and "refine" in json.loads((out / "grasps.json").read_text())
+    if seed is None:
+        seed = _report_seed(out) if in_place else 0
+    options = MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis),
+                             seed=seed, cloud_only=cloud_only)
     notes = [n for n in [warn_once_about_parts(options)] if n]
-    total = sum(r.num_grasps for r in runs) + sum(r.num_grasps for r in gt_runs)
+    total = sum(r.num_grasps for r in runs) * (2 if refined else 1) + sum(r.num_grasps for r in gt_runs)
+    full_command = shlex.join(["regiongrasp", "metrics", *map(str, outdirs)] + ([] if out == outdirs[0] else ["--out", str(out)]))
     err = Console(stderr=True)
     with Progress(TextColumn("scoring grasps"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True, disable=not err.is_terminal) as bar:
         task = bar.add_task("grasps", total=total)
-        rows = evaluate_runs(runs, options, workers=workers, progress=lambda n: bar.advance(task, n))
-        gd_gt = None
-        if gt_runs:
-            gt_options = MetricsOptions(simulate=True, sim=options.sim, seed=seed)
-            gt_rows = evaluate_runs(gt_runs, gt_options, workers=workers, progress=lambda n: bar.advance(task, n))
-            gd_gt = [r["gd_cm"] for r in gt_rows if r.get("gd_cm") is not None]
-    report = build_report(runs, rows, options, gd_ground_truth=gd_gt, notes=notes)
-    for entry in report["inputs"]:  # grasp-dataset groups were written to a temporary folder
-        entry["folder"] = shown.get(entry["folder"], entry["folder"])
-    written = write_report(report, out)
+        if in_place:
+            from regiongrasp_cli.grasps.measure import measure_folder
+
+            report = measure_folder(out, options, notes=notes, workers=workers, viewer=True, full_command=full_command,
+                                    progress=lambda n: bar.advance(task, n))
+        else:
+            rows = evaluate_runs(runs, options, workers=workers, progress=lambda n: bar.advance(task, n))
+            gd_gt = None
+            if gt_runs:
+                gt_options = MetricsOptions(simulate=True, sim=options.sim, seed=seed)
+                gt_rows = evaluate_runs(gt_runs, gt_options, workers=workers, progress=lambda n: bar.advance(task, n))
+                gd_gt = [r["gd_cm"] for r in gt_rows if r.get("gd_cm") is not None]
+            report = build_report(runs, rows, options, gd_ground_truth=gd_gt, notes=notes, full_command=full_command)
+            for entry in report["inputs"]:  # grasp-dataset groups were written to a temporary folder
+                entry["folder"] = shown.get(entry["folder"], entry["folder"])
+    if in_place:
+        from regiongrasp_cli.metrics.report import HISTOGRAMS
+
+        written = [out / n for n in ("report.json", "report.md", HISTOGRAMS, "grasps.json", "viewer.html") if (out / n).is_file()]
+    else:
+        written = write_report(report, out)
     summary = {"grasps": report["summary"]["num_grasps"], **headline(report["summary"]),
                "report": [str(p) for p in written]}
     if json_out:
