@@ -142,7 +142,9 @@ def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground
     # full one in place.
     in_place = (len(folders) == 1 and not gt_runs and folders[0] == outdirs[0] and folders[0].resolve() == out.resolve()
                 and (out / "grasps.json").is_file())
-    refined = in_place and "refine" in json.loads((out / "grasps.json").read_text())
+    doc = json.loads((out / "grasps.json").read_text()) if in_place else {}
+    in_place = isinstance(doc.get("grasps"), list) and len(doc["grasps"]) == runs[0].num_grasps
+    refined = in_place and "refine" in doc
     if seed is None:
         seed = _report_seed(out) if in_place else 0
     options = MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis),
