@@ -179,13 +179,14 @@ def generate(
         target = targets[(str(mesh), region_index[id(request)])]
 
         def finalize(folder: Path) -> None:
+            # `folder` is temporary, renamed into place once complete: plain writes suffice.
             if tier != "none":  # viewer.html shows grasps.json's metrics, so it is written after them
-                reports[str(target)] = measure_folder(folder, metric_options, name=target.name, viewer=True,
+                reports[str(target)] = measure_folder(folder, metric_options, name=target.name, viewer=True, atomic=False,
                                                       full_command=shlex.join(["regiongrasp", "metrics", str(target)]))
             else:
                 from regiongrasp_cli.view import write_viewer
 
-                write_viewer(folder)
+                write_viewer(folder, atomic=False)
             if preview:
                 from regiongrasp_cli.view.render import render_sheet
 

@@ -32,14 +32,16 @@ def grasp_metrics(row: dict, old: dict | None, missing: Sequence[str]) -> dict:
 
 def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), name: str | None = None, *,
                    full_command: str | None = None, notes: Sequence[str] = (), workers: int = 1,
-                   progress: Callable[[int], None] | None = None, viewer: bool = False) -> dict:
+                   progress: Callable[[int], None] | None = None, viewer: bool = False,
+                   atomic: bool = True) -> dict:
     """Compute the metrics of the generate folder `folder`, write report.json/.md beside the
     grasps and add each grasp's headline values to grasps.json. Returns the report.
 
     full_command: the command that writes the full report, named in a report that leaves
     values out. viewer: also rewrite viewer.html (it shows grasps.json's metrics). Everything
     is computed before the first file is replaced; each file is replaced atomically, report.json
-    last, so a report.json saying "full" comes with full grasps.json, viewer and report.md."""
+    last, so a report.json saying "full" comes with full grasps.json, viewer and report.md.
+    atomic False writes plainly: for generate's folder, which is itself temporary until complete."""
     from regiongrasp_cli.metrics.report import write_report
     from regiongrasp_cli.metrics.run import build_report, evaluate_runs, left_out, load_run
     from regiongrasp_cli.outputs import atomic_write_text
@@ -73,10 +75,14 @@ def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), nam
         if before_rows is not None:
             old = grasp.get(BEFORE_REFINE, {}).get("metrics")
             grasp[BEFORE_REFINE] = {"metrics": grasp_metrics(before_rows[i], old, missing)}
-    atomic_write_text(folder / "grasps.json", json.dumps(doc, indent=1) + "\n")
+    text = json.dumps(doc, indent=1) + "\n"
+    if atomic:
+        atomic_write_text(folder / "grasps.json", text)
+    else:
+        (folder / "grasps.json").write_text(text)
     if viewer:
         from regiongrasp_cli.view import write_viewer
 
-        write_viewer(folder)  # reads grasps.json, so after it
-    write_report(report, folder)
+        write_viewer(folder, atomic=atomic)  # reads grasps.json, so after it
+    write_report(report, folder, atomic=atomic)
     return report

@@ -114,11 +114,17 @@ def cluster_diversity(features: np.ndarray, k: int = 20, seed: int = 0, restarts
     k = int(min(k, n))
     if k < 2:
         return ClusterDiversity(0.0, 0.0, 0.0, k, n)
-    if k == n and len(np.unique(x, axis=0)) == n:
+    if k == n and _all_distinct(x):
         centroids, label = singleton_clusters(x)
     else:
         centroids, label = best_kmeans(x, k, seed, restarts)
     return cluster_stats(x, centroids, label, k)
+
+
+def _all_distinct(x: np.ndarray) -> bool:
+    """Whether the finite rows of x (K, D) are pairwise different (by value: -0.0 == 0.0).
+    Compared as bytes: np.unique(axis=0) views wide rows as a structured dtype, 0.06 s here."""
+    return bool(np.isfinite(x).all()) and len({row.tobytes() for row in x + 0.0}) == len(x)
 
 
 def singleton_clusters(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -253,15 +253,18 @@ def histogram_png(rows: list[dict]) -> bytes | None:
     return buf.getvalue()
 
 
-def write_report(report: dict, out_dir: str | Path, histograms: bool = True) -> list[Path]:
-    """Write report.json, report.md and (if possible) the histogram PNG into out_dir, atomically."""
+def write_report(report: dict, out_dir: str | Path, histograms: bool = True, atomic: bool = True) -> list[Path]:
+    """Write report.json, report.md and (if possible) the histogram PNG into out_dir, each
+    atomically (report.json last); atomic False writes them plainly, for a folder that is
+    itself temporary (generate's, published by one rename once complete)."""
     out_dir = Path(out_dir)
     written = []
+    put = atomic_write_bytes if atomic else (lambda path, data: Path(path).write_bytes(data))
     png = histogram_png(report["grasps"]) if histograms else None
     if png is not None:
-        atomic_write_bytes(out_dir / HISTOGRAMS, png)
+        put(out_dir / HISTOGRAMS, png)
         written.append(out_dir / HISTOGRAMS)
-    atomic_write_bytes(out_dir / "report.md", markdown(report, HISTOGRAMS if png else None).encode())
-    atomic_write_bytes(out_dir / "report.json", report_json(report).encode())
+    put(out_dir / "report.md", markdown(report, HISTOGRAMS if png else None).encode())
+    put(out_dir / "report.json", report_json(report).encode())
     written[:0] = [out_dir / "report.json", out_dir / "report.md"]
     return written

@@ -135,12 +135,17 @@ def viewer_html(scene: ViewScene) -> str:
     )
 
 
-def write_viewer(folder: str | Path, scene: ViewScene | None = None) -> Path:
-    """Write (or refresh) FOLDER/viewer.html atomically; returns its path."""
+def write_viewer(folder: str | Path, scene: ViewScene | None = None, atomic: bool = True) -> Path:
+    """Write (or refresh) FOLDER/viewer.html atomically (plainly with atomic False, for a folder
+    that is itself temporary); returns its path."""
     from regiongrasp_cli.outputs import atomic_write_bytes
 
     folder = Path(folder)
     scene = load_view_scene(folder) if scene is None else scene
     path = folder / VIEWER_NAME
-    atomic_write_bytes(path, viewer_html(scene).encode("utf-8"))
+    data = viewer_html(scene).encode("utf-8")
+    if atomic:
+        atomic_write_bytes(path, data)
+    else:
+        path.write_bytes(data)
     return path
