@@ -25,15 +25,19 @@ from regiongrasp_cli.cli.train import train
 from regiongrasp_cli.cli.view import view
 
 
-app = typer.Typer(
-    name="regiongrasp",
-    help="Region-controllable hand grasp generation: give a mesh and a point, get hand grasps.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode="markdown",  # reflows docstring lines into paragraphs
-    context_settings={"help_option_names": ["-h", "--help"]},
-)
+def _new_app() -> typer.Typer:
+    return typer.Typer(
+        name="regiongrasp",
+        help="Region-controllable hand grasp generation: give a mesh and a point, get hand grasps.",
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        rich_markup_mode="markdown",  # reflows docstring lines into paragraphs
+        context_settings={"help_option_names": ["-h", "--help"]},
+    )
+
+
+app = _new_app()
 
 
 def _version(value: bool) -> None:
@@ -42,7 +46,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
@@ -55,17 +58,32 @@ def _root(
 
 
 # In pipeline order: what most users run first comes first in --help.
-app.command()(generate)
-app.command()(region)
-app.command()(hand)
-app.add_typer(objects_app, name="objects")
-app.command()(synth)
-app.command()(pretrain)
-app.command()(train)
-app.command()(metrics)
-app.command()(view)
-app.command()(render)
-app.command()(info)
+COMMANDS = {"generate": generate, "region": region, "hand": hand, "objects": objects_app, "synth": synth,
+            "pretrain": pretrain, "train": train, "metrics": metrics, "view": view, "render": render, "info": info}
+
+
+def _register(target: typer.Typer, names) -> typer.Typer:
+    target.callback()(_root)
+    for name in names:
+        command = COMMANDS[name]
+        if isinstance(command, typer.Typer):
+            target.add_typer(command, name=name)
+        else:
+            target.command()(command)
+    return target
+
+
+_register(app, COMMANDS)
+
+
+def _app_for(args: list[str]) -> typer.Typer:
+    """The app to run `args` with: for `regiongrasp COMMAND ...` one holding that command alone
+    (the same command, options and messages), as Typer builds the parameters of every
+    registered command before it parses (about 0.02 s of each `generate`); else the whole app
+    (no command, options before it, `--help`, a name that is not a command)."""
+    if not args or args[0] not in COMMANDS:
+        return app
+    return _register(_new_app(), [args[0]])
 
 
 def _usage_error_types() -> tuple[type[BaseException], ...]:
@@ -92,7 +110,7 @@ def main(argv: list[str] | None = None) -> None:
     if "--debug" in args:
         _common.STATE.debug = True
     try:
-        result = app(args=args, prog_name="regiongrasp", standalone_mode=False)
+        result = _app_for(args)(args=args, prog_name="regiongrasp", standalone_mode=False)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
