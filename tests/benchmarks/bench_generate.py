@@ -6,8 +6,9 @@ in-process time of the network part.
     python tests/benchmarks/bench_generate.py [--repeats 5] [--weights W] [--skip-metrics] [--other-src DIR]
 
 The metrics cases run `--repeats // 2` times each (use --repeats 10 for medians of 5): the
-default outputs, `--no-simulate` and `--simulate`. `profile_generate.py` splits one run into
-its stages.
+default outputs (the quick report), `--metrics full --no-simulate` and `--metrics full`; the
+ten meshes with the default quick report once. `profile_generate.py` splits one run into its
+stages.
 
 Targets (issue 10): generate -n 20 at most 1.0 s over importing torch; ten meshes x 20 grasps
 in one call at most 3 s over importing torch; the network part for 20 grasps at most 50 ms;
@@ -167,20 +168,16 @@ def main() -> None:
             "other: 10 meshes x 20 --no-metrics": ([*ten, "--no-metrics"], half, other),
         })
     if not args.skip_metrics:
-        # The default outputs, and the metrics with and without the simulation said outright
-        # (so that two trees whose defaults differ are compared on the same work too).
+        # The default outputs (the quick report), and the full report with and without the
+        # simulation. The other tree gets its default (before --metrics: the full report).
         cases.update({
             "generate -n 20 (default outputs)": (gen, half, env),
-            "generate -n 20 --no-simulate (metrics)": ([*gen, "--no-simulate"], half, env),
-            "generate -n 20 --simulate (metrics + sim)": ([*gen, "--simulate"], half, env),
-            "10 meshes x 20 --no-simulate (metrics)": ([*ten, "--no-simulate"], 1, env),
+            "generate -n 20 --metrics full --no-simulate": ([*gen, "--metrics", "full", "--no-simulate"], half, env),
+            "generate -n 20 --metrics full (IV + sim)": ([*gen, "--metrics", "full"], half, env),
+            "10 meshes x 20 (default outputs)": (ten, 1, env),
         })
         if args.other_src is not None:
-            cases.update({
-                "other: generate -n 20 (default outputs)": (gen, half, other),
-                "other: generate -n 20 --no-simulate (metrics)": ([*gen, "--no-simulate"], half, other),
-                "other: generate -n 20 --simulate (metrics + sim)": ([*gen, "--simulate"], half, other),
-            })
+            cases["other: generate -n 20 (default outputs)"] = (gen, half, other)
     targets = {"generate -n 20": 1.0, "10 meshes": 3.0, "other: generate": 1.0, "other: 10 meshes": 3.0}
     results = timed_round_robin(cases)
     torch_s, torch_cpu = results[baseline]
@@ -199,7 +196,7 @@ def main() -> None:
     print(f"load average at start {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, at end "
           + " ".join(f"{v:.2f}" for v in os.getloadavg()) + f"; OMP_NUM_THREADS={args.threads}")
     for label, seconds, note in rows:
-        print(f"{label:40s} {seconds:6.2f} s   {note}")
+        print(f"{label:44s} {seconds:6.2f} s   {note}")
     for label, (seconds, cpu) in net.items():
         note = {"sample": "(target <= 50 ms)", "screened": "(generate's default: up to 160 decoded, the screen, the parameters)"}.get(
             label.split(" ")[0], "")
