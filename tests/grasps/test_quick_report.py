@@ -13,7 +13,7 @@ from regiongrasp_cli.metrics.run import LEFT_OUT
 
 MUG = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
 runner = CliRunner()
-QUICK_LEFT_OUT = [*LEFT_OUT["iv"], *LEFT_OUT["simulate"]]
+QUICK_LEFT_OUT = [*LEFT_OUT["contact"], *LEFT_OUT["iv"], *LEFT_OUT["simulate"]]
 
 
 def _generate(out: Path, weights, *extra) -> Path:
@@ -45,19 +45,21 @@ def test_quick_report_values_are_the_full_reports(runs):
     quick, full = _rows(runs["quick"]), _rows(runs["full"])
     assert len(quick) == len(full) == 4
     for q, f in zip(quick, full):
-        assert q["iv_cm3"] is None and q["gd_cm"] is None and q["sim_failed"] is None
-        assert f["iv_cm3"] is not None and f["gd_cm"] is not None
+        assert all(q[k] is None for k in QUICK_LEFT_OUT if k in q)
+        assert all(f[k] is not None for k in QUICK_LEFT_OUT if k in f)
         held = {k: v for k, v in q.items() if k not in QUICK_LEFT_OUT}
         assert held == {k: f[k] for k in held}
-        assert held["contact_area_cm2"] is not None and held["depth_cm"] is not None
+        assert held["region_contact"] is not None and held["cr"] is not None
+        assert held["joint_limit_violation"] is not None
+    # (random weights miss the region; tests/metrics/test_fast_paths.py compares both outcomes)
     qs, fs = _summary(runs["quick"]), _summary(runs["full"])
-    for key in ("divdist", "cluster", "finger_contact", "cr_percent"):
+    for key in ("divdist", "cluster", "cr_percent"):
         assert qs[key] == fs[key]
-    for key in ("cr", "contact_area_cm2", "num_fingers_in_contact", "depth_cm", "joint_limit_violation"):
+    for key in ("cr", "joint_limit_violation"):
         assert qs["numbers"][key] == fs["numbers"][key]
-    for key in ("region_contact", "in_contact"):
-        assert qs["rates"][key] == fs["rates"][key]
-    assert qs["cca_iv"] is None and qs["numbers"]["iv_cm3"]["n"] == 0 and qs["numbers"]["gd_cm"]["n"] == 0
+    assert qs["rates"]["region_contact"] == fs["rates"]["region_contact"]
+    assert qs["cca_iv"] is None and qs["finger_contact"] == {}
+    assert all(qs["numbers"][k]["n"] == 0 for k in ("contact_area_cm2", "depth_cm", "iv_cm3", "gd_cm"))
 
 
 def test_quick_report_says_what_it_left_out_and_how_to_add_it(runs):
@@ -69,8 +71,9 @@ def test_quick_report_says_what_it_left_out_and_how_to_add_it(runs):
     assert not report["settings"]["iv"] and not report["settings"]["simulate"]
     md = (folder / "report.md").read_text()
     assert "**Quick report.** Left out" in md and "IV (interpenetration volume)" in md and f"`{command}`" in md
+    assert "contact area" in md and "penetration depth" in md
     metrics = json.loads((folder / "grasps.json").read_text())["grasps"][0]["metrics"]
-    assert "cr" in metrics and "contact_area_cm2" in metrics
+    assert "cr" in metrics and "region_contact" in metrics
     assert not set(QUICK_LEFT_OUT) & set(metrics)  # absent, not null: the report says why
     full = json.loads((runs["full"] / "report.json").read_text())
     assert full["tier"] == "full" and full["left_out"] is None

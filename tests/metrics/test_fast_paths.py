@@ -102,3 +102,20 @@ def test_histograms_are_a_png_of_the_panels(run_dir):
     bar = np.all(image == (0x4C, 0x72, 0xB0), axis=-1)
     assert bar.sum() > 500  # bars drawn
     json.dumps(rows)  # rows stay plain JSON values
+
+
+def test_quick_tier_rows_are_the_full_rows_for_what_they_hold(run_dir):
+    """The quick tier asks libigl about the thumb pulp alone; region contact (in contact and
+    not, here) and every other value it holds are the full set's, the rest None."""
+    from regiongrasp_cli.metrics.run import LEFT_OUT, tier_options
+
+    run = load_run(run_dir)
+    quick = evaluate_runs([run], tier_options("quick"))
+    full = evaluate_runs([run], tier_options("full", simulate=False))
+    left_out = {k for keys in LEFT_OUT.values() for k in keys}
+    assert [r["region_contact"] for r in full] == [True, False, True, True, True]
+    for q, f in zip(quick, full):
+        assert all(q[k] is None for k in left_out if k in q)
+        assert {k: v for k, v in q.items() if k not in left_out | {"timings"}} == \
+            {k: v for k, v in f.items() if k not in left_out | {"timings"}}
+

@@ -93,6 +93,7 @@ def evaluate_grasp(
     threshold: float = CONTACT_THRESHOLD_M,
     occupancy_cache: str | None = None,
     object_sd: np.ndarray | None = None,
+    contact: bool = True,
     iv: bool = True,
 ) -> GraspMetrics:
     """All metrics of one grasp.
@@ -106,9 +107,11 @@ def evaluate_grasp(
     pass them only for the same vertices). `occupancy_cache`: npz path for the object's IV
     occupancy grid (see ObjectGeometry.occupancy). `object_sd` : (V,) the vertices' signed
     distances to `obj` when the caller has them (`object_signed_distances` answers many
-    grasps in one libigl call: the same values, the object's trees built once). `iv` False
-    leaves IV out (None; the quick report of `generate`, metrics.run.TIERS): every other value
-    is the same as with it.
+    grasps in one libigl call: the same values, the object's trees built once). The quick
+    report of `generate` (metrics.run.TIERS) leaves parts out, as None, every other value the
+    same as without them: `contact` False queries the thumb-pulp vertices alone (`object_sd`
+    then (P,), theirs), enough for region contact, and leaves out in_contact, contact area,
+    finger contact and depth, which need every vertex; `iv` False leaves out IV.
     """
     t = {}
     t0 = time.perf_counter()
@@ -123,19 +126,26 @@ def evaluate_grasp(
                             joint_limit_violation=joint_limit_violation, timings=t)
 
     t0 = time.perf_counter()
-    sd = signed_distance(verts, obj.vertices, obj.faces, obj.sign) if object_sd is None else np.asarray(object_sd)
-    if areas is None:
-        areas = vertex_areas(verts, faces)
-    groups = finger_groups(vertex_sets)
-    fingers = finger_contact(sd, groups, threshold)
-    metrics = dict(
-        region_contact=region_contact(verts[pulp_ids], sd[pulp_ids], tree, region_mask, threshold),
-        in_contact=bool((sd <= threshold).any()),
-        contact_area_cm2=contact_area(sd, areas, threshold),
-        finger_contact=fingers,
-        num_fingers_in_contact=int(sum(fingers.get(f, False) for f in FINGERS)),
-        depth_cm=penetration_depth(sd),
-    )
+    if contact:
+        sd = signed_distance(verts, obj.vertices, obj.faces, obj.sign) if object_sd is None else np.asarray(object_sd)
+        if areas is None:
+            areas = vertex_areas(verts, faces)
+        groups = finger_groups(vertex_sets)
+        fingers = finger_contact(sd, groups, threshold)
+        metrics = dict(
+            region_contact=region_contact(verts[pulp_ids], sd[pulp_ids], tree, region_mask, threshold),
+            in_contact=bool((sd <= threshold).any()),
+            contact_area_cm2=contact_area(sd, areas, threshold),
+            finger_contact=fingers,
+            num_fingers_in_contact=int(sum(fingers.get(f, False) for f in FINGERS)),
+            depth_cm=penetration_depth(sd),
+        )
+    else:  # the thumb pulp's signed distances alone: region contact, nothing else of the hand
+        pulp_sd = (signed_distance(verts[pulp_ids], obj.vertices, obj.faces, obj.sign) if object_sd is None
+                   else np.asarray(object_sd))
+        metrics = dict(region_contact=region_contact(verts[pulp_ids], pulp_sd, tree, region_mask, threshold),
+                       in_contact=None, contact_area_cm2=None, finger_contact=None, num_fingers_in_contact=None,
+                       depth_cm=None)
     t["contact"] = time.perf_counter() - t0
 
     metrics["iv_cm3"] = None

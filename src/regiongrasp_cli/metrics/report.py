@@ -74,7 +74,9 @@ def refinement_lines(report: dict) -> list[str]:
     return lines
 
 
-VALUE_NAMES = {"iv_cm3": "IV (interpenetration volume)", "cca_iv": "CCA/IV", "gd_cm": "GD (simulated displacement)",
+VALUE_NAMES = {"in_contact": "in contact", "contact_area_cm2": "contact area", "finger_contact": "finger contact",
+               "num_fingers_in_contact": "fingers in contact", "depth_cm": "penetration depth",
+               "iv_cm3": "IV (interpenetration volume)", "cca_iv": "CCA/IV", "gd_cm": "GD (simulated displacement)",
                "sim_failed": "sim_failed", "gd_stable": "gd_stable"}
 
 

@@ -41,7 +41,9 @@ TASKS_PER_WORKER = 50
 class MetricsOptions:
     """What to compute. `cloud_only` allows point-cloud objects (CR and diversity only); `iv`
     False leaves out IV (and with it CCA/IV), `simulate` False the displacement test: the
-    other values are computed by the same code either way (`tier_options` names the two tiers)."""
+    other values are computed by the same code either way (`tier_options` names the two tiers).
+    `contact` False measures the thumb pulp's signed distances only (region contact) and leaves
+    out in_contact, contact area, finger contact and depth, which need every hand vertex's."""
 
     simulate: bool = True
     strict: bool = False
@@ -50,36 +52,38 @@ class MetricsOptions:
     kmeans_k: int = 20
     cloud_only: bool = False
     convex_hull_only: bool = False
+    contact: bool = True
     iv: bool = True
 
     @property
     def tier(self) -> str:
-        """"full" (IV and the simulation), "quick" (neither) or "partial" (one of them)."""
-        if self.iv and self.simulate:
-            return "full"
-        return "quick" if not self.iv and not self.simulate else "partial"
+        """"full" (every value), "quick" (`tier_options("quick")`) or "partial" (other subsets)."""
+        parts = (self.contact, self.iv, self.simulate)
+        return "full" if all(parts) else "quick" if not any(parts) else "partial"
 
 
 TIERS = ("quick", "full")
-"""The metric sets of `generate --metrics`. quick (generate's default): CR, region contact, in
-contact, contact area, finger contact, depth, joint limits (all from one signed-distance query
-of the hand vertices), DivDist and the cluster entropy; about 0.3 s for 20 grasps on the mug.
-full (`--metrics full`, `regiongrasp metrics OUTDIR`): also IV (with CCA/IV) and the pybullet
-displacement test (GD, sim_failed, gd_stable), about 2.5 s more (the simulation's definition,
-35 steps with the hand a static concave mesh, costs 0.1 s a grasp)."""
+"""The metric sets of `generate --metrics` (metrics/README.md, "Quick and full reports").
+quick (generate's default): CR and strict region contact (the thumb pulp's nearest cloud points
+and its ~50 vertices' signed distances), joint limits, DivDist and the cluster entropy, about
+0.1 s for 20 grasps on the mug. full (`--metrics full`, `regiongrasp metrics OUTDIR`): also
+in contact, contact area, finger contact and depth (every hand vertex's signed distance,
+0.2-0.4 s for 20 grasps), IV with CCA/IV (0.3 s) and the pybullet displacement test (GD,
+sim_failed, gd_stable; 35 steps with the hand a static concave mesh, about 1.8 s)."""
 
 
 def tier_options(tier: str, *, simulate: bool = True, seed: int = 0) -> MetricsOptions:
-    """MetricsOptions of a tier: "quick" (no IV, no simulation) or "full" (IV; the simulation
-    unless `simulate` is False)."""
+    """MetricsOptions of a tier: "quick" (CR, region contact, joint limits, diversity) or
+    "full" (everything; the simulation unless `simulate` is False)."""
     if tier not in TIERS:
         raise InputError(f"metrics tier must be one of {', '.join(TIERS)}, got {tier!r}")
     if tier == "quick":
-        return MetricsOptions(simulate=False, iv=False, seed=seed)
+        return MetricsOptions(simulate=False, contact=False, iv=False, seed=seed)
     return MetricsOptions(simulate=simulate, seed=seed)
 
 
 LEFT_OUT = {  # option -> the report's values it adds
+    "contact": ("in_contact", "contact_area_cm2", "finger_contact", "num_fingers_in_contact", "depth_cm"),
     "iv": ("iv_cm3", "cca_iv"),
     "simulate": ("gd_cm", "sim_failed", "gd_stable"),
 }
@@ -427,7 +431,10 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
     object_sd, sd_share = None, 0.0
     if geom is not None and len(indices):
         start = time.perf_counter()
-        object_sd = object_signed_distances(run.vertices[list(indices)], geom)  # (n, V), one query
+        hands = run.vertices[list(indices)]
+        if not options.contact:  # the thumb pulp alone (region contact)
+            hands = hands[:, np.asarray(run.vertex_sets["thumb_pulp"], dtype=np.int64)]
+        object_sd = object_signed_distances(hands, geom)  # (n, V) or (n, P), one query
         sd_share = (time.perf_counter() - start) / len(indices)
     rows = []
     for n, i in enumerate(indices):
@@ -436,7 +443,7 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
             tree=tree, region_mask=mask, simulator=simulator, parts=parts,
             object_key=run.object_key, strict=options.strict,
             joint_limit_violation=None if jlv is None else jlv[n], occupancy_cache=cache,
-            object_sd=None if object_sd is None else object_sd[n], iv=options.iv,
+            object_sd=None if object_sd is None else object_sd[n], contact=options.contact, iv=options.iv,
         )
         if object_sd is not None:  # the shared query's time, split evenly
             g.timings["contact"] = g.timings.get("contact", 0.0) + sd_share
@@ -584,7 +591,8 @@ def build_report(
         "left_out": {"values": missing, "command": full_command} if missing else None,
         "inputs": [{"folder": str(r.folder), "name": r.name, "num_grasps": r.num_grasps, "hand_id": r.hand_id,
                     "object_sha256": r.object_key, "point_cloud": r.is_point_cloud} for r in runs],
-        "settings": {"simulate": options.simulate, "iv": options.iv, "strict": options.strict, "seed": options.seed,
+        "settings": {"simulate": options.simulate, "contact": options.contact, "iv": options.iv,
+                     "strict": options.strict, "seed": options.seed,
                      "kmeans_k": options.kmeans_k, "cloud_only": options.cloud_only,
                      "convex_parts": "convex hull, 64 vertices" if options.convex_hull_only or not convex_decomposition_available()
                      else "objects.cache (V-HACD, <= 64 vertices a part)",
