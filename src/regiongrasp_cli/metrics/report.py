@@ -164,7 +164,8 @@ def _vertical_text(image, draw, font, text: str, centre: tuple[float, float]) ->
     image.paste(strip, (int(centre[0] - h / 2), int(centre[1] - w / 2)))
 
 
-def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values: np.ndarray, bins) -> None:
+def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values: np.ndarray, bins,
+           empty: str = "not computed") -> None:
     """One histogram panel drawn into `box` (left, top, right, bottom pixels): title, axes,
     bars (numpy.histogram of `values` over `bins`), ticks, and the median as a dashed line."""
     left, top, right, bottom = box
@@ -173,7 +174,7 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
     x0, y0, x1, y1 = left + 50, top + 22, right - 8, bottom - 30  # plot area
     _vertical_text(image, draw, font, "grasps", (left + 8, (y0 + y1) / 2))
     if values.size == 0:
-        msg = "not computed"
+        msg = empty
         draw.text(((x0 + x1 - draw.textlength(msg, font=font)) / 2, (y0 + y1) / 2 - 6), msg, fill="black", font=font)
         draw.rectangle((x0, y0, x1, y1), outline="black")
         return
@@ -219,9 +220,10 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
     draw.text((lx + 22, y0 + 5), legend, fill="black", font=font)
 
 
-def histogram_png(rows: list[dict]) -> bytes | None:
+def histogram_png(rows: list[dict], left_out: tuple[str, ...] | list[str] = ()) -> bytes | None:
     """One PNG with a histogram per main per-grasp value (2 x 3 panels, 990 x 585 pixels);
-    None if Pillow is missing. Drawn with Pillow (about 0.05 s; matplotlib cost about 1 s)."""
+    None if Pillow is missing. Drawn with Pillow (about 0.05 s; matplotlib cost about 1 s).
+    A panel of a value in `left_out` (a quick report's) says so instead of "not computed"."""
     try:
         from PIL import Image, ImageDraw, ImageFont
     except ImportError:
@@ -249,7 +251,8 @@ def histogram_png(rows: list[dict]) -> bytes | None:
             bins = min(30, max(5, values.size // 2))
         r, c = divmod(n, cols)
         box = (c * cell_w + 8, top + r * cell_h, (c + 1) * cell_w - 8, top + (r + 1) * cell_h - 6)
-        _panel(image, draw, font, box, label, values, bins)
+        _panel(image, draw, font, box, label, values, bins,
+               empty="left out: see report.md" if key in left_out else "not computed")
     buf = io.BytesIO()
     image.save(buf, format="PNG", optimize=False)
     return buf.getvalue()
@@ -262,7 +265,7 @@ def write_report(report: dict, out_dir: str | Path, histograms: bool = True, ato
     out_dir = Path(out_dir)
     written = []
     put = atomic_write_bytes if atomic else (lambda path, data: Path(path).write_bytes(data))
-    png = histogram_png(report["grasps"]) if histograms else None
+    png = histogram_png(report["grasps"], (report.get("left_out") or {}).get("values", ())) if histograms else None
     if png is not None:
         put(out_dir / HISTOGRAMS, png)
         written.append(out_dir / HISTOGRAMS)
