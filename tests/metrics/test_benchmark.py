@@ -49,7 +49,7 @@ def _finite(x) -> bool:
 
 def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch):
     # The per-row histograms are report.py's (tested there) and cost seconds of matplotlib here.
-    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows: None)
+    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows, left_out=(): None)
     out = tmp_path / "bench"
     result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "2",
                                       "--samples", "2", "--gt", str(tiny_gt), "--out", str(out), "--json",
@@ -146,7 +146,7 @@ def tiny(tmp_path_factory):
 
 
 def test_refined_row_is_paired_with_the_raw_row_and_lowers_iv(tiny, tmp_path, monkeypatch):
-    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows: None)
+    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows, left_out=(): None)
     out = tmp_path / "bench"
     result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1",
                                       "--samples", "3", "--weights", str(tiny), "--refine", "--refine-steps", "5",
@@ -185,7 +185,7 @@ def test_refine_options_need_benchmark_and_refine(capsys):
 
 
 def test_screened_row_follows_the_model_row(tiny, tmp_path, monkeypatch):
-    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows: None)
+    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows, left_out=(): None)
     result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1",
                                       "--samples", "2", "--weights", str(tiny), "--oversample", "3",
                                       "--no-sim", "--workers", "1", "--json", "--baseline", "none"])

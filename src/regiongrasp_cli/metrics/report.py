@@ -265,7 +265,8 @@ def write_report(report: dict, out_dir: str | Path, histograms: bool = True, ato
     out_dir = Path(out_dir)
     written = []
     put = atomic_write_bytes if atomic else (lambda path, data: Path(path).write_bytes(data))
-    png = histogram_png(report["grasps"], (report.get("left_out") or {}).get("values", ())) if histograms else None
+    left_out = (report.get("left_out") or {}).get("values", ())
+    png = histogram_png(report["grasps"], left_out=left_out) if histograms else None
     if png is not None:
         put(out_dir / HISTOGRAMS, png)
         written.append(out_dir / HISTOGRAMS)
