@@ -74,12 +74,32 @@ def refinement_lines(report: dict) -> list[str]:
     return lines
 
 
+VALUE_NAMES = {"in_contact": "in contact", "contact_area_cm2": "contact area", "finger_contact": "finger contact",
+               "num_fingers_in_contact": "fingers in contact", "depth_cm": "penetration depth",
+               "iv_cm3": "IV (interpenetration volume)", "cca_iv": "CCA/IV", "gd_cm": "GD (simulated displacement)",
+               "sim_failed": "sim_failed", "gd_stable": "gd_stable"}
+
+
+def left_out_lines(report: dict) -> list[str]:
+    """report.md lines naming the values a report left out and the command that adds them."""
+    missing = report.get("left_out")
+    if not missing:
+        return []
+    names = ", ".join(VALUE_NAMES.get(k, k) for k in missing["values"])
+    title = "Quick report" if report.get("tier") == "quick" else "Partial report"
+    lines = ["", f"**{title}.** Left out (not computed, shown as -): {names}."]
+    if missing.get("command"):
+        lines.append(f"For the full report (it replaces this one): `{missing['command']}`")
+    return lines
+
+
 def markdown(report: dict, histogram_file: str | None) -> str:
     """report.md: headline table, every figure with mean and median, finger rates, definitions."""
     s = report["summary"]
     lines = ["# regiongrasp metrics report", ""]
     lines.append(f"{s['num_grasps']} grasps from {len(report['inputs'])} run folder(s): "
                  + ", ".join(f"`{i['name']}` ({i['num_grasps']})" for i in report["inputs"]) + ".")
+    lines += left_out_lines(report)
     lines += ["", "## Headline (the paper's Table 1 layout)", ""]
     head = headline(s)
     lines.append("| " + " | ".join(head) + " |")
@@ -144,7 +164,8 @@ def _vertical_text(image, draw, font, text: str, centre: tuple[float, float]) ->
     image.paste(strip, (int(centre[0] - h / 2), int(centre[1] - w / 2)))
 
 
-def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values: np.ndarray, bins) -> None:
+def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values: np.ndarray, bins,
+           empty: str = "not computed") -> None:
     """One histogram panel drawn into `box` (left, top, right, bottom pixels): title, axes,
     bars (numpy.histogram of `values` over `bins`), ticks, and the median as a dashed line."""
     left, top, right, bottom = box
@@ -153,7 +174,7 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
     x0, y0, x1, y1 = left + 50, top + 22, right - 8, bottom - 30  # plot area
     _vertical_text(image, draw, font, "grasps", (left + 8, (y0 + y1) / 2))
     if values.size == 0:
-        msg = "not computed"
+        msg = empty
         draw.text(((x0 + x1 - draw.textlength(msg, font=font)) / 2, (y0 + y1) / 2 - 6), msg, fill="black", font=font)
         draw.rectangle((x0, y0, x1, y1), outline="black")
         return
@@ -199,9 +220,10 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
     draw.text((lx + 22, y0 + 5), legend, fill="black", font=font)
 
 
-def histogram_png(rows: list[dict]) -> bytes | None:
+def histogram_png(rows: list[dict], left_out: tuple[str, ...] | list[str] = ()) -> bytes | None:
     """One PNG with a histogram per main per-grasp value (2 x 3 panels, 990 x 585 pixels);
-    None if Pillow is missing. Drawn with Pillow (about 0.05 s; matplotlib cost about 1 s)."""
+    None if Pillow is missing. Drawn with Pillow (about 0.05 s; matplotlib cost about 1 s).
+    A panel of a value in `left_out` (a quick report's) says so instead of "not computed"."""
     try:
         from PIL import Image, ImageDraw, ImageFont
     except ImportError:
@@ -229,21 +251,26 @@ def histogram_png(rows: list[dict]) -> bytes | None:
             bins = min(30, max(5, values.size // 2))
         r, c = divmod(n, cols)
         box = (c * cell_w + 8, top + r * cell_h, (c + 1) * cell_w - 8, top + (r + 1) * cell_h - 6)
-        _panel(image, draw, font, box, label, values, bins)
+        _panel(image, draw, font, box, label, values, bins,
+               empty="left out: see report.md" if key in left_out else "not computed")
     buf = io.BytesIO()
     image.save(buf, format="PNG", optimize=False)
     return buf.getvalue()
 
 
-def write_report(report: dict, out_dir: str | Path, histograms: bool = True) -> list[Path]:
-    """Write report.json, report.md and (if possible) the histogram PNG into out_dir, atomically."""
+def write_report(report: dict, out_dir: str | Path, histograms: bool = True, atomic: bool = True) -> list[Path]:
+    """Write report.json, report.md and (if possible) the histogram PNG into out_dir, each
+    atomically (report.json last); atomic False writes them plainly, for a folder that is
+    itself temporary (generate's, published by one rename once complete)."""
     out_dir = Path(out_dir)
     written = []
-    png = histogram_png(report["grasps"]) if histograms else None
+    put = atomic_write_bytes if atomic else (lambda path, data: Path(path).write_bytes(data))
+    left_out = (report.get("left_out") or {}).get("values", ())
+    png = histogram_png(report["grasps"], left_out=left_out) if histograms else None
     if png is not None:
-        atomic_write_bytes(out_dir / HISTOGRAMS, png)
+        put(out_dir / HISTOGRAMS, png)
         written.append(out_dir / HISTOGRAMS)
-    atomic_write_bytes(out_dir / "report.md", markdown(report, HISTOGRAMS if png else None).encode())
-    atomic_write_bytes(out_dir / "report.json", report_json(report).encode())
+    put(out_dir / "report.md", markdown(report, HISTOGRAMS if png else None).encode())
+    put(out_dir / "report.json", report_json(report).encode())
     written[:0] = [out_dir / "report.json", out_dir / "report.md"]
     return written
