@@ -192,3 +192,30 @@ def test_fill_up_ranks_failures_with_their_overlap():
                           faces=np.asarray(box.faces))
     assert result.accepted == 0 and result.kept.tolist() == [1]
     assert result.values.overlap[0] > 10 and result.values.overlap[1] == 0
+
+
+def test_fill_up_counts_only_the_overlaps_it_needs_and_chooses_as_with_all():
+    """The fill-up counts overlaps in order of the score they could reach at best and stops
+    once the best known scores beat the rest: the same hands as with every overlap counted."""
+    from regiongrasp_cli.grasps.screen import _overlaps_for_fill_up
+
+    rng = np.random.default_rng(1)
+    skipped = 0
+    for trial in range(40):
+        m, keep = 48, int(rng.integers(1, 12))
+        true_overlap = rng.choice([0.0, 5.0, 30.0, 200.0], m)
+        v = ScreenValues(rng.uniform(0.0, 1.0, m), rng.uniform(-0.002, 0.012, m), rng.uniform(0.0, 0.02, m),
+                         np.full(m, np.nan), rng.uniform(-1.0, 1.0, m))
+        counted = []
+
+        def count(ids):
+            counted.extend(ids.tolist())
+            return true_overlap[ids]
+
+        _overlaps_for_fill_up(v, keep, count)
+        full = ScreenValues(v.cr, v.gap, v.depth, true_overlap, v.opposition)
+        if screen(full, keep).accepted < keep:  # a fill-up case
+            assert screen(v, keep).kept.tolist() == screen(full, keep).kept.tolist(), trial
+        assert len(set(counted)) == len(counted)  # each counted once
+        skipped += m - len(counted)
+    assert skipped > 40 * 48 // 4  # most trials stopped well before counting every overlap

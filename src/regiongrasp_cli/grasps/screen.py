@@ -91,11 +91,17 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> 
     normals of those vertices (outward for the hand's outward-wound faces)."""
     from scipy.sparse import csr_matrix
 
+    ids = np.asarray(ids, dtype=np.int64)
+    mine = np.zeros(vertices.shape[1], dtype=bool)
+    mine[ids] = True
+    faces = faces[mine[faces].any(axis=1)]  # only the faces round these vertices, in their order
     rows = np.repeat(np.arange(len(faces)), 3)
     incidence = csr_matrix((np.ones(len(rows)), (faces.reshape(-1), rows)), shape=(vertices.shape[1], len(faces)))[ids]
     a, b, c = (vertices[:, faces[:, k]] for k in range(3))
-    face_n = np.cross(b - a, c - a)  # (M, F, 3), length = twice the area
-    out = np.stack([incidence @ f for f in face_n])  # (M, P, 3)
+    face_n = np.cross(b - a, c - a)  # (M, F', 3), length = twice the area
+    count = len(vertices)
+    out = (incidence @ face_n.transpose(1, 0, 2).reshape(len(faces), count * 3))  # all hands in one product
+    out = out.reshape(len(ids), count, 3).transpose(1, 0, 2)  # (M, P, 3)
     return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-12)
 
 
@@ -147,7 +153,8 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     overlap = np.zeros(len(cr))
     if faces is not None:  # the costliest check, only for the hands that pass the others (NaN: not needed)
         overlap[:] = np.nan
-        rest = np.flatnonzero((cr >= MIN_CR) & (gap <= MAX_GAP_M) & (depth <= MAX_DEPTH_M))
+        rest = np.flatnonzero((cr >= MIN_CR) & (gap <= MAX_GAP_M) & (depth <= MAX_DEPTH_M)
+                              & (opposition >= MIN_OPPOSITION))
         if len(rest):
             overlap[rest] = overlap_counts(np.asarray(vertices, dtype=np.float64)[rest], np.asarray(faces, dtype=np.int64),
                                            points, probe)
@@ -185,12 +192,34 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
             break
-    else:  # too few passed: the failures fill up by score, which needs every one's overlap
-        todo = np.flatnonzero(np.isnan(values.overlap)) if faces is not None else []
-        if len(todo):
-            values.overlap[todo] = overlap_counts(np.asarray(vertices, dtype=np.float64)[todo],
-                                                  np.asarray(faces, dtype=np.int64), points, probe)
+    else:  # too few passed: the failures fill up by score, which needs the overlap of those it takes
+        if faces is not None:
+            _overlaps_for_fill_up(values, keep, lambda ids: overlap_counts(
+                np.asarray(vertices, dtype=np.float64)[ids], np.asarray(faces, dtype=np.int64), points, probe))
     return screen(values, keep)
+
+
+def _overlaps_for_fill_up(values: ScreenValues, keep: int, count_overlap) -> None:
+    """Fill in the overlap of enough failing candidates that `screen` fills up with the same
+    ones as if every overlap were known: a failure's score without its overlap term bounds its
+    score from above, so the overlaps are counted in order of that bound, `keep` at a time,
+    until the best scores known beat every bound left. `count_overlap(ids) -> (len(ids),)`."""
+    passed = passing(values)
+    need = keep - int(passed.sum())
+    todo = np.flatnonzero(~passed & np.isnan(values.overlap))
+    bound = screen_score(values)  # an unknown overlap counts as 0 here: the upper bound
+    todo = todo[np.argsort(-bound[todo], kind="stable")]
+    for start in range(0, len(todo), keep):
+        ids = todo[start:start + keep]
+        values.overlap[ids] = count_overlap(ids)
+        failed = np.flatnonzero(~passed)
+        known = failed[~np.isnan(values.overlap[failed])]
+        rest = todo[start + keep:]
+        if len(rest) == 0 or len(known) < need:
+            continue
+        best = np.sort(screen_score(values)[known])[::-1][need - 1]
+        if best > bound[rest].max():
+            return
 
 
 def passing(values: ScreenValues) -> np.ndarray:
@@ -201,7 +230,8 @@ def passing(values: ScreenValues) -> np.ndarray:
 
 def screen_score(values: ScreenValues) -> np.ndarray:
     """(M,) higher is closer to passing: cr minus the gap, depth and overlap beyond their
-    limits, each in units of its limit, and minus the opposition's shortfall."""
+    limits, each in units of its limit, and minus the opposition's shortfall (an overlap not
+    counted, NaN, counts as none)."""
     gap_over = np.maximum(values.gap - MAX_GAP_M, 0.0) / MAX_GAP_M
     depth_over = np.maximum(values.depth - MAX_DEPTH_M, 0.0) / MAX_DEPTH_M
     overlap_over = np.nan_to_num(np.maximum(values.overlap - MAX_OVERLAP_POINTS, 0.0) / MAX_OVERLAP_POINTS)
