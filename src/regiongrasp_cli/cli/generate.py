@@ -204,6 +204,13 @@ def generate(
         summary.append(row)
         typer.echo(f"wrote {target} ({len(grasps)} grasps, {request.label()})", err=True)
 
-    run_generate([mesh_index[str(m)] for m in mesh_paths], regions, sampler, options, on_result=write)
+    meshes = [mesh_index[str(m)] for m in mesh_paths]
+    if len(targets) > 1 and top_k is None:  # a batch: each folder written while the next run samples
+        from regiongrasp_cli.grasps.background import BackgroundWriter
+
+        with BackgroundWriter(write) as writer:
+            run_generate(meshes, regions, sampler, options, on_result=writer)
+    else:
+        run_generate(meshes, regions, sampler, options, on_result=write)
     if json_out:
         print_json({"runs": summary})
