@@ -159,6 +159,9 @@ def test_cli_oversample(random_weights, tmp_path):
     assert result.exit_code == 0, result.output
     doc = json.loads((out / "grasps.json").read_text())
     assert doc["screen"]["drawn"] == 6 and len(doc["grasps"]) == 2
+    # A run that had to fill up with failures says so on stderr (the random weights miss often).
+    short = doc["screen"]["kept_passing"] < 2
+    assert ("passed the screen" in result.output) == short
     bad = runner.invoke(app, args[:-1] + [str(tmp_path / "bad"), "--oversample", "0"])
     assert bad.exit_code != 0 and "--oversample" in bad.output and not (tmp_path / "bad").exists()
 
@@ -219,3 +222,17 @@ def test_fill_up_counts_only_the_overlaps_it_needs_and_chooses_as_with_all():
         assert len(set(counted)) == len(counted)  # each counted once
         skipped += m - len(counted)
     assert skipped > 40 * 48 // 4  # most trials stopped well before counting every overlap
+
+
+def test_a_run_short_of_passing_grasps_warns_with_its_mesh_and_region():
+    from regiongrasp_cli.errors import RegionGraspWarning
+    from regiongrasp_cli.grasps.generate import _warn_if_screen_fell_short
+
+    with pytest.warns(RegionGraspWarning, match=r"mug.obj, vertex 3: 5 of the 20 grasps passed the screen \(160 drawn\)"):
+        _warn_if_screen_fell_short({"kept_passing": 5, "drawn": 160}, 20, "mug.obj, vertex 3")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _warn_if_screen_fell_short({"kept_passing": 20, "drawn": 160}, 20, "mug.obj, vertex 3")
+        _warn_if_screen_fell_short(None, 20, "the no-region baseline")

@@ -117,7 +117,8 @@ def test_two_generate_processes_into_one_folder(tmp_path, capsys):
     assert sorted(codes) == [0, 2], results
     winner = codes.index(0)
     assert seed == (1, 2)[winner]
-    loser_err = [l for l in results[1 - winner][1].splitlines() if l.strip()]
+    # warnings (the tiny weights' draws fall short of the screen) may come first; one error line ends it
+    loser_err = [l for l in results[1 - winner][1].splitlines() if l.strip() and not l.startswith("warning: ")]
     assert len(loser_err) == 1 and loser_err[0].startswith("error: "), loser_err
     assert "another run meanwhile" in loser_err[0] or "already exists" in loser_err[0], loser_err
     assert "Traceback" not in results[1 - winner][1]

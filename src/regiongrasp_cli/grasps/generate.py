@@ -14,6 +14,7 @@ Several meshes and several centres run in one call with the model loaded once.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Sequence
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from regiongrasp_cli import __version__
-from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.errors import InputError, RegionGraspWarning
 from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
 from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
@@ -186,10 +187,21 @@ def generate(
     results = []
     for run, (mesh, request, obj, region) in enumerate(jobs):
         grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure)
+        _warn_if_screen_fell_short(grasps.meta.get("screen"), options.num_grasps, f"{mesh.name}, {request.label()}")
         results.append((mesh, request, grasps))
         if on_result is not None:
             on_result(mesh, request, grasps)
     return results
+
+
+def _warn_if_screen_fell_short(screen: dict | None, wanted: int, where: str) -> None:
+    """A RegionGraspWarning when fewer than `wanted` draws passed the screen: the rest of the
+    run's grasps are the closest failures, which a user should know without reading grasps.json."""
+    if screen is None or screen["kept_passing"] >= wanted:
+        return
+    warnings.warn(f"{where}: {screen['kept_passing']} of the {wanted} grasps passed the screen ({screen['drawn']} "
+                  f"drawn); the other {wanted - screen['kept_passing']} are the closest of the rest (grasps.json "
+                  "'screen'; a larger --oversample draws more)", RegionGraspWarning, stacklevel=3)
 
 
 def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet], GraspSet]:
