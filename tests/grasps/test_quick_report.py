@@ -75,6 +75,10 @@ def test_quick_report_says_what_it_left_out_and_how_to_add_it(runs):
     metrics = json.loads((folder / "grasps.json").read_text())["grasps"][0]["metrics"]
     assert "cr" in metrics and "region_contact" in metrics
     assert not set(QUICK_LEFT_OUT) & set(metrics)  # absent, not null: the report says why
+    doc = json.loads((folder / "grasps.json").read_text())
+    assert doc["metrics_report"] == {"tier": "quick", "left_out": QUICK_LEFT_OUT, "command": command}
+    viewer = (folder / "viewer.html").read_text()  # and so does the viewer, beside the metrics
+    assert f"quick report, no contact, depth, IV or GD; {command} adds them" in viewer
     full = json.loads((runs["full"] / "report.json").read_text())
     assert full["tier"] == "full" and full["left_out"] is None
     assert "Left out" not in (runs["full"] / "report.md").read_text()
@@ -95,6 +99,8 @@ def test_metrics_outdir_upgrades_a_quick_run_to_full_in_place(runs, tmp_path):
     doc, full_doc = (json.loads((f / "grasps.json").read_text()) for f in (folder, runs["full"]))
     assert [g["metrics"] for g in doc["grasps"]] == [g["metrics"] for g in full_doc["grasps"]]
     assert '"iv_cm3"' in (folder / "viewer.html").read_text()  # the viewer shows the new metrics
+    assert doc["metrics_report"] == {"tier": "full", "left_out": [], "command": None}
+    assert "quick report" not in (folder / "viewer.html").read_text()
     assert {p.name for p in folder.iterdir()} == before  # replaced in place, no temporary files left
 
 

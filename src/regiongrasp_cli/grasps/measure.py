@@ -70,6 +70,8 @@ def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), nam
         report[BEFORE_REFINE] = {"refine": doc["refine"], "summary": before_report["summary"],
                                  "grasps": before_rows}
     missing = left_out(options)
+    # What the grasps' metrics blocks hold (the viewer says so beside them); report.json has the rest.
+    doc["metrics_report"] = {"tier": options.tier, "left_out": missing, "command": full_command if missing else None}
     for i, (grasp, row) in enumerate(zip(doc["grasps"], rows)):
         grasp["metrics"] = grasp_metrics(row, grasp.get("metrics"), missing)
         if before_rows is not None:
