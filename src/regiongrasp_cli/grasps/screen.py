@@ -141,7 +141,7 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     pulp = np.asarray(thumb_pulp, dtype=np.int64)
     probe = _probe(vertices, probe_ids)
     checked = np.unique(np.concatenate([pulp, probe]))
-    signed, nearest = plane_distance(np.asarray(vertices, dtype=np.float64)[:, checked], tree, points,
+    signed, nearest = plane_distance(np.asarray(vertices[:, checked], dtype=np.float64), tree, points,
                                      np.asarray(normals, dtype=np.float64))
     pulp = np.searchsorted(checked, pulp)  # columns of the checked vertices
     in_region = np.zeros(len(points), dtype=bool)
@@ -156,7 +156,7 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
         rest = np.flatnonzero((cr >= MIN_CR) & (gap <= MAX_GAP_M) & (depth <= MAX_DEPTH_M)
                               & (opposition >= MIN_OPPOSITION))
         if len(rest):
-            overlap[rest] = overlap_counts(np.asarray(vertices, dtype=np.float64)[rest], np.asarray(faces, dtype=np.int64),
+            overlap[rest] = overlap_counts(np.asarray(vertices[rest], dtype=np.float64), np.asarray(faces, dtype=np.int64),
                                            points, probe)
     return ScreenValues(cr, gap, depth, overlap, opposition)
 
@@ -194,8 +194,9 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
             break
     else:  # too few passed: the failures fill up by score, which needs the overlap of those it takes
         if faces is not None:
+            faces = np.asarray(faces, dtype=np.int64)
             _overlaps_for_fill_up(values, keep, lambda ids: overlap_counts(
-                np.asarray(vertices, dtype=np.float64)[ids], np.asarray(faces, dtype=np.int64), points, probe))
+                np.asarray(vertices[ids], dtype=np.float64), faces, points, probe))
     return screen(values, keep)
 
 
