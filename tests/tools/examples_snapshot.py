@@ -58,8 +58,13 @@ def _normalised(path: Path, root: Path):
     if path.suffix == ".json":
         return _strip(json.loads(path.read_text().replace(str(root), "ROOT")))
     if path.suffix in (".md", ".html"):
-        text = path.read_text().replace(str(root), "ROOT")
-        return [line for line in text.splitlines() if not TIMING_LINE.search(line)]
+        lines, in_timing_section = [], False
+        for line in path.read_text().replace(str(root), "ROOT").splitlines():
+            if line.startswith("#"):
+                in_timing_section = bool(re.match(r"#+ time", line, re.IGNORECASE))
+            if not in_timing_section and not TIMING_LINE.search(line):
+                lines.append(line)
+        return lines
     return None
 
 
