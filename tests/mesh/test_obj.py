@@ -25,7 +25,6 @@ PLAIN = {
 }
 NOT_PLAIN = {
     "quad": "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",
-    "negative_index": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n",
     "vertex_colours": "v 0 0 0 1 0 0\nv 1 0 0 1 0 0\nv 0 1 0 1 0 0\nf 1 2 3\n",
     "groups": "g a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
     "material": "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n",
@@ -73,3 +72,30 @@ def test_a_quad_file_still_loads_through_trimesh(tmp_path):
     want_v, want_f = _trimesh_arrays(path)
     np.testing.assert_array_equal(loaded.faces, want_f)
     assert len(loaded.faces) == 3  # the quad triangulated, by trimesh
+
+
+def test_relative_indices_are_the_vertices_before_the_face(tmp_path):
+    path = tmp_path / "relative.obj"
+    path.write_text("g a\nv 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf -3 -2 -1\ng b\nv 0 0 0.05\nf 1/1 -3 -1\n")
+    mesh = load_mesh(path)
+    assert len(mesh.vertices) == 4
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2], [0, 1, 3]])
+    plain = tmp_path / "plain.obj"
+    plain.write_text("v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf -3 -2 -1\nv 0 0 0.05\nf 1 -3 -1\n")
+    np.testing.assert_array_equal(read_plain_obj(plain)[1], [[0, 1, 2], [0, 1, 3]])
+
+
+@pytest.mark.parametrize("encoding", ["utf-8-sig", "utf-16", "latin-1"])
+def test_obj_in_other_encodings_reads_like_utf8(tmp_path, encoding):
+    text = (EXAMPLES / "box.obj").read_text()
+    path = tmp_path / f"box-{encoding}.obj"
+    path.write_bytes(("# caf\u00e9 \u00bd\n" + text).encode(encoding))
+    ours, theirs = load_mesh(path), load_mesh(EXAMPLES / "box.obj")
+    np.testing.assert_array_equal(ours.vertices, theirs.vertices)
+    np.testing.assert_array_equal(ours.faces, theirs.faces)
+
+
+def test_non_plain_obj_with_a_bom_goes_through_trimesh(tmp_path):
+    path = tmp_path / "bom-groups.obj"
+    path.write_bytes(("g part\n" + (EXAMPLES / "box.obj").read_text()).encode("utf-8-sig"))
+    np.testing.assert_array_equal(load_mesh(path).faces, load_mesh(EXAMPLES / "box.obj").faces)

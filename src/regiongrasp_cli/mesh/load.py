@@ -1,7 +1,10 @@
 """Load an object mesh (or point cloud) from disk into metres, refusing what cannot be used.
 
-- Formats: OBJ, PLY, STL, OFF, GLB/GLTF (trimesh; a plain triangle OBJ is read by numpy
-  alone, `mesh.obj`, with the same result and without trimesh's start-up). A scene of
+- Formats: OBJ, PLY, STL, OFF, GLB/GLTF (trimesh; a plain triangle OBJ and a binary STL are
+  read by numpy alone, `mesh.obj` and `mesh.stl`, with the same result and without trimesh's
+  start-up). OBJ files are decoded and their relative indices resolved first (`mesh.obj`).
+- Only regular files are read (a FIFO would block), within MAX_FILE_BYTES, MAX_VERTICES and
+  MAX_FACES, counted before the geometry is built where the format allows. A scene of
   several geometries is merged with each node's transform applied. A PLY with vertices but
   no faces is a point cloud.
 - Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows.
@@ -11,7 +14,11 @@
 
 from __future__ import annotations
 
+import errno
 import hashlib
+import io
+import os
+import stat
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
@@ -20,12 +27,18 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
-from regiongrasp_cli.mesh.obj import read_plain_obj
+from regiongrasp_cli.mesh.obj import parse_plain_obj, read_obj_text, resolve_relative_indices
+from regiongrasp_cli.mesh.stl import binary_stl_face_count, read_binary_stl
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 # Bounding-box diagonal of a plausible one-hand object, metres.
 PLAUSIBLE_DIAGONAL_M = (0.02, 0.60)
+# What a mesh may hold. 2 M faces run within 30 s and 2 GB (tests/benchmarks/bench_bounds.py);
+# a binary STL stores 3 corners a face, hence the vertex bound.
+MAX_FILE_BYTES = 600 * 2**20
+MAX_FACES = 2_500_000
+MAX_VERTICES = 3 * MAX_FACES
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +80,24 @@ class LoadedMesh:
             raise InputError(f"{self.path.name} is a point cloud (no faces): {what} needs a surface mesh")
 
 
+def _regular_file_size(path: Path) -> int:
+    """The size of `path` if it is a regular file (after symlinks); InputError naming what it is."""
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InputError(f"mesh path is a symlink loop: {path}") from None
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            raise InputError(f"mesh file not found: {path}") from None
+        raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"mesh path is a directory, not a file: {path}")
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a FIFO" if stat.S_ISFIFO(info.st_mode) else "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) else "a socket" if stat.S_ISSOCK(info.st_mode) else "not a regular file"
+        raise InputError(f"mesh path is {kind}, not a regular file: {path}")
+    return info.st_size
+
+
 def _sha256(path: Path) -> str:
     digest = hashlib.sha256()
     with path.open("rb") as f:
@@ -75,14 +106,16 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _read_geometry(path: Path):
+def _read_geometry(path: Path, obj_text: str | None):
     import trimesh
 
     kwargs = {"process": False}
-    if path.suffix.lower() == ".obj":
-        kwargs.update(maintain_order=True, skip_materials=True, group_material=False)
+    source = str(path)
+    if obj_text is not None:
+        kwargs.update(file_type="obj", maintain_order=True, skip_materials=True, group_material=False)
+        source = io.BytesIO(obj_text.encode("utf-8"))
     try:
-        loaded = trimesh.load(str(path), **kwargs)
+        loaded = trimesh.load(source, **kwargs)
     except Exception as exc:  # trimesh raises many kinds for broken files
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"cannot read {path.name}: {reason[:200]}") from exc
@@ -114,9 +147,28 @@ def _merge(parts, path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     raise InputError(f"{path.name} contains no geometry")
 
 
+def _check_counts(path: Path, vertices: int, faces: int) -> None:
+    if vertices > MAX_VERTICES:
+        raise InputError(f"{path.name} has {vertices} vertices; the limit is {MAX_VERTICES}")
+    if faces > MAX_FACES:
+        raise InputError(f"{path.name} has {faces} faces; the limit is {MAX_FACES} (simplify the mesh first)")
+
+
+def _read_obj(path: Path) -> tuple[tuple[np.ndarray, np.ndarray] | None, str]:
+    """(plain arrays or None, decoded text with absolute indices) of an OBJ, counts checked first."""
+    text = read_obj_text(path)
+    vertices = text.count("\nv ") + text.startswith("v ")
+    faces = text.count("\nf ") + text.startswith("f ")
+    _check_counts(path, vertices, faces)
+    text = resolve_relative_indices(text)
+    return parse_plain_obj(text), text
+
+
 def _check(vertices: np.ndarray, faces: np.ndarray | None, path: Path) -> np.ndarray | None:
     if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0:
-        raise InputError(f"{path.name} is empty: no vertices")
+        if faces is None:
+            raise InputError(f"{path.name} is empty: no vertices")
+        raise InputError(f"{path.name} has faces but no vertices")
     if not np.isfinite(vertices).all():
         bad = int((~np.isfinite(vertices)).any(axis=1).sum())
         raise InputError(f"{path.name} has {bad} vertices with NaN or infinite coordinates")
@@ -164,23 +216,27 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
     path = Path(path)
     if units not in UNIT_SCALE:
         raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
-    if not path.exists():
-        raise InputError(f"mesh file not found: {path}")
-    if path.is_dir():
-        raise InputError(f"mesh path is a directory, not a file: {path}")
+    size = _regular_file_size(path)
     if path.suffix.lower() not in SUPPORTED_SUFFIXES:
         raise InputError(
             f"unsupported mesh format {path.suffix or '(no extension)'!r} for {path.name}; "
             f"use one of {', '.join(SUPPORTED_SUFFIXES)}"
         )
+    if size == 0:
+        raise InputError(f"{path.name} is an empty file")
+    if size > MAX_FILE_BYTES:
+        raise InputError(f"{path.name} is {size / 2**20:.0f} MiB; the limit is {MAX_FILE_BYTES // 2**20} MiB")
     try:
         sha = _sha256(path)
+        plain, obj_text = _read_obj(path) if path.suffix.lower() == ".obj" else (None, None)
+        stl_faces = binary_stl_face_count(path, size) if path.suffix.lower() == ".stl" else None
+        if stl_faces is not None:
+            _check_counts(path, 3 * stl_faces, stl_faces)
+            plain = read_binary_stl(path, stl_faces)
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror or exc}") from exc
-    if path.stat().st_size == 0:
-        raise InputError(f"{path.name} is an empty file")
-    plain = read_plain_obj(path) if path.suffix.lower() == ".obj" else None
-    vertices, faces = plain if plain is not None else _merge(_read_geometry(path), path)
+    vertices, faces = plain if plain is not None else _merge(_read_geometry(path, obj_text), path)
+    _check_counts(path, len(vertices), 0 if faces is None else len(faces))
     faces = _check(vertices, faces, path)
     scale = UNIT_SCALE[units]
     _warn_units(vertices * scale, units, path.name)

@@ -4,8 +4,13 @@
 positive 1-based indices (optionally `a/t/n`, `a//n`; only the vertex index is used), and
 otherwise only comments, blank lines, `vn`/`vt` lines, smoothing groups (`s`) and at most one
 `o` name. That is what most exporters write for one object, and what generate writes as
-object.obj. Anything else (indented lines, polygons, negative indices, groups, materials, several objects,
-line elements) returns None and `mesh.load` reads the file with trimesh, as before.
+object.obj. Anything else (indented lines, polygons, groups, materials, several objects, line
+elements) returns None and `mesh.load` reads the file with trimesh.
+
+Before either reader sees it, the file is decoded here (`read_obj_text`: UTF-8 with or without
+a byte-order mark, UTF-16 with one, else Latin-1, which maps every byte) and negative
+(relative) face indices are made absolute (`resolve_relative_indices`, the OBJ rule: -1 is the
+last vertex defined before the face), which trimesh's reader gets wrong.
 
 For a plain file the result equals trimesh's `load(process=False, maintain_order=True)`:
 the vertices in file order, the faces as written (tests/mesh/test_obj.py checks this).
@@ -22,12 +27,66 @@ _IGNORED = {"#", "vn", "vt", "s"}
 _SLASH_SUFFIX = re.compile(r"/[^\s]*")
 
 
+def read_obj_text(path: str | Path) -> str:
+    """The text of an OBJ file in any of the encodings exporters write (see module docstring)."""
+    data = Path(path).read_bytes()
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return data.decode("utf-16")
+        except UnicodeDecodeError:
+            pass
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+_RELATIVE_FACE = re.compile(r"^\s*[fl]\s[^\n]*-", re.MULTILINE)
+
+
+def resolve_relative_indices(text: str) -> str:
+    """`text` with every negative index of `f`/`l` lines replaced by its absolute 1-based index."""
+    if not _RELATIVE_FACE.search(text):
+        return text
+    lines = text.splitlines(keepends=True)
+    seen = {"v": 0, "vt": 0, "vn": 0}
+    for i, line in enumerate(lines):
+        stripped = line.lstrip()
+        key = stripped.split(None, 1)[0] if stripped.strip() else ""
+        if key in seen:
+            seen[key] += 1
+        elif key in ("f", "l") and "-" in line:
+            lines[i] = line[: len(line) - len(stripped)] + key + _resolve_face_line(stripped[len(key):], seen)
+    return "".join(lines)
+
+
+def _resolve_face_line(body: str, seen: dict[str, int]) -> str:
+    kinds = ("v", "vt", "vn")
+
+    def corner(token: str) -> str:
+        parts = token.split("/")
+        out = []
+        for kind, part in zip(kinds, parts):
+            if part.startswith("-") and part[1:].isdigit():
+                part = str(seen[kind] + 1 - int(part[1:]))
+            out.append(part)
+        return "/".join(out)
+
+    ending = body[len(body.rstrip("\r\n")):]
+    return " " + " ".join(corner(t) for t in body.split()) + ending
+
+
 def read_plain_obj(path: str | Path) -> tuple[np.ndarray, np.ndarray] | None:
     """((V, 3) float64 vertices, (F, 3) int64 0-based faces) of a plain OBJ, else None."""
     try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError):
+        text = resolve_relative_indices(read_obj_text(path))
+    except OSError:
         return None  # trimesh reads it (or names the problem)
+    return parse_plain_obj(text)
+
+
+def parse_plain_obj(text: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """`read_plain_obj` of an OBJ file's decoded text."""
     vertex_lines, face_lines, names = [], [], 0
     for line in text.splitlines():
         body = line.rstrip()
@@ -52,7 +111,7 @@ def read_plain_obj(path: str | Path) -> tuple[np.ndarray, np.ndarray] | None:
         return None
     faces = faces - 1
     if faces.min() < 0 or faces.max() >= len(vertices):
-        return None  # negative (relative) or missing indices: trimesh's rules apply
+        return None  # missing vertices: mesh.load names the problem
     return vertices, faces
 
 
