@@ -110,3 +110,43 @@ def test_render_default_goes_into_the_folder_through_main(run_copy, capsys):
     assert exit_info.value.code == 0
     assert capsys.readouterr().out.strip() == str(run_copy / "sheet.png")
     assert (run_copy / "sheet.png").is_file()
+
+
+def _get(port, path, host=None):
+    request = urllib.request.Request(f"http://127.0.0.1:{port}{path}")
+    if host is not None:
+        request.add_unredirected_header("Host", host)
+    try:
+        with urllib.request.urlopen(request, timeout=10) as reply:
+            return reply.status, reply.read()
+    except urllib.error.HTTPError as exc:
+        return exc.code, b""
+
+
+def test_serve_gives_only_regular_files_inside_the_folder(run_copy, tmp_path):
+    (run_copy / "viewer.html").write_text("<html>hello</html>")
+    secret = tmp_path / "secret.txt"
+    secret.write_text("not yours")
+    (run_copy / "hands" / "link.obj").symlink_to(secret)
+    (run_copy / "inside.html").symlink_to(run_copy / "viewer.html")
+    server = make_server(run_copy)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        port = server.server_address[1]
+        assert _get(port, "/") == (200, b"<html>hello</html>")
+        assert _get(port, "/inside.html")[0] == 200  # a link that stays inside is a file inside
+        assert _get(port, "/hands/link.obj")[0] == 404
+        assert _get(port, "/hands/")[0] == 404  # no listings
+        assert _get(port, "/%2e%2e/secret.txt")[0] == 404
+        assert _get(port, "/viewer.html", host=f"localhost:{port}")[0] == 200
+        assert _get(port, "/viewer.html", host="evil.example:80")[0] == 403
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.mark.parametrize("seconds", ["nan", "inf", "-1"])
+def test_serve_seconds_must_be_a_positive_number(run_copy, seconds):
+    result = invoke("view", run_copy, "--serve", "--serve-seconds", seconds)
+    assert result.exit_code == 2 and "--serve-seconds must be a positive number" in result.stderr
