@@ -9,7 +9,8 @@ thumb on the +z side (a right hand); flexion is a positive rotation about each j
 flexion axis (close to +z for the four fingers). See `build_open_hand` and `derive`.
 """
 
-from regiongrasp_cli.hand.asset import HandAsset, load_hand
+from regiongrasp_cli.hand.asset import HandAsset
+from regiongrasp_cli.hand.load import load_hand
 from regiongrasp_cli.hand.model import HandModel, HandOutput
 
 __all__ = ["HandAsset", "HandModel", "HandOutput", "load_hand"]
