@@ -1,6 +1,7 @@
 """Writing results safely: checks before work starts, atomic writes, coloured point clouds.
 
-Nothing is written in place: a file (`atomic_path`, `atomic_write_bytes`, `atomic_savez`) or a
+Nothing is written in place: a file (`atomic_path`, `atomic_write_bytes`, `atomic_savez`, and
+`save_cache_npz` for caches) or a
 folder (`atomic_folder`) is written next to its target under a temporary name and renamed
 over it, so an interrupted run never leaves a half-written file and a concurrent one never
 sees one. A full disk or unwritable folder is one InputError line; nothing is left behind.
@@ -105,6 +106,16 @@ def atomic_savez(path: str | Path, arrays: dict, compressed: bool = True, mode: 
     with atomic_path(path, suffix=".npz", mode=mode) as tmp:
         with open(tmp, "wb") as f:
             (np.savez_compressed if compressed else np.savez)(f, **arrays)
+
+
+def save_cache_npz(path: str | Path, arrays: dict, compressed: bool = True) -> None:
+    """`atomic_savez` into a cache: the folder is made if need be, and a cache that cannot be
+    written is skipped (it only costs time to rebuild)."""
+    try:
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        atomic_savez(path, arrays, compressed=compressed)
+    except (OSError, InputError):
+        pass
 
 
 class FolderTaken(InputError):

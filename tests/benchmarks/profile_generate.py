@@ -29,17 +29,17 @@ STAGES = [  # (module, attribute, label), in the order a run reaches them
     ("regiongrasp_cli.points.prepare", "prepare_object", "load mesh, resample"),
     ("regiongrasp_cli.points.region", "select_region", "select region"),
     ("regiongrasp_cli.grasps.sampler", "GraspSampler.sample", "network (sample)"),
-    ("regiongrasp_cli.grasps.write", "write_grasp_set", "write the run folder (with metrics)"),
+    ("regiongrasp_cli.rundir.write", "write_run", "write the run folder (with metrics)"),
     ("regiongrasp_cli.grasps.measure", "measure_folder", "metrics (measure_folder)"),
-    ("regiongrasp_cli.metrics.run", "load_run", "  read the run folder"),
-    ("regiongrasp_cli.metrics.run", "evaluate_runs", "  per-grasp metrics"),
-    ("regiongrasp_cli.metrics.run", "object_signed_distances", "    hand vertices -> object SD (libigl)"),
+    ("regiongrasp_cli.rundir.read", "load_run", "  read the run folder"),
+    ("regiongrasp_cli.metrics.evaluate", "evaluate_runs", "  per-grasp metrics"),
+    ("regiongrasp_cli.metrics.evaluate", "object_signed_distances", "    hand vertices -> object SD (libigl)"),
     ("regiongrasp_cli.metrics.grasp", "interpenetration_volume", "    IV"),
     ("regiongrasp_cli.physics.simulate", "Simulator.__init__", "    pybullet import + client"),
-    ("regiongrasp_cli.metrics.run", "_convex_parts", "    object shape (cached)"),
+    ("regiongrasp_cli.metrics.evaluate", "convex_parts", "    object shape (cached)"),
     ("regiongrasp_cli.physics.simulate", "Simulator._add_bodies", "    hand + object bodies"),
     ("regiongrasp_cli.physics.simulate", "Simulator._run", "    35 steps"),
-    ("regiongrasp_cli.metrics.run", "build_report", "  summary, DivDist, k-means"),
+    ("regiongrasp_cli.metrics.build", "build_report", "  summary, DivDist, k-means"),
     ("regiongrasp_cli.metrics.report", "write_report", "  report.json/.md/histograms"),
     ("regiongrasp_cli.view", "write_viewer", "viewer.html"),
 ]
@@ -70,11 +70,12 @@ def _wrap(module: str, attribute: str, label: str) -> None:
 def collision_share(folder: Path) -> tuple[float, float]:
     """Seconds of pybullet collision detection alone and of the 35 steps, over the run's grasps
     (each step timed after a separate `performCollisionDetection`, which does the same work)."""
-    from regiongrasp_cli.metrics.run import _convex_parts, load_run
+    from regiongrasp_cli.metrics.shapes import convex_parts
+    from regiongrasp_cli.rundir.read import load_run
     from regiongrasp_cli.physics.simulate import Simulator
 
     run = load_run(folder)
-    shape = _convex_parts(run, False)
+    shape = convex_parts(run, False)
     sim = Simulator()
     p, c = sim.p, sim.client
     detect = step = 0.0

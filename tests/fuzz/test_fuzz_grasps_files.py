@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.metrics.run import load_run
+from regiongrasp_cli.rundir.read import load_run
 from regiongrasp_cli.view.scene import load_view_scene
 from tests.view.folder import make_output_folder
 

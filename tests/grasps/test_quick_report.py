@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from regiongrasp_cli.cli import app
-from regiongrasp_cli.metrics.run import LEFT_OUT
+from regiongrasp_cli.metrics.options import LEFT_OUT
 
 MUG = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
 runner = CliRunner()

@@ -34,7 +34,7 @@ def _private_cache(module_cache, monkeypatch):  # replaces the per-test cache of
 @pytest.fixture(scope="module")
 def tiny_gt(tmp_path_factory):
     """The first two ground-truth grasps of bottle-0004 (regions at sample points 0 and 1)."""
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset, write_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset, write_grasp_dataset
 
     data = read_grasp_dataset(DATA)
     rows = np.flatnonzero(data.arrays["object_id"] == OBJECT)[:2]
@@ -122,7 +122,7 @@ def test_bad_benchmark_options_exit_2_with_one_line(args, needle, capsys):
 
 
 def test_dataset_folder_is_measured_on_its_library_objects(tiny_gt, tmp_path):
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset
 
     result = CliRunner().invoke(app, ["metrics", str(tiny_gt), "--json"])
     assert result.exit_code == 0, result.output

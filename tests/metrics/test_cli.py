@@ -87,7 +87,7 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, capsys):
 
 
 def test_workers_give_the_same_values(tmp_path, monkeypatch):
-    import regiongrasp_cli.metrics.run as run_module
+    import regiongrasp_cli.metrics.evaluate as run_module
 
     # One task per worker before its pool is replaced: with max_tasks_per_child this hung
     # on Python 3.11 once a worker retired with tasks queued (CPython gh-115634).

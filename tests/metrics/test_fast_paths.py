@@ -10,13 +10,16 @@ import sys
 import numpy as np
 import pytest
 
-from regiongrasp_cli.metrics import run as run_mod
+from regiongrasp_cli.metrics import evaluate as run_mod
+from regiongrasp_cli.metrics import shapes as shapes_mod
 from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
 from regiongrasp_cli.metrics.grasp import object_signed_distances
 from regiongrasp_cli.metrics.report import histogram_png
-from regiongrasp_cli.metrics.run import MetricsOptions, evaluate_runs, load_run
+from regiongrasp_cli.metrics.evaluate import evaluate_runs
+from regiongrasp_cli.metrics.options import MetricsOptions
 from regiongrasp_cli.physics import get_simulator
 from regiongrasp_cli.physics.simulate import ObjectShape
+from regiongrasp_cli.rundir.read import load_run, read_object_mesh
 from tests.metrics.shapes import box, clamp_hand, write_run
 
 
@@ -41,7 +44,7 @@ def test_batched_signed_distances_equal_grasp_by_grasp(run_dir):
 def test_plain_obj_read_equals_trimesh(run_dir):
     import trimesh
 
-    v, f = run_mod._read_obj(run_dir / "object.obj")
+    v, f = read_object_mesh(run_dir / "object.obj")
     mesh = trimesh.load(run_dir / "object.obj", file_type="obj", force="mesh", process=False)
     assert np.array_equal(v, np.asarray(mesh.vertices, dtype=np.float64))
     assert np.array_equal(f, np.asarray(mesh.faces))
@@ -67,12 +70,12 @@ def _rows(folder, progress=None):
 
 def test_one_task_per_run_and_cached_shape_give_the_chunked_rows(run_dir, monkeypatch):
     monkeypatch.setattr(run_mod, "_RUNS", {})
-    monkeypatch.setattr(run_mod, "_PARTS", {})
+    monkeypatch.setattr(shapes_mod, "_PARTS", {})
     chunked = _rows(run_dir, progress=lambda n: None)  # chunk by chunk; builds the shape cache
-    cache = run_mod.shape_cache_file(load_run(run_dir), False)
+    cache = shapes_mod.shape_cache_file(load_run(run_dir), False)
     assert cache.is_file()
     monkeypatch.setattr(run_mod, "_RUNS", {})
-    monkeypatch.setattr(run_mod, "_PARTS", {})
+    monkeypatch.setattr(shapes_mod, "_PARTS", {})
     monkeypatch.setitem(sys.modules, "trimesh", None)  # the cached path must not need it
     whole = _rows(run_dir)
     assert whole == chunked
@@ -81,11 +84,11 @@ def test_one_task_per_run_and_cached_shape_give_the_chunked_rows(run_dir, monkey
 
 def test_damaged_shape_cache_is_rebuilt(run_dir, monkeypatch):
     run = load_run(run_dir)
-    cache = run_mod.shape_cache_file(run, False)
+    cache = shapes_mod.shape_cache_file(run, False)
     cache.parent.mkdir(parents=True, exist_ok=True)
     cache.write_bytes(b"not an npz")
-    monkeypatch.setattr(run_mod, "_PARTS", {})
-    shape = run_mod._convex_parts(run, False)
+    monkeypatch.setattr(shapes_mod, "_PARTS", {})
+    shape = shapes_mod.convex_parts(run, False)
     assert isinstance(shape, ObjectShape) and len(shape.hulls) >= 1
     with np.load(cache, allow_pickle=False) as z:
         assert np.array_equal(z["com"], shape.com)
@@ -107,7 +110,7 @@ def test_histograms_are_a_png_of_the_panels(run_dir):
 def test_quick_tier_rows_are_the_full_rows_for_what_they_hold(run_dir):
     """The quick tier asks libigl about the thumb pulp alone; region contact (in contact and
     not, here) and every other value it holds are the full set's, the rest None."""
-    from regiongrasp_cli.metrics.run import LEFT_OUT, tier_options
+    from regiongrasp_cli.metrics.options import LEFT_OUT, tier_options
 
     run = load_run(run_dir)
     quick = evaluate_runs([run], tier_options("quick"))

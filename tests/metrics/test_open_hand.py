@@ -98,7 +98,8 @@ def test_open_hand_far_from_a_box_lets_it_fall(open_hand):
 def test_joint_limit_violation_comes_from_the_hand_layer(open_hand, tmp_path):
     import json
 
-    from regiongrasp_cli.metrics.run import joint_limit_violations, load_run
+    from regiongrasp_cli.metrics.evaluate import joint_limit_violations
+    from regiongrasp_cli.rundir.read import load_run
     from tests.metrics.shapes import write_run
 
     poses, faces, sealed, sets = open_hand

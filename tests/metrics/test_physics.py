@@ -81,7 +81,7 @@ def test_many_grasps_survive_world_resets(cube):
 
 
 def test_capped_hull_keeps_the_extremes():
-    from regiongrasp_cli.metrics.run import capped_hull
+    from regiongrasp_cli.metrics.shapes import capped_hull
 
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
     hull = capped_hull(ball.vertices, 64)

@@ -544,7 +544,7 @@ def _enospc(*args, **kwargs):
 
 def gen_enospc_in_process(env):
     """The disk fills while grasps.npz is written (the last big file before the rename)."""
-    import regiongrasp_cli.grasps.write as write
+    import regiongrasp_cli.rundir.write as write
 
     env.monkeypatch.setattr(write.np, "savez_compressed", _enospc)
     return gen(env, env.file("box.obj", mesh_bytes(".obj")))

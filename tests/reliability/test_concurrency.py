@@ -67,8 +67,8 @@ def test_savez_refuses_object_arrays(tmp_path):
 def test_generate_loses_the_race_with_one_line(tmp_path, monkeypatch):
     """In-process and deterministic: another run publishes the same --out while this one is
     writing (inside finalize, just before the rename)."""
-    from tests.grasps.test_write import _grasp_set
-    from regiongrasp_cli.grasps.write import write_grasp_set
+    from tests.rundir.test_write import _grasp_set
+    from regiongrasp_cli.rundir.write import write_run
 
     mesh = tmp_path / "box.obj"
     trimesh.creation.box(extents=(0.06, 0.05, 0.04)).export(mesh)
@@ -76,10 +76,10 @@ def test_generate_loses_the_race_with_one_line(tmp_path, monkeypatch):
     out = tmp_path / "run"
 
     def rival_publishes(folder):
-        write_grasp_set(grasps, out)
+        write_run(grasps.run_content(), out)
 
     with pytest.raises(InputError, match="written by another run meanwhile"):
-        write_grasp_set(grasps, out, finalize=rival_publishes)
+        write_run(grasps.run_content(), out, finalize=rival_publishes)
     assert (out / "grasps.json").is_file() and len(json.loads((out / "grasps.json").read_text())["grasps"]) == 3
     assert leftovers(tmp_path) == []
 

@@ -79,8 +79,8 @@ def test_hand_asset_cache(tmp_path):
 
 
 def test_grasps_file_metrics_and_viewer(tmp_path):
-    from regiongrasp_cli.metrics.run import load_run
-    from regiongrasp_cli.view.scene import _read_npz
+    from regiongrasp_cli.rundir.read import load_run, read_arrays
+    from regiongrasp_cli.view.scene import NPZ_KEYS
 
     run = tmp_path / "run"
     run.mkdir()
@@ -89,7 +89,7 @@ def test_grasps_file_metrics_and_viewer(tmp_path):
     with pytest.raises(InputError, match="allow_pickle=False|Python objects"):
         load_run(run)
     with pytest.raises(InputError, match="allow_pickle=False|Python objects"):
-        _read_npz(run)
+        read_arrays(run, NPZ_KEYS)  # the viewer's read
 
 
 def _pickled_dataset(tmp_path):
@@ -103,8 +103,8 @@ def _pickled_dataset(tmp_path):
 
 
 def test_grasp_dataset_shard(tmp_path):
-    """train and synth --resume read shards through grasps.dataset (allow_pickle=False)."""
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset, read_npz
+    """train and synth --resume read shards through dataset.format (allow_pickle=False)."""
+    from regiongrasp_cli.dataset.format import read_grasp_dataset, read_npz
 
     root = _pickled_dataset(tmp_path)
     with pytest.raises((InputError, ValueError), match="allow_pickle=False|pickle"):

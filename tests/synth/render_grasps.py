@@ -70,7 +70,7 @@ def main() -> None:
     import torch
 
     from regiongrasp_cli.hand import HandModel, load_hand
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset
     from regiongrasp_cli.synth.library import object_mesh
 
     ap = argparse.ArgumentParser()

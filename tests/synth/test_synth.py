@@ -159,7 +159,7 @@ def _small_config():
 
 
 def test_resume_after_interrupt_gives_same_accepted_set(tmp_path):
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset
 
     ids = ["sphere", "box"]
     cfg = _small_config()
@@ -189,7 +189,7 @@ def test_resume_after_interrupt_gives_same_accepted_set(tmp_path):
 
 
 def test_shards_split_objects_and_merge_in_manifest(tmp_path):
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset
 
     ids = ["sphere", "box"]
     cfg = _small_config()

@@ -9,7 +9,7 @@ import torch
 from torch import nn
 
 from regiongrasp_cli.train.config import load_config
-from regiongrasp_cli.grasps.dataset import write_grasp_dataset
+from regiongrasp_cli.dataset.format import write_grasp_dataset
 from regiongrasp_cli.train.handspec import make_hand_spec
 
 # Tiny models: one thread avoids OpenMP contention on the shared 2-core machine.

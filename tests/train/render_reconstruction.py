@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from regiongrasp_cli.hand import HandModel, load_hand  # noqa: E402
 from regiongrasp_cli.points.sample import sample_surface  # noqa: E402
 from regiongrasp_cli.train.config import load_config  # noqa: E402
-from regiongrasp_cli.grasps.dataset import write_grasp_dataset  # noqa: E402
+from regiongrasp_cli.dataset.format import write_grasp_dataset  # noqa: E402
 from regiongrasp_cli.train.dataset import load_training_data  # noqa: E402
 from regiongrasp_cli.train.handspec import make_hand_spec  # noqa: E402
 from regiongrasp_cli.train.loop import Trainer, condition_hit_rate  # noqa: E402

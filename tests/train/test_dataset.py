@@ -9,8 +9,8 @@ import pytest
 import torch
 import trimesh
 
+from regiongrasp_cli.dataset.format import FORMAT, read_grasp_dataset, write_grasp_dataset
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.grasps.dataset import FORMAT, read_grasp_dataset, write_grasp_dataset
 from regiongrasp_cli.train.dataset import load_training_data, split_by_object
 
 from .conftest import euclidean_region, make_dataset

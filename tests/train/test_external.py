@@ -14,8 +14,8 @@ import torch
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from regiongrasp_cli.dataset.format import read_grasp_dataset
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.grasps.dataset import read_grasp_dataset
 from regiongrasp_cli.hand import HandModel
 from regiongrasp_cli.train import external
 from regiongrasp_cli.train.grab import import_grab

@@ -95,6 +95,6 @@ def make_grasp_set(mesh_path: str | Path = MUG, k: int = 4, center=MUG_SIDE, gap
 
 def make_output_folder(out_dir: str | Path, k: int = 4, **kwargs) -> Path:
     """Write a real output folder of k grasps to out_dir (which must not exist)."""
-    from regiongrasp_cli.grasps.write import write_grasp_set
+    from regiongrasp_cli.rundir.write import write_run
 
-    return write_grasp_set(make_grasp_set(k=k, **kwargs), out_dir)
+    return write_run(make_grasp_set(k=k, **kwargs).run_content(), out_dir)

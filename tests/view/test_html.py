@@ -66,8 +66,8 @@ def test_odd_metrics_are_safe_in_the_page(run_copy):
 
 
 def test_twenty_hands_keep_the_page_small(tmp_path):
-    from regiongrasp_cli.grasps.write import write_grasp_set
+    from regiongrasp_cli.rundir.write import write_run
 
-    folder = write_grasp_set(make_grasp_set(k=20), tmp_path / "run20")
+    folder = write_run(make_grasp_set(k=20).run_content(), tmp_path / "run20")
     size = write_viewer(folder).stat().st_size
     assert size < 1_000_000, f"viewer.html is {size} bytes for 20 hands"

@@ -93,8 +93,8 @@ def generate(
     viewer.html (open it in any browser), and the metrics report (report.json/.md): by default
     the quick one, whose missing values (contact, IV, GD) `regiongrasp metrics OUTDIR` adds in place."""
     from regiongrasp_cli.errors import InputError
-    from regiongrasp_cli.grasps.write import check_output_dir
     from regiongrasp_cli.mesh.load import UNIT_SCALE
+    from regiongrasp_cli.rundir.write import check_output_dir
 
     if units not in UNIT_SCALE:
         raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
@@ -151,10 +151,10 @@ def generate(
         check_output_dir(root, overwrite=True)
 
     from regiongrasp_cli.grasps.sampler import GraspSampler
-    from regiongrasp_cli.grasps.write import write_grasp_set
+    from regiongrasp_cli.rundir.write import write_run
 
     sampler = GraspSampler.load(weights, hand=hand, mano_model=str(mano_model) if mano_model else None, device=device)
-    from regiongrasp_cli.metrics.run import MetricsOptions
+    from regiongrasp_cli.metrics.options import MetricsOptions
 
     options = GenerateOptions(
         num_grasps=num_grasps, seed=seed, region_size=region_size, units=units,
@@ -171,7 +171,7 @@ def generate(
     reports: dict[str, dict] = {}
     if tier != "none":
         from regiongrasp_cli.grasps.measure import measure_folder
-        from regiongrasp_cli.metrics.run import tier_options
+        from regiongrasp_cli.metrics.options import tier_options
 
         metric_options = tier_options(tier, simulate=simulate, seed=seed)
 
@@ -195,7 +195,7 @@ def generate(
                 if report_md.is_file():  # the sheet goes into the report a person reads
                     report_md.write_text(report_md.read_text() + f"\n## Grasps\n\n![contact sheet]({sheet.name})\n")
 
-        write_grasp_set(grasps, target, overwrite=overwrite, finalize=finalize)
+        write_run(grasps.run_content(), target, overwrite=overwrite, finalize=finalize)
         row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
         if str(target) in reports:
             from regiongrasp_cli.metrics.report import headline

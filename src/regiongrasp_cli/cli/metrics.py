@@ -126,13 +126,11 @@ def _score(outdirs, tmp, *, out, workers, simulate, strict, gravity_axis, ground
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from regiongrasp_cli.metrics.report import headline, write_report
-    from regiongrasp_cli.metrics.run import (
-        MetricsOptions,
-        build_report,
-        evaluate_runs,
-        load_run,
-        warn_once_about_parts,
-    )
+    from regiongrasp_cli.metrics.build import build_report
+    from regiongrasp_cli.metrics.evaluate import evaluate_runs
+    from regiongrasp_cli.metrics.options import MetricsOptions
+    from regiongrasp_cli.metrics.shapes import warn_once_about_parts
+    from regiongrasp_cli.rundir.read import load_run
 
     runs = [load_run(f, cloud_only=cloud_only) for f in folders]
     gt_runs = [load_run(f) for f in gt_folders]
@@ -203,7 +201,7 @@ def _benchmark(split, *, objects, regions, samples, weights, baseline, refine, r
 
     from regiongrasp_cli.errors import InputError
     from regiongrasp_cli.metrics import benchmark as bm
-    from regiongrasp_cli.metrics.run import MetricsOptions, default_workers
+    from regiongrasp_cli.metrics.options import MetricsOptions, default_workers
     from regiongrasp_cli.physics.simulate import SimSettings
 
     if ground_truth is not None and len(ground_truth) != 1:

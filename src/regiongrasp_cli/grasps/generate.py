@@ -29,7 +29,7 @@ from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
 
 if TYPE_CHECKING:
     from regiongrasp_cli.grasps.refine import RefineConfig
-    from regiongrasp_cli.metrics.run import MetricsOptions
+    from regiongrasp_cli.metrics.options import MetricsOptions
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,7 @@ def grasp_set_for(
         grasps = refine(grasps)
     if options.top_k is not None:
         from regiongrasp_cli.grasps.rank import select_top_k
-        from regiongrasp_cli.metrics.run import MetricsOptions
+        from regiongrasp_cli.metrics.options import MetricsOptions
 
         start = time.perf_counter()
         grasps = select_top_k(grasps, options.top_k, options.rank_metrics or MetricsOptions(seed=options.seed))

@@ -13,8 +13,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Sequence
 
-from regiongrasp_cli.grasps.write import BEFORE_REFINE
-from regiongrasp_cli.metrics.run import MetricsOptions
+from regiongrasp_cli.metrics.options import MetricsOptions
+from regiongrasp_cli.rundir.format import BEFORE_REFINE
 
 # Per-grasp values copied into grasps.json (the full rows stay in report.json).
 GRASP_KEYS = ("cr", "region_contact", "in_contact", "contact_area_cm2", "iv_cm3", "depth_cm", "gd_cm",
@@ -42,9 +42,12 @@ def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), nam
     is computed before the first file is replaced; each file is replaced atomically, report.json
     last, so a report.json saying "full" comes with full grasps.json, viewer and report.md.
     atomic False writes plainly: for generate's folder, which is itself temporary until complete."""
+    from regiongrasp_cli.metrics.build import build_report
+    from regiongrasp_cli.metrics.evaluate import evaluate_runs
+    from regiongrasp_cli.metrics.options import left_out
     from regiongrasp_cli.metrics.report import write_report
-    from regiongrasp_cli.metrics.run import build_report, evaluate_runs, left_out, load_run
     from regiongrasp_cli.outputs import atomic_write_text
+    from regiongrasp_cli.rundir.read import load_run
 
     doc = json.loads((folder / "grasps.json").read_text())
     cloud = bool(doc.get("mesh", {}).get("is_point_cloud"))

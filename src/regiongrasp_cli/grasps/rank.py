@@ -1,6 +1,6 @@
 """Best K of N: measure every sampled grasp, rank by `metrics.score.quality_score`, keep K.
 
-The N grasps are measured with the same code as the run's report (`metrics.run`, from a
+The N grasps are measured with the same code as the run's report (`metrics.evaluate`, from a
 temporary folder holding just what it reads), so a kept grasp's score can be recomputed from
 its row in report.json. Ties keep the sampling order (a stable sort on -score).
 """
@@ -15,7 +15,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
-from regiongrasp_cli.metrics.run import MetricsOptions
+from regiongrasp_cli.metrics.options import MetricsOptions
 
 
 def check_top_k(top_k: int | None, num_grasps: int) -> None:
@@ -29,15 +29,16 @@ def check_top_k(top_k: int | None, num_grasps: int) -> None:
 
 
 def measure_grasps(grasps: GraspSet, options: MetricsOptions = MetricsOptions()) -> list[dict]:
-    """Per-grasp metric rows (`metrics.run.evaluate_runs`) of an in-memory grasp set."""
-    from regiongrasp_cli.grasps.write import write_measurable
-    from regiongrasp_cli.metrics.run import evaluate_runs, load_run
+    """Per-grasp metric rows (`metrics.evaluate.evaluate_runs`) of an in-memory grasp set."""
+    from regiongrasp_cli.metrics.evaluate import evaluate_runs
+    from regiongrasp_cli.rundir.read import load_run
+    from regiongrasp_cli.rundir.write import write_measurable
 
     if grasps.obj.mesh.is_point_cloud:
         options = replace(options, cloud_only=True)
     folder = tempfile.mkdtemp(prefix="regiongrasp-rank-")
     try:
-        write_measurable(grasps, folder)
+        write_measurable(grasps.run_content(), folder)
         return evaluate_runs([load_run(folder, cloud_only=options.cloud_only)], options)
     finally:
         shutil.rmtree(folder, ignore_errors=True)

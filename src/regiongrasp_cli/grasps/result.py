@@ -8,6 +8,7 @@ import numpy as np
 
 from regiongrasp_cli.points.prepare import ObjectInput
 from regiongrasp_cli.points.region import Region
+from regiongrasp_cli.rundir.content import Hands, RunContent
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,3 +85,16 @@ class GraspSet:
         Hand parameters cannot carry a unit scale, so they stay in metres: adding the frame
         offset to `transl` moves every vertex by it (the layer adds transl last)."""
         return self.transl + self.obj.frame.offset[None, :]
+
+    def hands_mesh_frame(self) -> Hands:
+        """The hands posed in the input mesh's frame (parameters in metres, vertices in file units)."""
+        return Hands(self.global_orient, self.hand_pose, self.betas, self.transl_mesh_frame(), self.vertices_file())
+
+    def run_content(self) -> RunContent:
+        """What the run folder of these grasps holds (`rundir.write.write_run` writes it)."""
+        return RunContent(
+            obj=self.obj, region=self.region, hand_id=self.hand_id, hands=self.hands_mesh_frame(),
+            faces=self.faces, sealed_faces=self.sealed_faces, vertex_sets=self.vertex_sets,
+            metrics=self.metrics, meta=self.meta, ranking=self.ranking,
+            before_refine=None if self.unrefined is None else self.unrefined.hands_mesh_frame(),
+        )

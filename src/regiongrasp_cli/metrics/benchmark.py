@@ -24,7 +24,7 @@ Protocol (`regiongrasp metrics --benchmark SPLIT`):
   further row; the refined row is paired grasp for grasp with the row above it.
 - Ground truth (`--gt DATASET`): the dataset's grasps on the same objects (every region the
   dataset has for them), scored the same way; GDR of a row = its mean GD / their mean GD.
-- Every grasp is scored by `metrics.run` (the definitions in metrics/README.md); one
+- Every grasp is scored by `metrics.evaluate` (the definitions in metrics/README.md); one
   (object, region) folder is one DivDist group.
 
 Shape letters: K objects, R regions, S samples per region.
@@ -44,7 +44,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE as OVERSAMPLE
-from regiongrasp_cli.metrics.run import MetricsOptions
+from regiongrasp_cli.metrics.options import MetricsOptions
 
 if TYPE_CHECKING:
     from regiongrasp_cli.grasps.refine import RefineConfig
@@ -174,7 +174,7 @@ def region_anchors(points: np.ndarray, count: int) -> np.ndarray:
 
 
 def row_values(summary: dict, ground_truth: bool) -> dict:
-    """The table's values from a run summary (`metrics.run.build_report(...)["summary"]`)."""
+    """The table's values from a run summary (`metrics.build.build_report(...)["summary"]`)."""
     n, r = summary["numbers"], summary["rates"]
     rc = r["region_contact"]["rate"]
     return {
@@ -218,12 +218,15 @@ def run_benchmark(
     """
     from regiongrasp_cli.grasps.generate import GenerateOptions, grasp_set_for, refiner
     from regiongrasp_cli.grasps.sampler import GraspSampler, default_weights_path
-    from regiongrasp_cli.grasps.write import check_output_dir, write_grasp_set
+    from regiongrasp_cli.metrics.build import build_report
     from regiongrasp_cli.metrics.dataset import library_object, write_dataset_runs
+    from regiongrasp_cli.metrics.evaluate import evaluate_runs
     from regiongrasp_cli.metrics.report import write_report
-    from regiongrasp_cli.metrics.run import build_report, evaluate_runs, load_run, warn_once_about_parts
+    from regiongrasp_cli.metrics.shapes import warn_once_about_parts
     from regiongrasp_cli.outputs import default_mode
     from regiongrasp_cli.points.region import select_region
+    from regiongrasp_cli.rundir.read import load_run
+    from regiongrasp_cli.rundir.write import check_output_dir, write_run
 
     options.check()
     start, cpu_start = time.perf_counter(), _cpu_seconds()
@@ -296,7 +299,7 @@ def run_benchmark(
                         network_s.append(grasps.meta["timing_s"]["network"])
                     if kind in ("model", "screened"):  # the refined row refines the last of these
                         sampled[wi] = grasps
-                    folders[name].append(write_grasp_set(grasps, work / name / f"{oid}_r{j}"))
+                    folders[name].append(write_run(grasps.run_content(), work / name / f"{oid}_r{j}"))
                     done += 1
                     if progress:
                         progress("generating", done, total_runs)
@@ -308,7 +311,7 @@ def run_benchmark(
         notes = [n for n in [warn_once_about_parts(metrics)] if n]
         gt_folders: list[Path] = []
         if options.ground_truth is not None:
-            from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+            from regiongrasp_cli.dataset.format import read_grasp_dataset
 
             have = set(np.asarray(read_grasp_dataset(options.ground_truth).arrays["object_id"]).astype(str))
             covered = [o for o in object_ids if o in have]

@@ -21,8 +21,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from regiongrasp_cli.dataset.format import FORMAT as DATASET_FORMAT
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.grasps.dataset import FORMAT as DATASET_FORMAT
 
 
 def is_grasp_dataset(path: str | Path) -> bool:
@@ -130,9 +130,9 @@ def write_dataset_runs(
     """Write one run folder per (object, region) group of `dataset` under `out_dir` (an
     existing folder); return the folders, in dataset order. InputError for a folder that is
     not a dataset, for a hand other than the bundled open hand, and when no grasp is left."""
-    from regiongrasp_cli.grasps.write import write_grasp_set
+    from regiongrasp_cli.rundir.write import write_run
     from regiongrasp_cli.hand import HandModel, load_hand
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset
 
     dataset = Path(dataset)
     data = read_grasp_dataset(dataset)
@@ -157,18 +157,18 @@ def write_dataset_runs(
                 raise InputError(f"{dataset}: object {group.object_id!r}: {exc}") from None
         grasps = dataset_grasp_set(objects[group.object_id], arrays, group, hand_model, asset,
                                    source=f"grasp dataset {dataset.name}")
-        folders.append(write_grasp_set(grasps, Path(out_dir) / group.name))
+        folders.append(write_run(grasps.run_content(), Path(out_dir) / group.name))
         if progress is not None:
             progress(group.name)
     return folders
 
 
 def run_folders(paths: Sequence[str | Path], work_dir: str | Path) -> tuple[list[Path], dict[str, str]]:
-    """`metrics.run.find_runs` over `paths`, where a grasp dataset among them is first written
+    """`rundir.read.find_runs` over `paths`, where a grasp dataset among them is first written
     as run folders under `work_dir` (an existing, empty folder). Returns the run folders in
     the order given and, for the written ones, the name to show for each (str(folder) ->
     "<dataset>/<object>_a<region>")."""
-    from regiongrasp_cli.metrics.run import find_runs
+    from regiongrasp_cli.rundir.read import find_runs
 
     folders: list[Path] = []
     shown: dict[str, str] = {}

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.outputs import save_cache_npz
 
 
 def as_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -140,17 +141,6 @@ def inside(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, sign: st
     return np.asarray(w) > 0.5
 
 
-def _save_npz_atomic(path, arrays: dict) -> None:
-    """Write an npz via a temporary file and a rename; a cache that cannot be written is skipped."""
-    from regiongrasp_cli.outputs import atomic_savez
-
-    try:
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        atomic_savez(path, arrays)
-    except (OSError, InputError):
-        pass
-
-
 @dataclass(frozen=True)
 class ObjectGeometry:
     """One object as the metrics see it: its mesh, its resampled cloud and the condition region.
@@ -215,7 +205,7 @@ class ObjectGeometry:
         if occ is None:
             occ = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign)
             if cache_file is not None:
-                _save_npz_atomic(cache_file, occ.to_arrays())
+                save_cache_npz(cache_file, occ.to_arrays())
         self._cache[key] = occ
         return occ
 

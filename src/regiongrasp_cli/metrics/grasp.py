@@ -108,7 +108,7 @@ def evaluate_grasp(
     occupancy grid (see ObjectGeometry.occupancy). `object_sd` : (V,) the vertices' signed
     distances to `obj` when the caller has them (`object_signed_distances` answers many
     grasps in one libigl call: the same values, the object's trees built once). The quick
-    report of `generate` (metrics.run.TIERS) leaves parts out, as None, every other value the
+    report of `generate` (metrics.options.TIERS) leaves parts out, as None, every other value the
     same as without them: `contact` False queries the thumb-pulp vertices alone (`object_sd`
     then (P,), theirs), enough for region contact, and leaves out in_contact, contact area,
     finger contact and depth, which need every vertex; `iv` False leaves out IV.

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import RegionGraspWarning
-from regiongrasp_cli.metrics.run import report_json
+from regiongrasp_cli.metrics.build import report_json
 from regiongrasp_cli.outputs import atomic_write_bytes
 
 HISTOGRAMS = "report_histograms.png"

@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from regiongrasp_cli.grasps.dataset import atomic_save_npz, concat, empty_arrays, read_npz
+from regiongrasp_cli.dataset.format import concat, empty_arrays, read_npz
+from regiongrasp_cli.outputs import atomic_savez
 from regiongrasp_cli.synth.energies import EnergyWeights
 from regiongrasp_cli.synth.filters import FILTER_NAMES, QUALITY_NAMES, FilterConfig, GraspQuality, check_grasp
 from regiongrasp_cli.synth.init import InitConfig, initial_grasps
@@ -66,7 +67,7 @@ class SynthConfig:
 
 @dataclass(frozen=True, eq=False)
 class ObjectResult:
-    """accepted : dataset columns (see `grasps.dataset`) of the accepted grasps; candidates :
+    """accepted : dataset columns (see `dataset.format`) of the accepted grasps; candidates :
     `q_<name>` columns and `failed` (str) of every candidate tried; seconds: wall time;
     optim_seconds: of which in the optimiser."""
 
@@ -220,7 +221,7 @@ def save_object_result(path: Path, result: ObjectResult) -> None:
     arrays.update({f"cand_{k}": v for k, v in result.candidates.items()})
     arrays["seconds"] = np.array(result.seconds)
     arrays["optim_seconds"] = np.array(result.optim_seconds)
-    atomic_save_npz(path, arrays)
+    atomic_savez(path, arrays)
 
 
 def load_object_result(path: Path) -> ObjectResult:
@@ -317,7 +318,7 @@ def run_synth(
     """
 
     from regiongrasp_cli.hand import load_hand
-    from regiongrasp_cli.grasps.dataset import FORMAT, write_manifest
+    from regiongrasp_cli.dataset.format import FORMAT, write_manifest
     from regiongrasp_cli.synth.filters import FilterConfig
     from regiongrasp_cli.synth.hand import SynthHand
     from regiongrasp_cli.synth.scene import Scene
@@ -364,7 +365,7 @@ def run_synth(
             progress("object_done", object_id=oid, index=n, total=len(ids), accepted=len(res.accepted["object_id"]), skipped=False)
     accepted = concat([r.accepted for r in results]) if results else empty_arrays(QUALITY_NAMES)
     failed = np.concatenate([r.candidates["failed"] for r in results]) if results else np.zeros(0, "<U16")
-    atomic_save_npz(out / f"shard-{shard[0]:05d}.npz", accepted)
+    atomic_savez(out / f"shard-{shard[0]:05d}.npz", accepted)
     synth_seconds = float(sum(r.seconds for r in results))
     rates = acceptance_rates(failed)
     from regiongrasp_cli.outputs import atomic_write_bytes

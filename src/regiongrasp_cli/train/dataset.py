@@ -1,5 +1,5 @@
 """The in-memory training view of a grasp dataset ("regiongrasp-grasps/1", whose reader and
-writer live in `grasps.dataset`): objects resampled and grouped once, region masks per grasp.
+writer live in `dataset.format`): objects resampled and grouped once, region masks per grasp.
 
 Training works in the object-centred frame: the mean of the object's N points is subtracted
 from the object, the region centre and the hand translation.
@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from regiongrasp_cli.dataset.format import GraspArrays, read_grasp_dataset
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.grasps.dataset import GraspArrays, read_grasp_dataset
+from regiongrasp_cli.outputs import save_cache_npz
 
 # region_fn(points (N,3), normals (N,3), center_idx (G,), patch_idx (G,S), region_center (3,), R)
 #   -> patch ids (R,) of the condition region
@@ -225,15 +225,9 @@ def _load_region_cache(key: str | None, m: int, g: int, n: int):
 def _save_region_cache(key: str | None, mask, pts) -> None:
     if key is None:
         return
-    path = _region_cache_path(key)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".regions.", suffix=".npz", dir=path.parent)
-        os.close(fd)
-        np.savez(tmp, region_mask=mask.numpy(), region_points=pts.numpy())
-        os.replace(tmp, path)
-    except OSError:  # a read-only cache folder only costs time
-        pass
+    # a read-only cache folder only costs time
+    save_cache_npz(_region_cache_path(key), {"region_mask": mask.numpy(), "region_points": pts.numpy()},
+                   compressed=False)
 
 
 def split_by_object(ids: list[str], fraction: float, seed: int) -> tuple[set[str], set[str]]:

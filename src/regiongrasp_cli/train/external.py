@@ -237,7 +237,7 @@ def import_grasps(
 ) -> tuple[Path, int]:
     """Write the grasps in thumb contact as a grasp dataset at `out` (atomically); returns
     (out, grasps kept). meshes(object_id) -> trimesh.Trimesh in the object frame, metres."""
-    from regiongrasp_cli.grasps.dataset import write_grasp_dataset
+    from regiongrasp_cli.dataset.format import write_grasp_dataset
     from regiongrasp_cli.points.sample import sample_surface
 
     model = _model(asset)
@@ -294,7 +294,7 @@ def source_key(files: Iterable[Path], **settings) -> str:
 
 def cached_import(name: str, key: str, build: Callable[[Path], tuple[Path, int]], read: int) -> ImportReport:
     """The cached import `name-key` under `resources.cache_dir()/datasets/`, built when missing."""
-    from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+    from regiongrasp_cli.dataset.format import read_grasp_dataset
     from regiongrasp_cli.resources import cache_dir
 
     out = cache_dir() / "datasets" / f"{name}-{key}"

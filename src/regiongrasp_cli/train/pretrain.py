@@ -72,7 +72,7 @@ def load_clouds(source: str | os.PathLike, num_points: int, seed: int = 0) -> tu
     of mesh files (resampled with `points.sample.sample_surface`)."""
     source = Path(source)
     if (source / "manifest.json").is_file():
-        from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+        from regiongrasp_cli.dataset.format import read_grasp_dataset
         from regiongrasp_cli.train.dataset import object_clouds_loader
 
         data = read_grasp_dataset(source)

@@ -8,16 +8,15 @@ subdivided, with a per-vertex region weight in [0, 1] whose 0.5 level is the reg
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.grasps.check import check_run_arrays, check_run_doc
+from regiongrasp_cli.rundir.format import GRASPS_NPZ, OBJECT_OBJ
+from regiongrasp_cli.rundir.read import read_arrays, read_doc, read_object_mesh
 
-GENERATE_FORMAT = "regiongrasp-generate/1"
 NPZ_KEYS = ("vertices", "faces", "object_points", "object_normals", "region_point_ids")
 # Overlay patch: faces within PATCH_MARGIN_SPACING region-point spacings of the region, split
 # to edges of at most PATCH_COARSE_SPACING spacings, then to PATCH_EDGE_SPACING where the
@@ -85,83 +84,13 @@ class ViewScene:
         return np.stack([allp.min(axis=0), allp.max(axis=0)])
 
 
-def _read_json(folder: Path) -> dict:
-    path = folder / "grasps.json"
-    if not path.is_file():
-        raise InputError(f"{folder} is not a generate output folder: it has no grasps.json")
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path} is not readable JSON: {exc}") from None
-    if not isinstance(doc, dict) or doc.get("format") != GENERATE_FORMAT:
-        found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
-        raise InputError(f"{path} is not a generate result (format {found!r}, expected {GENERATE_FORMAT!r})")
-    if not isinstance(doc.get("grasps"), list):
-        raise InputError(f"{path} has no 'grasps' list")
-    check_run_doc(doc, path)
-    return doc
-
-
-def _read_npz(folder: Path) -> dict[str, np.ndarray]:
-    path = folder / "grasps.npz"
-    if not path.is_file():
-        raise InputError(f"{folder} is not a complete generate output folder: it has no grasps.npz")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except Exception as exc:  # zipfile, zlib and numpy each raise their own types
-        raise InputError(f"{path} is not a readable npz file ({type(exc).__name__}: {exc})") from None
-    missing = [k for k in NPZ_KEYS if k not in arrays]
-    if missing:
-        raise InputError(f"{path} lacks {', '.join(missing)}")
-    check_run_arrays(arrays, path)
-    for name, values in arrays.items():
-        if values.dtype.kind == "O":
-            raise InputError(f"{path}: {name} holds Python objects, not numbers")
-        if values.dtype.kind == "f" and not np.isfinite(values).all():
-            raise InputError(f"{path}: {name} contains NaN or infinity")
-    return arrays
-
-
-OWN_OBJ_HEAD = "# object, written by regiongrasp\no object\n"
-
-
-def _read_own_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
-    """object.obj as generate writes it (header, then only 'v x y z' and 'f a b c' lines),
-    parsed by numpy in one pass; None when the file is anything else (trimesh reads it)."""
-    text = path.read_text(errors="replace")
-    if not text.startswith(OWN_OBJ_HEAD):
-        return None
-    body = text[len(OWN_OBJ_HEAD):]
-    num_v, num_f = body.count("v "), body.count("f ")
-    if num_v + num_f != body.count("\n") or (num_v and not body.startswith("v ")):
-        return None
-    numbers = np.fromstring(body.replace("v ", " ").replace("f ", " "), sep=" ")  # text mode: C parser
-    if numbers.size != 3 * (num_v + num_f):
-        return None
-    vertices = numbers[: 3 * num_v].reshape(num_v, 3)
-    faces = numbers[3 * num_v:].reshape(num_f, 3).astype(np.int64) - 1
-    if num_f and (faces.min() < 0 or faces.max() >= num_v):
-        return None
-    return vertices, faces
-
-
 def _read_object(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
-    path = folder / "object.obj"
+    """object.obj's vertices and faces; None for a point cloud (no file, or no faces)."""
+    path = folder / OBJECT_OBJ
     if not path.is_file():
         return None
-    own = _read_own_obj(path)
-    if own is not None:
-        return own if len(own[1]) else None
-    import trimesh
-
-    try:
-        mesh = trimesh.load(path, process=False, force="mesh")
-    except Exception as exc:  # trimesh raises many types on a broken file
-        raise InputError(f"{path} is not a readable mesh: {exc}") from None
-    if len(mesh.faces) == 0:
-        return None
-    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
+    vertices, faces = read_object_mesh(path)
+    return (vertices, faces) if len(faces) else None
 
 
 def point_spacing(points: np.ndarray) -> float:
@@ -305,23 +234,23 @@ def load_view_scene(folder: str | Path) -> ViewScene:
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"{folder} is not a folder")
-    doc = _read_json(folder)
-    arrays = _read_npz(folder)
+    doc = read_doc(folder)
+    arrays = read_arrays(folder, NPZ_KEYS)
     hands = np.asarray(arrays["vertices"], dtype=np.float32)
     points = np.asarray(arrays["object_points"], dtype=np.float32)
     normals = np.asarray(arrays["object_normals"], dtype=np.float32)
     region_ids = np.asarray(arrays["region_point_ids"], dtype=np.int64)
     faces = np.asarray(arrays.get("sealed_faces", arrays["faces"]), dtype=np.int64)
     if hands.ndim != 3 or hands.shape[2] != 3:
-        raise InputError(f"{folder / 'grasps.npz'}: vertices must be (K, V, 3), got {hands.shape}")
+        raise InputError(f"{folder / GRASPS_NPZ}: vertices must be (K, V, 3), got {hands.shape}")
     if len(doc["grasps"]) != len(hands):
         raise InputError(f"{folder}: grasps.json lists {len(doc['grasps'])} grasps, grasps.npz holds {len(hands)}")
     if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
-        raise InputError(f"{folder / 'grasps.npz'}: object_points must be (N, 3), got {points.shape}")
+        raise InputError(f"{folder / GRASPS_NPZ}: object_points must be (N, 3), got {points.shape}")
     if len(region_ids) == 0 or region_ids.min() < 0 or region_ids.max() >= len(points):
-        raise InputError(f"{folder / 'grasps.npz'}: region_point_ids are empty or out of range")
+        raise InputError(f"{folder / GRASPS_NPZ}: region_point_ids are empty or out of range")
     if faces.size and (faces.min() < 0 or faces.max() >= hands.shape[1]):
-        raise InputError(f"{folder / 'grasps.npz'}: hand faces index past the {hands.shape[1]} vertices")
+        raise InputError(f"{folder / GRASPS_NPZ}: hand faces index past the {hands.shape[1]} vertices")
     in_region = np.zeros(len(points), dtype=bool)
     in_region[region_ids] = True
     anchor_id = doc.get("region", {}).get("center_point_id")

@@ -6,9 +6,9 @@ import trimesh
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.result import GraspSet
-from regiongrasp_cli.grasps.write import write_grasp_set
 from regiongrasp_cli.points.prepare import prepare_object
 from regiongrasp_cli.points.region import select_region
+from regiongrasp_cli.rundir.write import write_run
 
 
 def _grasp_set(path, units="m", k=3):
@@ -28,7 +28,7 @@ def _grasp_set(path, units="m", k=3):
 
 def test_every_file_is_written_and_consistent(tmp_path, box_obj):
     grasps = _grasp_set(box_obj)
-    out = write_grasp_set(grasps, tmp_path / "run")
+    out = write_run(grasps.run_content(), tmp_path / "run")
     names = {p.name for p in out.iterdir()}
     assert names == {"grasps.json", "grasps.npz", "hands", "object.obj", "region.ply", "scene.glb"}
     doc = json.loads((out / "grasps.json").read_text())
@@ -50,7 +50,7 @@ def test_meshes_go_back_to_the_file_units(tmp_path):
     path = tmp_path / "box_cm.obj"
     trimesh.creation.box(extents=(8, 6, 4)).apply_translation((10, 0, 0)).export(path)
     grasps = _grasp_set(path, units="cm")
-    out = write_grasp_set(grasps, tmp_path / "run")
+    out = write_run(grasps.run_content(), tmp_path / "run")
     data = np.load(out / "grasps.npz")
     np.testing.assert_allclose(data["vertices"], (grasps.vertices + grasps.obj.frame.offset) * 100, atol=1e-4)
     np.testing.assert_allclose(data["object_points"].mean(0), (10, 0, 0), atol=0.5)
@@ -58,10 +58,10 @@ def test_meshes_go_back_to_the_file_units(tmp_path):
 
 def test_existing_folder_is_refused_then_replaced_with_overwrite(tmp_path, box_obj):
     grasps = _grasp_set(box_obj)
-    out = write_grasp_set(grasps, tmp_path / "run")
+    out = write_run(grasps.run_content(), tmp_path / "run")
     with pytest.raises(InputError, match="already exists"):
-        write_grasp_set(grasps, out)
-    write_grasp_set(_grasp_set(box_obj, k=2), out, overwrite=True)
+        write_run(grasps.run_content(), out)
+    write_run(_grasp_set(box_obj, k=2).run_content(), out, overwrite=True)
     assert len(json.loads((out / "grasps.json").read_text())["grasps"]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["box.obj", "run"]  # no .partial or .old left
 
@@ -72,9 +72,9 @@ def test_a_crash_mid_write_leaves_nothing(tmp_path, box_obj, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr("regiongrasp_cli.grasps.write.scene_glb", boom)  # the scene.glb writer
+    monkeypatch.setattr("regiongrasp_cli.rundir.write.scene_glb", boom)  # the scene.glb writer
     with pytest.raises(RuntimeError):
-        write_grasp_set(grasps, tmp_path / "run")
+        write_run(grasps.run_content(), tmp_path / "run")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["box.obj"]
 
 
@@ -91,7 +91,7 @@ def test_outputs_get_the_usual_permissions_not_mkstemp_ones(tmp_path, box_obj):
 
     umask = os.umask(0o022)
     try:
-        out = write_grasp_set(_grasp_set(box_obj), tmp_path / "run")
+        out = write_run(_grasp_set(box_obj).run_content(), tmp_path / "run")
     finally:
         os.umask(umask)
     assert stat.S_IMODE(out.stat().st_mode) == 0o755

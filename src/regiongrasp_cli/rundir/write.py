@@ -1,4 +1,4 @@
-"""Write a GraspSet to an output folder, all at once or not at all.
+"""Write a run folder (`rundir.content.RunContent`), all at once or not at all.
 
 Layout (in the input mesh's frame; meshes in its units, hand parameters in metres):
 
@@ -26,15 +26,15 @@ from typing import Callable
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply, scene_glb
+from regiongrasp_cli.rundir.content import RunContent
+from regiongrasp_cli.rundir.format import (BEFORE_REFINE, FORMAT, GRASPS_JSON, GRASPS_NPZ, HANDS, OBJECT_OBJ,
+                                           REGION_PLY, SCENE_GLB, hand_name)
 
 REGION_RGB = (230, 80, 30)
 ANCHOR_RGB = (20, 90, 230)
 OBJECT_RGB = (170, 170, 170)
 HAND_RGB = (224, 172, 140)
-FORMAT = "regiongrasp-generate/1"
-BEFORE_REFINE = "before_refine"  # npz prefix of the unrefined hands' arrays (with --refine)
 
 
 def check_output_dir(path: str | Path, overwrite: bool) -> Path:
@@ -52,7 +52,7 @@ def check_output_dir(path: str | Path, overwrite: bool) -> Path:
     return path
 
 
-def _region_colors(grasps: GraspSet) -> np.ndarray:
+def _region_colors(grasps: RunContent) -> np.ndarray:
     n = len(grasps.obj.sample.points)
     colors = np.tile(np.array(OBJECT_RGB, dtype=np.uint8), (n, 1))
     colors[grasps.region.point_ids] = REGION_RGB
@@ -60,7 +60,7 @@ def _region_colors(grasps: GraspSet) -> np.ndarray:
     return colors
 
 
-def _mesh_vertex_colors(grasps: GraspSet) -> np.ndarray:
+def _mesh_vertex_colors(grasps: RunContent) -> np.ndarray:
     """Colour each object vertex like its nearest resampled point (region or not)."""
     from scipy.spatial import cKDTree
 
@@ -71,10 +71,10 @@ def _mesh_vertex_colors(grasps: GraspSet) -> np.ndarray:
     return rgba
 
 
-def _json_doc(grasps: GraspSet) -> dict:
-    obj, region = grasps.obj, grasps.region
+def _json_doc(grasps: RunContent) -> dict:
+    obj, region, hands = grasps.obj, grasps.region, grasps.hands
     scale = obj.mesh.scale
-    transl = grasps.transl_mesh_frame()
+    transl = hands.transl
     return {
         "format": FORMAT,
         **grasps.meta,
@@ -87,7 +87,7 @@ def _json_doc(grasps: GraspSet) -> dict:
         },
         "hand": {
             "id": grasps.hand_id,
-            "num_vertices": int(grasps.vertices.shape[1]),
+            "num_vertices": int(hands.vertices.shape[1]),
             "thumb_pulp_vertex_ids": np.asarray(grasps.vertex_sets.get("thumb_pulp", []), dtype=int).tolist(),
             "parameters": "MANO layout: global_orient (3) and hand_pose (45) axis-angle, betas (10), transl (3)",
         },
@@ -103,10 +103,10 @@ def _json_doc(grasps: GraspSet) -> dict:
         "grasps": [
             {
                 "index": i,
-                "mesh": f"hands/grasp_{i:03d}.obj",
-                "global_orient": grasps.global_orient[i].round(7).tolist(),
-                "hand_pose": grasps.hand_pose[i].round(7).tolist(),
-                "betas": grasps.betas[i].round(7).tolist(),
+                "mesh": f"{HANDS}/{hand_name(i)}.obj",
+                "global_orient": hands.global_orient[i].round(7).tolist(),
+                "hand_pose": hands.hand_pose[i].round(7).tolist(),
+                "betas": hands.betas[i].round(7).tolist(),
                 "transl": transl[i].round(9).tolist(),
                 **(grasps.ranking[i] if grasps.ranking else {}),
                 "metrics": grasps.metrics[i] if grasps.metrics else {},
@@ -138,53 +138,52 @@ def _face_rows(faces: np.ndarray) -> str:
     return _rows("f %d %d %d\n", np.asarray(faces, dtype=np.int64) + 1)
 
 
-def _write_all(grasps: GraspSet, folder: Path) -> None:
+def _write_all(grasps: RunContent, folder: Path) -> None:
     obj = grasps.obj
-    hands_file = grasps.vertices_file()  # (K, V, 3) file units
-    (folder / "hands").mkdir()
+    hands_file = grasps.hands.vertices  # (K, V, 3) file units
+    (folder / HANDS).mkdir()
     hand_faces = _face_rows(grasps.faces)  # the same for every hand: formatted once
     for i, verts in enumerate(hands_file):
-        (folder / "hands" / f"grasp_{i:03d}.obj").write_text(_obj_text(verts, grasps.faces, f"grasp_{i:03d}", hand_faces))
+        (folder / HANDS / f"{hand_name(i)}.obj").write_text(_obj_text(verts, grasps.faces, hand_name(i), hand_faces))
     points_file = obj.sample.points / obj.mesh.scale
-    (folder / "region.ply").write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
+    (folder / REGION_PLY).write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
     if obj.mesh.is_point_cloud:
         object_rgba = np.full((len(obj.mesh.vertices), 4), 255, dtype=np.uint8)
         object_rgba[:, :3] = OBJECT_RGB
         parts = [("object", obj.mesh.vertices, None, object_rgba)]
     else:
-        (folder / "object.obj").write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
+        (folder / OBJECT_OBJ).write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
         parts = [("object", obj.mesh.vertices, obj.mesh.faces, _mesh_vertex_colors(grasps))]
     hand_rgba = np.tile(np.array([*HAND_RGB, 255], dtype=np.uint8), (hands_file.shape[1], 1))
-    parts += [(f"grasp_{i:03d}", verts, grasps.faces, hand_rgba) for i, verts in enumerate(hands_file)]
-    (folder / "scene.glb").write_bytes(scene_glb(parts))
+    parts += [(hand_name(i), verts, grasps.faces, hand_rgba) for i, verts in enumerate(hands_file)]
+    (folder / SCENE_GLB).write_bytes(scene_glb(parts))
 
-    np.savez_compressed(folder / "grasps.npz", **_arrays(grasps))
-    (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
+    np.savez_compressed(folder / GRASPS_NPZ, **_arrays(grasps))
+    (folder / GRASPS_JSON).write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
 
 
-def write_measurable(grasps: GraspSet, folder: str | Path) -> Path:
-    """Only what `metrics.run.load_run` reads (grasps.npz, object.obj, grasps.json) into an
+def write_measurable(grasps: RunContent, folder: str | Path) -> Path:
+    """Only what `rundir.read.load_run` reads (grasps.npz, object.obj, grasps.json) into an
     existing empty folder: `--top-k` measures all N samples this way before choosing."""
     folder = Path(folder)
     obj = grasps.obj
     if not obj.mesh.is_point_cloud:
-        (folder / "object.obj").write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
-    np.savez(folder / "grasps.npz", **_arrays(grasps))
-    (folder / "grasps.json").write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
+        (folder / OBJECT_OBJ).write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
+    np.savez(folder / GRASPS_NPZ, **_arrays(grasps))
+    (folder / GRASPS_JSON).write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
     return folder
 
 
-def _arrays(grasps: GraspSet) -> dict[str, np.ndarray]:
+def _arrays(grasps: RunContent) -> dict[str, np.ndarray]:
     """The grasps.npz arrays (input mesh frame; see the module doc)."""
-    obj = grasps.obj
-    hands_file = grasps.vertices_file()
+    obj, hands = grasps.obj, grasps.hands
     points_file = obj.sample.points / obj.mesh.scale
     arrays = {
-        "global_orient": grasps.global_orient.astype(np.float32),
-        "hand_pose": grasps.hand_pose.astype(np.float32),
-        "betas": grasps.betas.astype(np.float32),
-        "transl": grasps.transl_mesh_frame().astype(np.float32),
-        "vertices": hands_file.astype(np.float32),
+        "global_orient": hands.global_orient.astype(np.float32),
+        "hand_pose": hands.hand_pose.astype(np.float32),
+        "betas": hands.betas.astype(np.float32),
+        "transl": hands.transl.astype(np.float32),
+        "vertices": hands.vertices.astype(np.float32),
         "faces": grasps.faces.astype(np.int64),
         "sealed_faces": grasps.sealed_faces.astype(np.int64),
         "object_points": points_file.astype(np.float32),
@@ -195,13 +194,13 @@ def _arrays(grasps: GraspSet) -> dict[str, np.ndarray]:
         "unit_scale": np.float64(obj.mesh.scale),
         **{f"vs_{name}": np.asarray(ids, dtype=np.int64) for name, ids in grasps.vertex_sets.items()},
     }
-    if grasps.unrefined is not None:  # the sampled hands, for the before/after metrics
-        before = grasps.unrefined
+    if grasps.before_refine is not None:  # the sampled hands, for the before/after metrics
+        before = grasps.before_refine
         arrays.update({
             f"{BEFORE_REFINE}_global_orient": before.global_orient.astype(np.float32),
             f"{BEFORE_REFINE}_hand_pose": before.hand_pose.astype(np.float32),
-            f"{BEFORE_REFINE}_transl": before.transl_mesh_frame().astype(np.float32),
-            f"{BEFORE_REFINE}_vertices": before.vertices_file().astype(np.float32),
+            f"{BEFORE_REFINE}_transl": before.transl.astype(np.float32),
+            f"{BEFORE_REFINE}_vertices": before.vertices.astype(np.float32),
         })
     if grasps.ranking:
         arrays["sample_index"] = np.array([r["sample_index"] for r in grasps.ranking], dtype=np.int64)
@@ -209,8 +208,8 @@ def _arrays(grasps: GraspSet) -> dict[str, np.ndarray]:
     return arrays
 
 
-def write_grasp_set(grasps: GraspSet, out_dir: str | Path, overwrite: bool = False,
-                    finalize: Callable[[Path], None] | None = None) -> Path:
+def write_run(grasps: RunContent, out_dir: str | Path, overwrite: bool = False,
+              finalize: Callable[[Path], None] | None = None) -> Path:
     """Write every output file of `grasps` into `out_dir`, atomically (see the module doc).
 
     `finalize(folder)` runs on the complete temporary folder before it is published (the

@@ -1,6 +1,6 @@
-"""The consistency check of a grasps.npz that `grasps.write` lays out, shared by its readers
-(metrics and the viewer), so a mangled file is one InputError naming the array, never a crash
-deep inside a KD-tree or an einsum.
+"""The consistency checks of a run folder's grasps.npz and grasps.json (`rundir.write`'s
+layout), made by its readers (`rundir.read`, for metrics and the viewer), so a mangled file
+is one InputError naming the array, never a crash deep inside a KD-tree or an einsum.
 
 Shapes: K grasps, V hand vertices, F faces, N object points, P region points.
 """

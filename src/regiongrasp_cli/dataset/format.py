@@ -27,7 +27,6 @@ objects (strings are unicode arrays) and are read with `allow_pickle=False`.
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import os
 import shutil
@@ -38,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.outputs import atomic_write_bytes
+from regiongrasp_cli.outputs import atomic_savez, atomic_write_bytes
 
 FORMAT = "regiongrasp-grasps/1"
 # column -> trailing shape (None: any); every grasp has these
@@ -118,13 +117,6 @@ def concat(parts: list[dict]) -> dict:
     return {k: np.concatenate([p[k] for p in parts]) for k in keys}
 
 
-def atomic_save_npz(path: Path, arrays: dict) -> None:
-    """np.savez_compressed to `path` atomically (no pickled objects: strings as unicode)."""
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(Path(path), buf.getvalue())
-
-
 def read_npz(path: Path) -> dict:
     """Every array of an npz file, refusing pickled objects (one-line InputError)."""
     import zipfile
@@ -178,14 +170,14 @@ def write_grasp_dataset(
     try:
         for i, start in enumerate(range(0, max(m, 1), shard_size)):
             part = {k: column_dtype(k, v[start : start + shard_size]) for k, v in arrays.items()}
-            atomic_save_npz(tmp / f"shard-{i:05d}.npz", part)
+            atomic_savez(tmp / f"shard-{i:05d}.npz", part)
         extra = {}
         if object_clouds:
             flat = {}
             for oid, (pts, nrm) in object_clouds.items():
                 flat[f"{oid}/points"] = np.asarray(pts, np.float32)
                 flat[f"{oid}/normals"] = np.asarray(nrm, np.float32)
-            atomic_save_npz(tmp / OBJECT_CLOUDS, flat)
+            atomic_savez(tmp / OBJECT_CLOUDS, flat)
             extra["object_clouds"] = OBJECT_CLOUDS
         if objects:
             extra["objects"] = dict(objects)

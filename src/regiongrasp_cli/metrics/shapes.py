@@ -1,0 +1,122 @@
+"""The object as the simulator takes it (convex parts' hulls and centre of mass) and the
+on-disk caches of per-object work (that shape, the IV occupancy grid), keyed by the object."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from regiongrasp_cli.errors import RegionGraspWarning
+from regiongrasp_cli.metrics.options import MetricsOptions
+from regiongrasp_cli.outputs import save_cache_npz
+from regiongrasp_cli.rundir.read import RunInput
+
+_PARTS: dict[tuple[str, bool], object] = {}  # (object key, hull only) -> physics.simulate.ObjectShape
+
+
+def convex_parts(run: RunInput, hull_only: bool):
+    """The run's object as the simulator takes it (physics.simulate.ObjectShape: convex parts'
+    hulls and centre of mass), cached per process and on disk.
+
+    The parts come from the objects package's on-disk geometry cache (`objects.cache.
+    ensure_geometry`: V-HACD parts of at most 64 vertices, built once per mesh, shared between
+    processes and runs), read with safetensors' numpy loader so that worker processes need not
+    import torch; without that package, the convex hull capped at 64 vertices. The shape made
+    from them is kept in the user cache (keyed by the object file's hash and the parts'
+    source), so that later runs on the same object skip trimesh (~0.3 s of import) and get the
+    same arrays, hence the same simulation.
+    """
+    key = (run.object_key, bool(hull_only))
+    if key not in _PARTS:
+        _PARTS[key] = _object_shape(run, hull_only)
+    return _PARTS[key]
+
+
+SHAPE_CACHE_VERSION = 1
+
+
+def shape_cache_file(run: RunInput, hull_only: bool) -> Path:
+    """Where the simulator's shape of a run's object is cached (user cache folder)."""
+    from regiongrasp_cli.resources import cache_dir
+
+    if not hull_only and convex_decomposition_available():
+        from regiongrasp_cli.objects.cache import mesh_key_arrays  # the parts' cache key
+
+        source = "vhacd-" + mesh_key_arrays(run.object_vertices, run.object_faces)[:24]
+    else:
+        source = "hull64"
+    return cache_dir() / "metrics" / f"shape-v{SHAPE_CACHE_VERSION}-{run.object_key[:32]}-{source}.npz"
+
+
+def _object_shape(run: RunInput, hull_only: bool):
+    from regiongrasp_cli.physics.simulate import ObjectShape
+
+    cache = shape_cache_file(run, hull_only)
+    if cache.is_file():
+        try:
+            with np.load(cache, allow_pickle=False) as z:
+                return ObjectShape.from_arrays({k: z[k] for k in z.files})
+        except Exception:  # zipfile/numpy errors, a refused pickle, missing keys: rebuilt below
+            pass
+    import trimesh
+
+    mesh = trimesh.Trimesh(run.object_vertices, run.object_faces, process=False)
+    parts = None
+    if not hull_only and convex_decomposition_available():
+        from safetensors.numpy import load_file
+
+        from regiongrasp_cli.objects.cache import ensure_geometry
+
+        t = load_file(str(ensure_geometry(mesh) / "geometry.safetensors"))
+        parts, v0, f0 = [], 0, 0
+        for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
+            parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf],
+                                         process=False))
+            v0, f0 = v0 + nv, f0 + nf
+    shape = ObjectShape.from_parts(parts if parts else [capped_hull(mesh.vertices, 64)])
+    save_cache_npz(str(cache), shape.to_arrays())
+    return shape
+
+
+def capped_hull(points: np.ndarray, max_vertices: int = 64):
+    """Convex hull of at most `max_vertices` of the hull's vertices, spread by farthest-point
+    sampling (pybullet's cost grows with hull size: 564 vertices cost 10x 64)."""
+    import trimesh
+
+    hull = trimesh.convex.convex_hull(np.asarray(points, dtype=np.float64))
+    v = np.asarray(hull.vertices)
+    if len(v) <= max_vertices:
+        return hull
+    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(0), axis=1)))]
+    dist = np.linalg.norm(v - v[chosen[0]], axis=1)
+    for _ in range(max_vertices - 1):
+        chosen.append(int(np.argmax(dist)))
+        dist = np.minimum(dist, np.linalg.norm(v - v[chosen[-1]], axis=1))
+    return trimesh.convex.convex_hull(v[chosen])
+
+
+def convex_decomposition_available() -> bool:
+    try:
+        from regiongrasp_cli.objects.cache import ensure_geometry  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def occupancy_cache_file(run: RunInput) -> str:
+    """Where the IV occupancy grid of a run's object is cached (user cache folder)."""
+    from regiongrasp_cli.resources import cache_dir
+
+    return str(cache_dir() / "metrics" / f"occupancy-{run.object_key[:32]}-1mm.npz")
+
+
+def warn_once_about_parts(options: MetricsOptions) -> str | None:
+    """A note (and a warning) when pybullet will get the convex hull instead of convex parts."""
+    if not options.simulate or options.convex_hull_only or convex_decomposition_available():
+        return None
+    msg = ("convex decomposition (regiongrasp_cli.objects) is not installed: simulating each "
+           "object as its convex hull (capped at 64 vertices), which holds concave objects too well")
+    warnings.warn(msg, RegionGraspWarning)
+    return msg

@@ -1,0 +1,194 @@
+"""Read a run folder: its files one by one (`read_doc`, `read_arrays`, `read_object_mesh`,
+each checked by `rundir.check`; one-line InputError otherwise), and the whole folder in
+metres as the metrics take it (`load_run` -> `RunInput`; `find_runs` finds folders).
+
+What the metrics read: `grasps.npz` (vertices (K, V, 3), faces, sealed_faces, object_points
+(N, 3), region_point_ids (P,), vs_<set>, hand parameters, and `unit_scale`, metres per file
+unit), `object.obj` (absent when the object was a point cloud) and `grasps.json`. One folder
+is one object and one region.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.rundir.check import check_run_arrays, check_run_doc
+from regiongrasp_cli.rundir.format import FORMAT, GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ
+
+
+def read_doc(folder: Path, required: bool = True) -> dict:
+    """grasps.json of a run folder, checked (`check_run_doc`).
+
+    required: the folder must have one, of this FORMAT, with a "grasps" list (what the viewer
+    draws); else a missing file reads as {} and the format is not asked (the metrics need
+    only the arrays)."""
+    path = Path(folder) / GRASPS_JSON
+    if not path.is_file():
+        if required:
+            raise InputError(f"{folder} is not a generate output folder: it has no {GRASPS_JSON}")
+        return {}
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:  # ValueError: a JSON or UTF-8 decoding error
+        raise InputError(f"{path} is not readable JSON: {exc}") from None
+    if required:
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+            raise InputError(f"{path} is not a generate result (format {found!r}, expected {FORMAT!r})")
+        if not isinstance(doc.get("grasps"), list):
+            raise InputError(f"{path} has no 'grasps' list")
+    return check_run_doc(doc, path)
+
+
+def read_arrays(folder: Path, required: Sequence[str], vertices_key: str = "vertices") -> dict[str, np.ndarray]:
+    """Every array of a run folder's grasps.npz (no pickles), checked (`check_run_arrays`,
+    with the hands under `vertices_key`); InputError when one of `required` is absent."""
+    path = Path(folder) / GRASPS_NPZ
+    if not path.is_file():
+        raise InputError(f"{folder} has no {GRASPS_NPZ} (is it the output folder of `regiongrasp generate`?)")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except Exception as exc:  # zipfile, zlib and numpy each raise their own types
+        raise InputError(f"{path} is not a readable npz file ({type(exc).__name__}: {exc})") from None
+    missing = [k for k in required if k not in arrays]
+    if missing:
+        raise InputError(f"{path} lacks the array{'s' if len(missing) > 1 else ''} {', '.join(map(repr, missing))}")
+    check_run_arrays(arrays, path, vertices_key=vertices_key)
+    return arrays
+
+
+def read_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) float64 vertices and (F, 3) int64 faces (F may be 0) of an object.obj, in file
+    order: numpy for a plain triangle OBJ (what generate writes; `mesh.obj.read_plain_obj`,
+    the same arrays as trimesh), else trimesh without processing."""
+    from regiongrasp_cli.mesh.obj import read_plain_obj
+
+    plain = read_plain_obj(path)
+    if plain is not None:
+        return np.asarray(plain[0], dtype=np.float64), np.asarray(plain[1], dtype=np.int64)
+    import trimesh
+
+    try:
+        loaded = trimesh.load(path, file_type="obj", force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types on a bad file
+        raise InputError(f"{path}: cannot read the object mesh ({type(exc).__name__}: {exc})") from None
+    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    return np.asarray(loaded.vertices, dtype=np.float64), faces
+
+
+@dataclass(frozen=True, eq=False)
+class RunInput:
+    """One generate output folder, in metres.
+
+    vertices : (K, V, 3); faces : (F, 3); sealed_faces : (F', 3); vertex_sets : name -> ids;
+    points : (N, 3); region_point_ids : (P,); object_vertices : (Vo, 3) or None (point cloud);
+    object_faces : (Fo, 3) or None; hand_pose : (K, 45) or None; joint_limit_violation : (K,)
+    or None; object_key : sha256 of the object file and its unit scale (or of the cloud);
+    variant : "" for the folder's grasps, or the npz prefix of another set of hands of the
+    same run (`before_refine`: the sampled hands of a `generate --refine` run).
+    """
+
+    folder: Path
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    sealed_faces: np.ndarray
+    vertex_sets: dict
+    points: np.ndarray
+    region_point_ids: np.ndarray
+    object_vertices: np.ndarray | None
+    object_faces: np.ndarray | None
+    hand_id: str
+    hand_pose: np.ndarray | None
+    joint_limit_violation: np.ndarray | None
+    object_key: str
+    variant: str = ""
+
+    @property
+    def num_grasps(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def is_point_cloud(self) -> bool:
+        return self.object_faces is None
+
+
+def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") -> RunInput:
+    """Read and check one generate output folder; raise InputError naming what is wrong.
+
+    variant: read the hands stored under that npz prefix (`<variant>_vertices`,
+    `<variant>_hand_pose`) instead of the folder's grasps; the object and region are shared."""
+    folder = Path(folder)
+    npz_path = folder / GRASPS_NPZ
+    if not folder.is_dir():
+        raise InputError(f"{folder} is not a folder")
+    vkey = f"{variant}_vertices" if variant else "vertices"
+    data = read_arrays(folder, (vkey, "faces", "sealed_faces", "object_points", "region_point_ids", "vs_thumb_pulp"),
+                       vertices_key=vkey)
+    meta = read_doc(folder, required=False)
+    scale = float(data.get("unit_scale", 1.0))  # checked positive and finite
+    verts = np.asarray(data[vkey], dtype=np.float64) * scale
+    if not np.isfinite(verts).all():
+        raise InputError(f"{npz_path}: hand vertices contain NaN or infinity")
+    faces = np.asarray(data["faces"])
+    sealed = np.asarray(data["sealed_faces"])
+    for name, f in (("faces", faces), ("sealed_faces", sealed)):
+        if len(f) == 0:  # the rest of a triangle mesh's layout is check_run_arrays'
+            raise InputError(f"{npz_path} {name}: needs triangle faces of shape (F, 3), got {f.shape} "
+                             "(a point cloud cannot be used for surface metrics)")
+    sets = {k[3:]: np.asarray(v, dtype=np.int64) for k, v in data.items() if k.startswith("vs_")}
+    points = np.asarray(data["object_points"], dtype=np.float64) * scale
+    region = np.asarray(data["region_point_ids"]).reshape(-1)
+
+    obj_path = folder / OBJECT_OBJ
+    is_cloud = bool(meta.get("mesh", {}).get("is_point_cloud", False))
+    ov = of = None
+    if obj_path.is_file() and not is_cloud:
+        ov, of = read_object_mesh(obj_path)
+        ov = ov * scale
+        if not np.isfinite(ov).all():
+            raise InputError(f"{obj_path}: object vertices contain NaN or infinity")
+        key = hashlib.sha256(obj_path.read_bytes() + f"|scale={scale!r}".encode()).hexdigest()
+        if len(of) == 0:
+            is_cloud = True
+    else:
+        is_cloud = True
+        key = hashlib.sha256(np.ascontiguousarray(points).tobytes()).hexdigest()
+    if is_cloud:
+        ov = of = None
+        if not cloud_only:
+            raise InputError(
+                f"{folder}: the object is a point cloud (no triangle faces in object.obj): contact, "
+                "penetration and simulation need a triangle mesh; pass --cloud-only for CR and diversity only"
+            )
+    pkey = f"{variant}_hand_pose" if variant else "hand_pose"
+    hand_pose = np.asarray(data[pkey], dtype=np.float64) if pkey in data else None
+    jkey = f"{variant}_joint_limit_violation" if variant else "joint_limit_violation"
+    jlv = np.asarray(data[jkey], dtype=np.float64) if jkey in data else None
+    hand_id = str(meta.get("hand", {}).get("id", data.get("hand_id", "unknown")))
+    return RunInput(folder, folder.name, verts, faces.astype(np.int64), sealed.astype(np.int64), sets, points,
+                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key, variant)
+
+
+def find_runs(paths: Sequence[str | Path]) -> list[Path]:
+    """Run folders among `paths`: a folder with grasps.npz, or its direct subfolders that have one."""
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if (p / GRASPS_NPZ).is_file():
+            found.append(p)
+        elif p.is_dir():
+            subs = sorted(q for q in p.iterdir() if (q / GRASPS_NPZ).is_file())
+            if not subs:
+                raise InputError(f"{p} has no {GRASPS_NPZ}, nor subfolders with one")
+            found.extend(subs)
+        else:
+            raise InputError(f"{p} does not exist")
+    return found
