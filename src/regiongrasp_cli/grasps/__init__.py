@@ -1,2 +1,2 @@
-"""Grasps: a generation run's result and the files it is written to (`result`, `write`), and
-the grasp dataset format synthesis writes and training reads (`dataset`)."""
+"""Grasps: generating them (`generate`: sample, screen, refine, rank) and a generation run's
+result (`result.GraspSet`), written to a run folder by `rundir` and measured by `measure`."""
