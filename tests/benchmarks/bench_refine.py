@@ -39,23 +39,23 @@ CENTRE = "0,-0.04,0.045"
 
 def previous_config(steps: int):
     """The refinement before the push-out and the segments term (session 2 defaults)."""
+    from regiongrasp_cli.fitting.energies import EnergyWeights
     from regiongrasp_cli.grasps.refine import RefineConfig
-    from regiongrasp_cli.synth.energies import EnergyWeights
 
     old = EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=1000.0, contact=500.0, thumb=1000.0)
     return RefineConfig(steps=steps, weights=old, lr_transl=0.004, push_iterations=0, penetration_points=256)
 
 
 def in_process(mesh: Path, centre: tuple[float, ...], repeats: int, steps: int) -> None:
+    from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
     from regiongrasp_cli.grasps.refine import RefineConfig, object_scene, refine_grasps
     from regiongrasp_cli.grasps.sampler import GraspSampler
-    from regiongrasp_cli.synth.hand import SynthHand
 
     sampler = GraspSampler.load(device="cpu")
     request, options = [RegionRequest(center=centre)], GenerateOptions(num_grasps=20)
     grasps = generate([mesh], request, sampler, options)[0][2]
-    hand = SynthHand.from_asset(sampler.asset)
+    hand = FitHand.from_asset(sampler.asset)
     new_cfg, old_cfg = RefineConfig(steps=steps), previous_config(steps)
     scene = object_scene(grasps, new_cfg.penetration_points)
     old_scene = replace(scene, points=object_scene(grasps, old_cfg.penetration_points).points)

@@ -3,7 +3,7 @@
     PYTHONPATH=src nice python tests/benchmarks/bench_synth.py [--objects 6] [--grasps 8] [--steps 100]
         [--batch 32] [--threads 1] [--repeats 1] [--first-seed 0] [--save accepted.npz]
 
-Runs `synth.run.synthesise_object` with the CLI's defaults (pybullet stability included) on
+Runs `synth.synthesise.synthesise_object` with the CLI's defaults (pybullet stability included) on
 the first K train objects in the synth order (families interleaved), after building each
 object's cached geometry (not timed: a one-off per object). Prints per object: accepted,
 candidates, seconds (optimiser / filters), accepted per second; then the median and pooled
@@ -22,7 +22,7 @@ accepted columns identical (`--save` files compared array by array):
   --objects 2 --grasps 40 [3.7-3.9], one run each: main 1.33, s3-synthspeed 1.39 (235 candidates,
       77 accepted; jar-0000 stops at 160 candidates with 37).
 The gain comes from not optimising the hands of an object's last batch that are never
-checked (`synth.run.optimise_chunks`), so it is largest at few grasps per object; the
+checked (`synth.synthesise.optimise_chunks`), so it is largest at few grasps per object; the
 vertex normals over the faces the energies use add a few per cent.
 
 The machine's rate (issue 5's target: 2 accepted/s on the 2 cores), measured 2026-12-13 on the
@@ -57,14 +57,15 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
+    from regiongrasp_cli.fitting.hand import FitHand
+    from regiongrasp_cli.fitting.optimise import OptimConfig
+    from regiongrasp_cli.fitting.scene import Scene
     from regiongrasp_cli.hand import load_hand
     from regiongrasp_cli.synth import library
-    from regiongrasp_cli.synth.hand import SynthHand
-    from regiongrasp_cli.synth.optimise import OptimConfig
-    from regiongrasp_cli.synth.run import SynthConfig, acceptance_rates, synthesise_object
-    from regiongrasp_cli.synth.scene import Scene
+    from regiongrasp_cli.synth.run import acceptance_rates
+    from regiongrasp_cli.synth.synthesise import SynthConfig, synthesise_object
 
-    hand = SynthHand.from_asset(load_hand("open"))
+    hand = FitHand.from_asset(load_hand("open"))
     ids = library.object_ids(args.split)[: args.objects]
     rates, fails, acc_total, sec_total, cpu_total, accepted = [], [], 0, 0.0, 0.0, []
     for oid in ids:

@@ -30,12 +30,12 @@ def sampled():
 
 @pytest.fixture(scope="module")
 def refined(sampled):
-    from regiongrasp_cli.synth.hand import SynthHand
+    from regiongrasp_cli.fitting.hand import FitHand
 
     sampler, grasps = sampled
     # The default 40 steps: after 10, a hand can still be on its way back to the region (v5's
     # seed-3 hands 1 and 3: 7 -> 11 and 4 -> 12 mm from it at step 10, 3 and 7 mm at step 40).
-    return refine_grasps(grasps, SynthHand.from_asset(sampler.asset), RefineConfig())
+    return refine_grasps(grasps, FitHand.from_asset(sampler.asset), RefineConfig())
 
 
 def _pulp_in_region(grasps) -> np.ndarray:

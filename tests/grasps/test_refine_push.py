@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import torch
 
+from regiongrasp_cli.fitting.energies import segment_contact_energy
+from regiongrasp_cli.fitting.optimise import Adam
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
 from regiongrasp_cli.grasps.refine import RefineConfig, object_scene, push_out, refine_grasps
 from regiongrasp_cli.grasps.sampler import GraspSampler
 from regiongrasp_cli.metrics.geometry import signed_distance
 from regiongrasp_cli.objects.sdf import build_sdf_grid
-from regiongrasp_cli.synth.energies import segment_contact_energy
-from regiongrasp_cli.synth.optimise import Adam
 
 RADIUS = 0.04
 DEEP = 0.02  # how far the placed hands are sunk into the sphere
@@ -35,7 +35,7 @@ def deep(tmp_path_factory):
     case does not move when the weights are retrained; `generate` only supplies the set's
     object, region and hand.
     """
-    from regiongrasp_cli.synth.hand import SynthHand
+    from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.synth.init import InitConfig, initial_grasps
 
     path = tmp_path_factory.mktemp("sphere") / "sphere.obj"
@@ -43,7 +43,7 @@ def deep(tmp_path_factory):
     sampler = GraspSampler.load(device="cpu")
     grasps = generate([path], [RegionRequest(center=(RADIUS, 0.0, 0.0))], sampler,
                       GenerateOptions(num_grasps=4, seed=1))[0][2]
-    hand = SynthHand.from_asset(sampler.asset)
+    hand = FitHand.from_asset(sampler.asset)
     obj, ids = grasps.obj, grasps.region.point_ids
     pick = ids[np.linspace(0, len(ids) - 1, len(grasps)).astype(int)]
     f32 = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32)  # noqa: E731

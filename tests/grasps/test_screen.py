@@ -166,16 +166,18 @@ def test_cli_oversample(random_weights, tmp_path):
     assert bad.exit_code != 0 and "--oversample" in bad.output and not (tmp_path / "bad").exists()
 
 
-def test_cli_defaults_repeat_the_library_defaults():
-    """cli/generate.py repeats two library defaults so --help stays light; they must agree."""
+def test_cli_defaults_are_the_library_defaults():
+    """cli/generate.py leaves --oversample and --refine-steps unset (None) so that the
+    library's defaults (configs/screen.toml, configs/refine.toml) apply: no copy to agree."""
     import importlib
+    import inspect
 
     cli_generate = importlib.import_module("regiongrasp_cli.cli.generate")
-    from regiongrasp_cli.grasps.refine import RefineConfig
     from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
 
-    assert cli_generate.OVERSAMPLE == DEFAULT_OVERSAMPLE == GenerateOptions().oversample
-    assert cli_generate.REFINE_STEPS == RefineConfig().steps
+    params = inspect.signature(cli_generate.generate).parameters
+    assert params["oversample"].default is None and params["refine_steps"].default is None
+    assert DEFAULT_OVERSAMPLE == GenerateOptions().oversample
 
 
 def test_fill_up_ranks_failures_with_their_overlap():

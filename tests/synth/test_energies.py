@@ -7,7 +7,7 @@ import pytest
 import torch
 import trimesh
 
-from regiongrasp_cli.synth import energies as E
+from regiongrasp_cli.fitting import energies as E
 
 
 @pytest.fixture(scope="module")

@@ -14,11 +14,11 @@ def _box():
 
 
 def test_normals_over_the_touching_faces_are_the_same_bits():
+    from regiongrasp_cli.fitting.energies import faces_touching, vertex_normals
+    from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.hand import load_hand
-    from regiongrasp_cli.synth.energies import faces_touching, vertex_normals
-    from regiongrasp_cli.synth.hand import SynthHand
 
-    hand = SynthHand.from_asset(load_hand("open"))
+    hand = FitHand.from_asset(load_hand("open"))
     ids = torch.cat([hand.sets.thumb_pulp, hand.sets.sub])
     gen = torch.Generator().manual_seed(0)
     base = hand.model(global_orient=torch.randn(3, 3, generator=gen),
@@ -34,7 +34,7 @@ def test_normals_over_the_touching_faces_are_the_same_bits():
 
 
 def test_optimise_chunks_split_only_into_parts_of_at_least_the_chunk():
-    from regiongrasp_cli.synth.run import optimise_chunks
+    from regiongrasp_cli.synth.synthesise import optimise_chunks
 
     assert optimise_chunks(32, 16) == [(0, 16), (16, 32)]
     assert optimise_chunks(40, 20) == [(0, 20), (20, 40)]
@@ -45,13 +45,13 @@ def test_optimise_chunks_split_only_into_parts_of_at_least_the_chunk():
 
 def test_chunked_optimisation_gives_the_whole_batch_result(monkeypatch):
     """Same candidates, values and accepted set as optimising each batch as one."""
+    from regiongrasp_cli.fitting.hand import FitHand
+    from regiongrasp_cli.fitting.optimise import OptimConfig
+    from regiongrasp_cli.fitting.scene import Scene
     from regiongrasp_cli.hand import load_hand
-    from regiongrasp_cli.synth import run
-    from regiongrasp_cli.synth.hand import SynthHand
-    from regiongrasp_cli.synth.optimise import OptimConfig
-    from regiongrasp_cli.synth.scene import Scene
+    from regiongrasp_cli.synth import synthesise as run
 
-    hand = SynthHand.from_asset(load_hand("open"))
+    hand = FitHand.from_asset(load_hand("open"))
     mesh = _box()
     scene = Scene.build("box", mesh)
     cfg = run.SynthConfig(grasps_per_object=8, batch_size=32, targets_per_object=8, max_candidates_factor=4,

@@ -11,20 +11,21 @@ import pytest
 import torch
 import trimesh
 
+from regiongrasp_cli.fitting.optimise import OptimConfig, optimise_grasps
 from regiongrasp_cli.synth.filters import FILTER_NAMES, FilterConfig
 from regiongrasp_cli.synth.init import initial_grasps
-from regiongrasp_cli.synth.optimise import OptimConfig, optimise_grasps
-from regiongrasp_cli.synth.run import SynthConfig, run_synth, synthesise_object
+from regiongrasp_cli.synth.run import run_synth
+from regiongrasp_cli.synth.synthesise import SynthConfig, synthesise_object
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 @pytest.fixture(scope="module")
 def hand():
+    from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.hand import load_hand
-    from regiongrasp_cli.synth.hand import SynthHand
 
-    return SynthHand.from_asset(load_hand("open"))
+    return FitHand.from_asset(load_hand("open"))
 
 
 def _sphere():
@@ -44,7 +45,7 @@ MESHES = {"sphere": _sphere, "box": _box, "mug": _mug}
 
 @pytest.fixture(scope="module")
 def scenes():
-    from regiongrasp_cli.synth.scene import Scene
+    from regiongrasp_cli.fitting.scene import Scene
 
     return {name: Scene.build(name, make()) for name, make in MESHES.items()}
 
@@ -75,13 +76,13 @@ def test_energy_decreases_under_optimisation(hand, scenes, name):
     assert res.history[-1] <= res.history[0]
     # every hand ends no worse than it started (the best parameters seen are kept), and the
     # thumb pulp is closer to its target than the 1.5 cm start gap for most hands
-    from regiongrasp_cli.synth.optimise import evaluate
+    from regiongrasp_cli.fitting.optimise import evaluate
     from regiongrasp_cli.ops.rotations import axis_angle_to_matrix
 
     with torch.no_grad():
         e0 = evaluate(hand, scene, axis_angle_to_matrix(ini.global_orient), ini.hand_pose, ini.transl, target,
                       normal, hand.type_poses[gtype], res.weights if hasattr(res, "weights") else __import__(
-                          "regiongrasp_cli.synth.energies", fromlist=["EnergyWeights"]).EnergyWeights())
+                          "regiongrasp_cli.fitting.energies", fromlist=["EnergyWeights"]).EnergyWeights())
     assert (res.energy <= e0.total * 1.001 + 1e-4).all()
     assert (res.terms["thumb"] < e0.terms["thumb"]).float().mean() >= 0.5
     assert torch.isfinite(res.global_orient).all() and torch.isfinite(res.hand_pose).all()
@@ -278,7 +279,7 @@ def test_stability_stops_early_only_when_the_verdict_is_known(hand, scenes):
 
 
 def test_betas_variation_draws_shapes_and_stores_them(hand, scenes):
-    from regiongrasp_cli.synth.run import candidate_betas
+    from regiongrasp_cli.synth.synthesise import candidate_betas
 
     assert hand.num_betas == 10
     assert candidate_betas(hand, SynthConfig(), "sphere", 0, 4) is None

@@ -11,9 +11,6 @@ import typer
 
 from regiongrasp_cli.cli._common import guarded, parse_vector, print_json, set_torch_threads
 
-REFINE_STEPS = 40  # = grasps.refine.DEFAULT_STEPS (not imported: --help must not load torch)
-OVERSAMPLE = 8  # = grasps.screen.DEFAULT_OVERSAMPLE (not imported, as above)
-
 
 def _read_lines(path: Path, what: str) -> list[str]:
     from regiongrasp_cli.errors import InputError
@@ -77,14 +74,14 @@ def generate(
     hand: Annotated[str, typer.Option("--hand", help="Hand model: open (bundled) or mano (needs --mano-model).")] = "open",
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (or set REGIONGRASP_MANO_MODEL).")] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
-    threads: Annotated[int, typer.Option("--threads", help="CPU threads for torch. One is the default: the batches are small, and with more, torch's threads wait on each other on a busy machine (--refine of 20 took 204 s with torch's default against 16 s with one, both cores loaded).")] = 1,
-    metrics: Annotated[Optional[str], typer.Option("--metrics", metavar="quick|full|none", help="The metrics report (report.json/.md, and each grasp's metrics in grasps.json). quick [the default]: CR, strict region contact, joint limits, DivDist and cluster entropy (the same values as the full report's, about 0.05 s); the report names what it left out and the command that adds it, `regiongrasp metrics OUTDIR`, which writes the full report in place. full: also contact area, in contact, fingers in contact, depth, IV, CCA/IV and the pybullet displacement test GD (about 2.5 s more for 20 grasps on the mug). none: no report. With --top-k the default is full (the ranking has measured the full set anyway).", show_default=False)] = None,
+    threads: Annotated[int, typer.Option("--threads", help="CPU threads for PyTorch. One is the default: the batches are small, and with more, PyTorch's threads wait on each other on a busy machine (README, Speed).")] = 1,
+    metrics: Annotated[Optional[str], typer.Option("--metrics", metavar="quick|full|none", help="The metrics report (report.json/.md, and each grasp's metrics in grasps.json). quick [the default]: CR, strict region contact, joint limits, DivDist and cluster entropy (the same values as the full report's); the report names what it left out and the command that adds it, `regiongrasp metrics OUTDIR`, which writes the full report in place. full: also contact area, in contact, fingers in contact, depth, IV, CCA/IV and the pybullet displacement test GD (slower: README, Speed). none: no report. With --top-k the default is full (the ranking has measured the full set anyway).", show_default=False)] = None,
     no_metrics: Annotated[bool, typer.Option("--no-metrics", help="The same as --metrics none.")] = False,
     simulate: Annotated[Optional[bool], typer.Option("--simulate/--no-simulate", help="Whether the full metrics (--metrics full, and --top-k's ranking) include the pybullet displacement test [default: they do]. The quick report never simulates, so --simulate without --metrics full or --top-k is refused.", show_default=False)] = None,
-    refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation: hands deeper than 2 mm inside the object are first moved out along its surface normal (translation only), then Adam steps on the synthesiser's energy (penetration out, finger pads and every hand segment within 2 cm pulled onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). A hand keeps its sampled pose when no step lowers its energy. The report gives the metrics before and after.")] = False,
-    refine_steps: Annotated[int, typer.Option("--refine-steps", help="Adam steps of --refine (0: refine nothing, no push-out either).", show_default=True)] = REFINE_STEPS,
-    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by score = [region contact] + CR + fingers in contact/5 - IV/2 cm^3 - depth/0.5 cm - min(GD, 10 cm)/3 cm (src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured with the full metrics whatever --metrics says (also with --no-metrics); with --no-simulate the score has no GD term.", show_default=False)] = None,
-    oversample: Annotated[int, typer.Option("--oversample", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (thumb pulp's CR >= 0.5, thumb within 5 mm of the surface, none of the hand points the model was trained on deeper than 1 cm, at most 10 cloud points inside the hand, contacts on opposite sides: two contact normals at least 120 degrees apart); short of N, the closest failures fill up and a warning says so. 1: the network's samples as they are. grasps.json's `screen` says how many passed.")] = OVERSAMPLE,
+    refine: Annotated[bool, typer.Option("--refine", help="Refine each sampled hand with a short physics-aware optimisation: hands deeper inside the object than a tolerance are first moved out along its surface normal (translation only), then Adam steps on the synthesiser's energy (penetration out, finger pads and every hand segment within reach pulled onto the surface, thumb pulp held on its nearest region point, sampled pose as prior, joint limits). A hand keeps its sampled pose when no step lowers its energy. The report gives the metrics before and after. Settings: src/regiongrasp_cli/configs/refine.toml.")] = False,
+    refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="Adam steps of --refine (0: refine nothing, no push-out either) [default: steps in configs/refine.toml].", show_default=False)] = None,
+    top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by the quality score (its formula: src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured with the full metrics whatever --metrics says (also with --no-metrics); with --no-simulate the score has no GD term.", show_default=False)] = None,
+    oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (the thumb pulp on the region and touching the surface, no hand point the model was trained on sunk deep, few cloud points inside the hand, contacts on opposite sides; limits in src/regiongrasp_cli/configs/screen.toml); short of N, the closest failures fill up and a warning says so. 1: the network's samples as they are. grasps.json's `screen` says how many passed. [default: oversample in configs/screen.toml]", show_default=False)] = None,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
 ) -> None:
@@ -102,7 +99,7 @@ def generate(
         raise InputError(f"-n/--num-grasps must be positive, got {num_grasps}")
     if region_size <= 0:
         raise InputError(f"--region-size must be positive, got {region_size}")
-    if oversample < 1:
+    if oversample is not None and oversample < 1:
         raise InputError(f"--oversample must be at least 1, got {oversample}")
     if hand not in ("open", "mano"):
         raise InputError(f"--hand must be open or mano, got {hand!r}")
@@ -115,7 +112,8 @@ def generate(
     from regiongrasp_cli.grasps.refine import RefineConfig
 
     check_top_k(top_k, num_grasps)
-    refine_config = RefineConfig(steps=refine_steps)  # checks --refine-steps even without --refine
+    # checks --refine-steps even without --refine
+    refine_config = RefineConfig() if refine_steps is None else RefineConfig(steps=refine_steps)
 
     mesh_paths = list(meshes or [])
     if mesh_list is not None:
@@ -160,7 +158,8 @@ def generate(
         num_grasps=num_grasps, seed=seed, region_size=region_size, units=units,
         command=shlex.join(["regiongrasp", *sys.argv[1:]]),
         refine=refine_config if refine else None,
-        top_k=top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed), oversample=oversample,
+        top_k=top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed),
+        **({} if oversample is None else {"oversample": oversample}),
     )
     if not single:
         root.mkdir(parents=True, exist_ok=True)

@@ -30,8 +30,8 @@ def metrics(
     weights: Annotated[Optional[list[Path]], typer.Option("--weights", metavar="PATH", help="--benchmark: weights to score, one row each (repeat the option) [default: the bundled weights].", show_default=False)] = None,
     baseline: Annotated[Optional[list[str]], typer.Option("--baseline", metavar="NAME", help="--benchmark: baseline rows for each weights: no-region (the same model with the region mask removed) or none [default: no-region].", show_default=False)] = None,
     refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row 'NAME, refined' after each weights' row NAME: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
-    refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: 40, as generate].", show_default=False)] = None,
-    oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept); --refine then refines these. 1: no such row [default: generate's, 8].", show_default=False)] = None,
+    refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: steps in configs/refine.toml, as generate].", show_default=False)] = None,
+    oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept); --refine then refines these. 1: no such row [default: generate's, oversample in configs/screen.toml].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.

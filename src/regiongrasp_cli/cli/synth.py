@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Optional
 
 import typer
 
@@ -22,7 +22,7 @@ def synth(
     shard: Annotated[str, typer.Option("--shard", help="Work on shard i of n ('i/n'): objects i, i+n, i+2n, ...")] = "0/1",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the whole run (each object's randomness derives from it).")] = 0,
     batch_size: Annotated[int, typer.Option("--batch-size", help="Hands optimised together.")] = 32,
-    steps: Annotated[int, typer.Option("--steps", help="Optimiser steps per batch.")] = 100,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Optimiser steps per batch [default: optim.steps in configs/fitting.toml].", show_default=False)] = None,
     targets_per_object: Annotated[int, typer.Option("--targets", help="Distinct thumb target points per object.")] = 32,
     max_candidates_factor: Annotated[int, typer.Option("--max-candidates-factor", help="Give up on an object after this many candidates per wanted grasp.")] = 4,
     betas_std: Annotated[float, typer.Option("--betas-std", help="Hand shape variation: std of each shape coefficient drawn per candidate (0 = the template hand).")] = 0.0,
@@ -36,7 +36,8 @@ def synth(
 
     require_positive(grasps_per_object, "--grasps-per-object")
     require_positive(batch_size, "--batch-size")
-    require_positive(steps, "--steps")
+    if steps is not None:
+        require_positive(steps, "--steps")
     require_positive(targets_per_object, "--targets")
     require_positive(max_candidates_factor, "--max-candidates-factor")
     require_positive(threads, "--threads")
@@ -56,9 +57,10 @@ def synth(
     import torch
 
     from regiongrasp_cli import __version__
+    from regiongrasp_cli.fitting.optimise import OptimConfig
     from regiongrasp_cli.synth import library
-    from regiongrasp_cli.synth.optimise import OptimConfig
-    from regiongrasp_cli.synth.run import SynthConfig, run_synth
+    from regiongrasp_cli.synth.run import run_synth
+    from regiongrasp_cli.synth.synthesise import SynthConfig
 
     torch.set_num_threads(threads)
     ids = library.object_ids(split)
@@ -66,9 +68,10 @@ def synth(
         if objects > len(ids):
             raise InputError(f"--objects {objects}: split {split!r} has only {len(ids)} objects")
         ids = ids[:objects]
+    optim = OptimConfig() if steps is None else OptimConfig(steps=steps)
     config = SynthConfig(
         grasps_per_object=grasps_per_object, targets_per_object=targets_per_object, batch_size=batch_size,
-        max_candidates_factor=max_candidates_factor, seed=seed, optim=OptimConfig(steps=steps), betas_std=betas_std,
+        max_candidates_factor=max_candidates_factor, seed=seed, optim=optim, betas_std=betas_std,
     )
     made = {"command": "regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
             "split": split, "objects": ids, "seed": seed, "version": __version__,

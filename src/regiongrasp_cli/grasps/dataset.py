@@ -15,7 +15,7 @@ A dataset is a folder:
   on the object surface: a point of the object's 2048-point sample), `region_size (M,) int`
   (patches), optional `region_anchor (M,) int` (its index in that sample,
   `points.prepare.prepare_object(seed=0)`), optional `grasp_type (M,) int` (index into
-  `synth.hand.GRASP_TYPES`), and `q_<name> (M,) float32` quality values;
+  `fitting.hand.GRASP_TYPES`), and `q_<name> (M,) float32` quality values;
 - `object_clouds.npz` (optional): `<object_id>/points (N, 3)`, `<object_id>/normals (N, 3)`:
   each object's resampled surface, so training needs no meshes.
 

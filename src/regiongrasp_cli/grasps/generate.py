@@ -205,12 +205,12 @@ def _warn_if_screen_fell_short(screen: dict | None, wanted: int, where: str) -> 
 
 
 def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet], GraspSet]:
-    """A refine step for `grasp_set_for`: the synthesiser's hand built once for the sampler's
+    """A refine step for `grasp_set_for`: the fitting hand built once for the sampler's
     hand asset, each object's scene (SDF grid) once for its consecutive regions."""
+    from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.grasps.refine import object_scene, refine_grasps
-    from regiongrasp_cli.synth.hand import SynthHand
 
-    hand = SynthHand.from_asset(sampler.asset)
+    hand = FitHand.from_asset(sampler.asset)
     # The last object and its scene: callers run an object's regions one after another. Held
     # by identity, not id(): the benchmark drops each object after its regions, and a later
     # object may get the same id and, keyed by id, would be refined against the wrong SDF.

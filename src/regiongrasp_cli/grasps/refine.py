@@ -12,11 +12,11 @@ Two phases:
    times, until no vertex is deeper than the tolerance (`push_out`). The network often places
    the hand 1-3 cm inside a bottle or box; an optimiser started there spends its steps (and
    its momentum) pushing the hand out and overshoots, leaving it centimetres off the object.
-2. the energy phase: `synth.optimise.optimise_grasps` on the synthesiser's energy
-   (`synth.energies.grasp_energy`: penetration both ways, finger pads onto the surface,
+2. the energy phase: `fitting.optimise.optimise_grasps` on the synthesiser's energy
+   (`fitting.energies.grasp_energy`: penetration both ways, finger pads onto the surface,
    thumb pulp onto a target, force closure, joint limits, pose prior, finger self-penetration)
-   plus its `segments` term: every hand segment (palm, phalanges) within 2 cm of the surface
-   is pulled until it touches, so a hand pushed out closes its fingers back onto the object.
+   plus its `segments` term: every hand segment (palm, phalanges) within reach of the surface
+   (`segment_reach_m`) is pulled until it touches, so a hand pushed out closes its fingers back onto the object.
    Inputs chosen to make it a refinement rather than a new synthesis:
    - thumb target: per grasp, the region point (of the resampled cloud) nearest to the
      sampled hand's thumb-pulp centroid, with its outward normal. The thumb is held in the
@@ -31,59 +31,45 @@ seen, and the sampled hand itself when nothing beat it: refinement never raises 
 
 Everything runs in the model frame (metres, the resampled points' mean at the origin) on the
 object's mesh in that frame; the object's signed distance is the synthesiser's grid
-(`objects.sdf.build_sdf_grid`, built by `synth.scene.Scene.from_arrays`), and object-into-hand
+(`objects.sdf.build_sdf_grid`, built by `fitting.scene.Scene.from_arrays`), and object-into-hand
 penetration is checked at `penetration_points` farthest-point samples of the resampled cloud
-(1024: a mug's 8 mm wall and handle slip between the synthesiser's 256).
+(more than the synthesiser's: a mug's 8 mm wall and handle slip between its 256).
+
+Every setting (steps, learning rates, push-out, the energy's weights): configs/refine.toml.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from regiongrasp_cli.configs import toml_defaults
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.fitting.energies import EnergyWeights
+from regiongrasp_cli.fitting.optimise import OptimConfig
 from regiongrasp_cli.grasps.result import GraspSet
-from regiongrasp_cli.synth.energies import EnergyWeights
-from regiongrasp_cli.synth.optimise import OptimConfig
-
-DEFAULT_STEPS = 40
-
-
-DEFAULT_PENETRATION_POINTS = 1024
-
-
-def _default_weights() -> EnergyWeights:
-    # Synthesis weights with hand penetration and pad contact about 3x, object penetration
-    # about 7x, thumb target 10x, the segments term on, and a pose prior 50x that holds the
-    # hand near the sampled pose. Chosen on examples/mug, bottle and box, 20 grasps each, seed 0
-    # (metrics.grasp: IV, depth, CR, region contact, contact area, simulated hold): without the
-    # segments term hands pushed out of the bottle and box kept 5-11 cm^2 of contact (sampled:
-    # 50) and 10-25 % held; with it at 1000 they close back onto the surface (20-30 cm^2).
-    # Object penetration on 1024 points (256 before) takes the mug's IV from 4 to about
-    # 1.2-1.5 cm^3 (its wall and handle end inside hands). The thumb at 1000 lost the pulls
-    # of the segments term (CR 58-79 %); at 5000 CR is 75-89 %. 320: `pen_object_vertices`.
-    return EnergyWeights(prior=1.0, pen_hand=1000.0, pen_object=2000.0, contact=500.0, thumb=5000.0, segments=1000.0,
-                         pen_object_vertices=320)
 
 
 @dataclass(frozen=True)
+@toml_defaults("refine")
 class RefineConfig:
     """steps : Adam steps of the energy phase (0 refines nothing, the push-out included);
     weights : the energy's weights; lr_* : learning rates (radians, metres, radians per step)
     of the optimiser, cosine-decayed; push_tolerance_m : depth a hand may keep before the
     push-out moves it; push_iterations : push-out passes; penetration_points : object points
-    for object-into-hand penetration."""
+    for object-into-hand penetration. Defaults: configs/refine.toml (its [weights] changes
+    some of configs/fitting.toml's, and says how they were chosen)."""
 
-    steps: int = DEFAULT_STEPS
-    weights: EnergyWeights = field(default_factory=_default_weights)
-    lr_rot: float = 0.02
-    lr_transl: float = 0.002
-    lr_pose: float = 0.05
-    push_tolerance_m: float = 0.002
-    push_iterations: int = 8
-    penetration_points: int = DEFAULT_PENETRATION_POINTS
+    steps: int
+    weights: EnergyWeights
+    lr_rot: float
+    lr_transl: float
+    lr_pose: float
+    push_tolerance_m: float
+    push_iterations: int
+    penetration_points: int
 
     def __post_init__(self) -> None:
         if self.steps < 0:
@@ -130,11 +116,14 @@ class Refinement:
         }
 
 
-def object_scene(grasps: GraspSet, penetration_points: int = DEFAULT_PENETRATION_POINTS):
-    """The synthesiser's scene (SDF grid, `penetration_points` object points, centre) of a
-    run's object, in the model frame. Raises InputError for a point cloud (no surface to
-    refine against)."""
-    from regiongrasp_cli.synth.scene import Scene
+def object_scene(grasps: GraspSet, penetration_points: int | None = None):
+    """The fitting scene (SDF grid, `penetration_points` object points, centre) of a run's
+    object, in the model frame (penetration_points None: `RefineConfig`'s). Raises InputError
+    for a point cloud (no surface to refine against)."""
+    from regiongrasp_cli.fitting.scene import Scene
+
+    if penetration_points is None:
+        penetration_points = RefineConfig().penetration_points
 
     obj = grasps.obj
     if obj.mesh.is_point_cloud:
@@ -154,9 +143,9 @@ def thumb_targets(pulp_centres: np.ndarray, points: np.ndarray, region_ids: np.n
     return region_ids[d.argmin(1)]
 
 
-def push_out(vertices, sdf, tolerance: float = 0.002, iterations: int = 8, max_step: float = 0.03):
+def push_out(vertices, sdf, tolerance: float | None = None, iterations: int | None = None, max_step: float = 0.03):
     """Translations that move each hand out of the object until no vertex is deeper than
-    `tolerance` (metres), or `iterations` passes have run.
+    `tolerance` (metres), or `iterations` passes have run (None: `RefineConfig`'s).
 
     vertices (K, Q, 3) torch; sdf an `objects.sdf.SDFGrid` with gradient -> (K, 3). Each pass
     moves a hand along the depth-weighted mean outward normal of its vertices deeper than the
@@ -167,6 +156,9 @@ def push_out(vertices, sdf, tolerance: float = 0.002, iterations: int = 8, max_s
 
     from regiongrasp_cli.objects.sdf import query_sdf_normals
 
+    defaults = RefineConfig()
+    tolerance = defaults.push_tolerance_m if tolerance is None else tolerance
+    iterations = defaults.push_iterations if iterations is None else iterations
     t = torch.zeros(vertices.shape[0], 3, dtype=vertices.dtype)
     for _ in range(iterations):
         sd, normal = query_sdf_normals(sdf, vertices + t[:, None])
@@ -183,19 +175,19 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
     """Refine every grasp of `grasps`; returns the refined set (its `unrefined` holds the input)
     and what the refinement did.
 
-    hand : a `synth.hand.SynthHand` for the grasps' hand asset (built from the open hand when
-    None); scene : a `synth.scene.Scene` of the object in the model frame (built when None).
+    hand : a `fitting.hand.FitHand` for the grasps' hand asset (built from the open hand when
+    None); scene : a `fitting.scene.Scene` of the object in the model frame (built when None).
     """
     import torch
 
-    from regiongrasp_cli.synth.optimise import evaluate, optimise_grasps
+    from regiongrasp_cli.fitting.optimise import evaluate, optimise_grasps
 
     t0 = time.perf_counter()
     if hand is None:
+        from regiongrasp_cli.fitting.hand import FitHand
         from regiongrasp_cli.hand import load_hand
-        from regiongrasp_cli.synth.hand import SynthHand
 
-        hand = SynthHand.from_asset(load_hand("open"))
+        hand = FitHand.from_asset(load_hand("open"))
     if hand.hand_id != grasps.hand_id:
         raise InputError(f"refinement hand {hand.hand_id!r} does not match the grasps' hand {grasps.hand_id!r}")
     if scene is None:

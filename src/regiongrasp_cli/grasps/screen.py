@@ -31,6 +31,8 @@ fewer than K pass, the rest are filled with the failing samples that come closes
 (`screen_score`), so a run always returns K grasps; `ScreenResult.accepted` says how many
 passed.
 
+The limits and the default M are set in configs/screen.toml (`ScreenConfig`).
+
 Shapes: M candidates, V hand vertices, P thumb-pulp vertices, N cloud points.
 """
 
@@ -40,15 +42,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from regiongrasp_cli.configs import toml_defaults
 from regiongrasp_cli.metrics.contact import share_in_region
 
-DEFAULT_OVERSAMPLE = 8  # generate's --oversample (cli/generate.py repeats it for a light --help)
-MIN_CR = 0.5
-MAX_GAP_M = 0.005  # the strict region-contact distance of the metrics
-MAX_DEPTH_M = 0.01
-OVERLAP_MARGIN_M = 0.004  # a cloud point this far inside the hand counts as overlap
-MAX_OVERLAP_POINTS = 10
-MIN_OPPOSITION = 0.5  # -cos 120 degrees: two contact normals at least 120 degrees apart
+
+@dataclass(frozen=True)
+@toml_defaults("screen")
+class ScreenConfig:
+    """The screen's limits (see the module docstring) and generate's --oversample; values:
+    configs/screen.toml."""
+
+    oversample: int
+    min_cr: float
+    max_gap_m: float
+    max_depth_m: float
+    overlap_margin_m: float
+    max_overlap_points: int
+    min_opposition: float
+
+
+SETTINGS = ScreenConfig()
+DEFAULT_OVERSAMPLE = SETTINGS.oversample
+MIN_CR = SETTINGS.min_cr
+MAX_GAP_M = SETTINGS.max_gap_m
+MAX_DEPTH_M = SETTINGS.max_depth_m
+OVERLAP_MARGIN_M = SETTINGS.overlap_margin_m
+MAX_OVERLAP_POINTS = SETTINGS.max_overlap_points
+MIN_OPPOSITION = SETTINGS.min_opposition
 
 
 @dataclass(frozen=True)

@@ -134,7 +134,7 @@ def check_grasp(
     """Run the filters on one posed hand.
 
     vertices (V, 3) metres, object frame; joint_violation_rad, self_pen_m: from the hand
-    module's measures at this pose; scene: `synth.scene.Scene`; region_point_ids (P,) into
+    module's measures at this pose; scene: `fitting.scene.Scene`; region_point_ids (P,) into
     scene.sample_points; vertex_sets: the asset's sets; sealed_faces (F', 3); parts: the
     object's convex parts (for pybullet); simulate False skips the stability filter (its
     values stay NaN and it counts as passed: for tests and quick looks, never for a dataset

@@ -114,13 +114,13 @@ def initial_grasps(
 ) -> InitialGrasps:
     """Initial parameters for B hands (of shapes betas (B, K), or the template hand for None).
 
-    hand: a `synth.hand.SynthHand`; sdf: an `objects.sdf.SDFGrid`; object_centre (3,);
+    hand: a `fitting.hand.FitHand`; sdf: an `objects.sdf.SDFGrid`; object_centre (3,);
     target (B, 3), target_normal (B, 3) unit outward; grasp_type (B,) long indices into
     `hand.grasp_types`.
     """
     bsz, k = target.shape[0], config.candidates
     dtype = target.dtype
-    from regiongrasp_cli.synth.energies import vertex_normals
+    from regiongrasp_cli.fitting.energies import vertex_normals
 
     base = hand.type_poses.to(dtype)[grasp_type]  # (B, 45)
     closure = config.min_closure + (1 - config.min_closure) * torch.rand((bsz, k, 1), generator=generator, dtype=dtype)

@@ -2,22 +2,21 @@
 with `section.key=value` overrides. Unknown keys and ill-typed values raise InputError.
 
 The bundled configs live in `regiongrasp_cli/configs/` (`paper.toml`, `cpu.toml`); a path or
-one of those names is accepted wherever a config is asked for.
+one of those names is accepted wherever a config is asked for. The TOML-to-dataclass loading
+(`from_dict`) is `regiongrasp_cli.configs`', shared with the settings files there.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import tomllib
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from regiongrasp_cli.configs import CONFIG_DIR, SETTINGS_FILES, from_dict, read_toml
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.model.config import ModelConfig
-
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
 @dataclass(frozen=True)
@@ -99,56 +98,6 @@ class RunConfig:
     pretrain: PretrainConfig = field(default_factory=PretrainConfig)
 
 
-def _coerce(value: Any, tp: Any, where: str) -> Any:
-    origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise InputError(f"config {where} must be a table, got {value!r}")
-        return from_dict(tp, value, where)
-    if origin is tuple:
-        if not isinstance(value, (list, tuple)):
-            raise InputError(f"config {where} must be a list, got {value!r}")
-        args = typing.get_args(tp)
-        item = args[0]
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(v, item, where) for v in value)
-        if len(value) != len(args):
-            raise InputError(f"config {where} needs {len(args)} items, got {len(value)}")
-        return tuple(_coerce(v, a, where) for v, a in zip(value, args))
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise InputError(f"config {where} must be true or false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(f"config {where} must be an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(f"config {where} must be a number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise InputError(f"config {where} must be a string, got {value!r}")
-        return value
-    raise TypeError(f"unsupported config type {tp} at {where}")
-
-
-def from_dict(cls: type, data: dict, where: str = "") -> Any:
-    """Build dataclass `cls` from a nested dict; unknown keys raise InputError."""
-    hints = typing.get_type_hints(cls)
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in data.items():
-        name = "global_" if key == "global" else key
-        path = f"{where}.{key}" if where else key
-        if name not in names:
-            known = ", ".join(sorted("global" if n == "global_" else n for n in names))
-            raise InputError(f"unknown config key {path!r} (known here: {known})")
-        kwargs[name] = _coerce(value, hints[name], path)
-    return cls(**kwargs)
-
-
 def to_dict(obj: Any) -> dict:
     """Dataclass -> nested dict of TOML-able values (tuples as lists, 'global_' as 'global')."""
     out = {}
@@ -202,9 +151,9 @@ def resolve_config_path(name_or_path: str) -> Path:
     if p.is_file():
         return p
     bundled = CONFIG_DIR / f"{name_or_path}.toml"
-    if bundled.is_file():
+    if bundled.is_file() and name_or_path not in SETTINGS_FILES:
         return bundled
-    names = ", ".join(sorted(x.stem for x in CONFIG_DIR.glob("*.toml")))
+    names = ", ".join(sorted(x.stem for x in CONFIG_DIR.glob("*.toml") if x.stem not in SETTINGS_FILES))
     raise InputError(f"config {name_or_path!r} is neither a file nor a bundled config ({names})")
 
 
@@ -240,11 +189,7 @@ def load_config(name_or_path: str | None = "cpu", overrides: list[str] | None = 
     """Read a TOML config (bundled name or path), apply overrides, validate every key."""
     data: dict = {}
     if name_or_path:
-        path = resolve_config_path(name_or_path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"config {path} is not valid TOML: {exc}") from None
+        data = read_toml(resolve_config_path(name_or_path))
     data = merge_overrides(data, list(overrides or []))
     config = from_dict(RunConfig, data)
     validate(config)

@@ -28,7 +28,7 @@ the batch is what autograd sees; no hand's gradient depends on another hand). Th
 - joint:      hinge violation of per-coordinate joint limits on hand_pose (radians).
 - prior:      squared distance of hand_pose from a natural (relaxed) pose.
 - self_pen:   keypoint pairs on different fingers closer than `self_pen_threshold`.
-- segments:   (off unless its weight is set; `grasps.refine` uses it) per hand segment (palm
+- segments:   (off unless its weight is set; `generate --refine` sets it) per hand segment (palm
               and the 15 phalanges), the soft-minimum distance max(sd, 0) of its vertices to the
               surface, capped at `segment_reach_m`: every segment within reach is pulled
               until it touches, those farther off feel nothing. It makes a hand that was
@@ -43,35 +43,38 @@ from functools import cached_property
 
 import torch
 
+from regiongrasp_cli.configs import toml_defaults
 from regiongrasp_cli.objects.sdf import query_sdf_normals
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 
 
 @dataclass(frozen=True)
+@toml_defaults("fitting", "weights")
 class EnergyWeights:
-    """Weights of the energy terms (the total is their weighted sum) and term settings.
+    """Weights of the energy terms (the total is their weighted sum) and term settings;
+    defaults: configs/fitting.toml [weights], the synthesiser's.
 
     Units: thumb and contact terms are in metres, so a weight of 100 makes 1 cm cost 1.
     """
 
-    thumb: float = 500.0
-    thumb_facing: float = 0.5
-    contact: float = 150.0
-    pen_hand: float = 300.0
-    pen_object: float = 300.0
-    fc: float = 0.05
-    joint: float = 10.0
-    prior: float = 0.02
-    self_pen: float = 100.0
-    segments: float = 0.0
-    minor_finger_weight: float = 0.3
-    contact_softmin_m: float = 0.002
-    pen_object_radius: float = 0.02
-    pen_object_vertices: int = 0
-    self_pen_threshold: float = 0.015
-    fc_contact_scale_m: float = 0.01
-    segment_reach_m: float = 0.02
+    thumb: float
+    thumb_facing: float
+    contact: float
+    pen_hand: float
+    pen_object: float
+    fc: float
+    joint: float
+    prior: float
+    self_pen: float
+    segments: float
+    minor_finger_weight: float
+    contact_softmin_m: float
+    pen_object_radius: float
+    pen_object_vertices: int
+    self_pen_threshold: float
+    fc_contact_scale_m: float
+    segment_reach_m: float
 
     def as_dict(self) -> dict:
         return asdict(self)

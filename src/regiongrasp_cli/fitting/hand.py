@@ -1,12 +1,14 @@
-"""The hand as the synthesiser sees it: model, vertex index sets, limits and grasp pre-shapes.
+"""The hand as the fitting sees it: model, vertex index sets, limits and grasp pre-shapes.
 
-Built once per hand asset (`SynthHand.from_asset`). Grasp types are pre-shapes blended
-from the asset's named poses (rest, fist, pinch):
+Built once per hand asset (`FitHand.from_asset`); the synthesiser and `generate --refine`
+both fit it with `fitting.optimise`. Grasp types are pre-shapes blended from the asset's
+named poses (rest, fist, pinch):
 
 - power:     all four fingers flexed well (they wrap), thumb opposed and abducted;
 - precision: fingers lightly flexed (pads forward), thumb opposed;
 - pinch:     index flexed towards the thumb, the other fingers curled out of the way.
-They only seed the optimiser (and serve as its pose prior), so rough values are enough.
+They only seed the synthesiser's optimiser (and serve as its pose prior), so rough values
+are enough.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from regiongrasp_cli.synth.energies import HandSets
+from regiongrasp_cli.fitting.energies import HandSets
 
 GRASP_TYPES = ("power", "precision", "pinch")
 
@@ -53,7 +55,7 @@ def segment_index(segment_of: np.ndarray, ids: torch.Tensor) -> tuple[torch.Tens
 
 
 @dataclass(frozen=True, eq=False)
-class SynthHand:
+class FitHand:
     """model : HandModel; faces (F, 3) long; sealed_faces (F', 3); sets : HandSets;
     palm : (n,) long; axes (15, 3, 3) and limits (15, 3, 2) radians from the asset;
     type_poses (T, 45) the grasp pre-shapes; hand_id; vertex_sets: the asset's sets;
@@ -76,7 +78,7 @@ class SynthHand:
     num_betas: int = 0
 
     @classmethod
-    def from_asset(cls, asset, penetration_stride: int = 3) -> "SynthHand":
+    def from_asset(cls, asset, penetration_stride: int = 3) -> "FitHand":
         from regiongrasp_cli.hand import HandModel
         from regiongrasp_cli.hand.limits import pose_from_angles
 

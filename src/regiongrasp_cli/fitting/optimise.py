@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import torch
 
+from regiongrasp_cli.configs import toml_defaults
+from regiongrasp_cli.fitting.energies import EnergyWeights, grasp_energy
 from regiongrasp_cli.ops.rotations import axis_angle_to_matrix, matrix_to_axis_angle
-from regiongrasp_cli.synth.energies import EnergyWeights, grasp_energy
 
 
 class Adam:
@@ -61,14 +62,17 @@ class Adam:
 
 
 @dataclass(frozen=True)
+@toml_defaults("fitting", "optim")
 class OptimConfig:
-    """steps : Adam steps; lr_* : learning rates (radians, metres, radians per step)."""
+    """steps : Adam steps; lr_* : learning rates (radians, metres, radians per step),
+    cosine-decayed to final_lr_fraction of each. Defaults: configs/fitting.toml [optim], the
+    synthesiser's."""
 
-    steps: int = 100
-    lr_rot: float = 0.02
-    lr_transl: float = 0.003
-    lr_pose: float = 0.05
-    final_lr_fraction: float = 0.1
+    steps: int
+    lr_rot: float
+    lr_transl: float
+    lr_pose: float
+    final_lr_fraction: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,10 +129,10 @@ def optimise_grasps(
 ) -> OptimResult:
     """Minimise `grasp_energy` for B hands from the given start.
 
-    hand: `synth.hand.SynthHand`; scene: `synth.scene.Scene` (sdf, points, centre, scale);
+    hand: `fitting.hand.FitHand`; scene: `fitting.scene.Scene` (sdf, points, centre, scale);
     global_orient (B, 3), hand_pose (B, 45), transl (B, 3) start; target (B, 3),
     target_normal (B, 3); prior_mean (B, 45); betas (B, nb) fixed hand shapes, or None for
-    the mean shape (the synthesiser's hands; `grasps.refine` passes the sampled shapes).
+    the mean shape (the synthesiser's hands; `generate --refine` passes the sampled shapes).
     """
     t0 = time.perf_counter()
     r0 = axis_angle_to_matrix(global_orient.detach())

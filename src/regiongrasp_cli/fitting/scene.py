@@ -1,4 +1,6 @@
-"""One object prepared for synthesis: mesh, SDF grid, 2048-point sample, patches, targets.
+"""One object prepared for fitting hands to it: mesh, SDF grid, 2048-point sample, patches,
+targets (`Scene.build` for the synthesiser's library objects, `Scene.from_arrays` for
+`generate --refine`'s object in the model frame).
 
 Shape letters: N sample points (2048), G patches, P penetration points, T target points.
 """
