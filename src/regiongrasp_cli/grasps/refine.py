@@ -16,7 +16,8 @@ Two phases:
    (`fitting.energies.grasp_energy`: penetration both ways, finger pads onto the surface,
    thumb pulp onto a target, force closure, joint limits, pose prior, finger self-penetration)
    plus its `segments` term: every hand segment (palm, phalanges) within reach of the surface
-   (`segment_reach_m`) is pulled until it touches, so a hand pushed out closes its fingers back onto the object.
+   (`segment_reach_m`) is pulled until it touches, so a hand pushed out closes its fingers
+   back onto the object.
    Inputs chosen to make it a refinement rather than a new synthesis:
    - thumb target: per grasp, the region point (of the resampled cloud) nearest to the
      sampled hand's thumb-pulp centroid, with its outward normal. The thumb is held in the
