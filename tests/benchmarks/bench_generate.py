@@ -91,7 +91,7 @@ def network_times(weights: str | None, repeats: int, num_grasps: int = 20) -> di
 
     torch.set_num_threads(1)
     sampler = GraspSampler.load(weights, device="cpu")
-    m = sampler.config.model
+    m = sampler.config
     obj = prepare_object(MUG, num_points=m.num_points, num_patches=m.o_enc.num_patches, patch_size=m.o_enc.patch_size)
     region = select_region(obj, center=tuple(float(v) for v in MUG_CENTER.split(",")))
     points, neigh, centers, mask, region_points = sampler._object_tensors(obj, region)

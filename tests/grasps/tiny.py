@@ -12,8 +12,9 @@ def tiny_weights(path: Path) -> Path:
 
     from regiongrasp_cli.hand import load_hand
     from regiongrasp_cli.model.cvae import RegionGraspCVAE
-    from regiongrasp_cli.train.checkpoint import save_weights
-    from regiongrasp_cli.train.config import load_config, to_toml
+    from regiongrasp_cli.model.config import to_toml
+    from regiongrasp_cli.model.weights import save_weights
+    from regiongrasp_cli.train.config import load_config
 
     asset = load_hand("open")
     config = load_config("cpu", [

@@ -635,7 +635,8 @@ CASES: list[tuple] = [
 def shared(tmp_path_factory):
     """Built once: tiny weights, a generate run, a tiny dataset and a training checkpoint."""
     from tests.train.conftest import make_dataset, tiny_overrides
-    from regiongrasp_cli.train.config import load_config, to_toml
+    from regiongrasp_cli.model.config import to_toml
+    from regiongrasp_cli.train.config import load_config
     from regiongrasp_cli.train import handspec
     from tests.train.conftest import TinyHand
     from regiongrasp_cli.train.handspec import make_hand_spec

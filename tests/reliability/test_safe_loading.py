@@ -42,7 +42,7 @@ def test_no_unrestricted_unpickler_in_the_source():
 
 @pytest.mark.parametrize("suffix", [".pt", ".pkl", ".safetensors"])
 def test_weights(tmp_path, suffix):
-    from regiongrasp_cli.train.checkpoint import load_weights
+    from regiongrasp_cli.model.weights import load_weights
 
     path = tmp_path / f"w{suffix}"
     path.write_bytes(evil_pickle())

@@ -11,14 +11,15 @@ import torch.distributed as dist  # noqa: E402
 
 from conftest import TinyHand, euclidean_region, tiny_overrides  # noqa: E402
 from regiongrasp_cli.train import loop  # noqa: E402
-from regiongrasp_cli.train.checkpoint import save_weights  # noqa: E402
+from regiongrasp_cli.model.weights import save_weights  # noqa: E402
 from regiongrasp_cli.train.config import load_config  # noqa: E402
 from regiongrasp_cli.train.handspec import make_hand_spec  # noqa: E402
+from regiongrasp_cli.train.run import init_distributed  # noqa: E402
 
 dataset, run = sys.argv[1], Path(sys.argv[2])
 cfg = load_config("cpu", tiny_overrides() + ["train.max_steps=3"])
 hand = make_hand_spec(TinyHand(), "tiny-hand", 10, np.arange(0, 96, 16)[3:] + 15, 48)
-loop.init_distributed()
+init_distributed()
 rank = dist.get_rank()
 m = cfg.model
 from regiongrasp_cli.train.dataset import load_training_data  # noqa: E402

@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from regiongrasp_cli.cli import app, main
 from regiongrasp_cli.train import handspec
-from regiongrasp_cli.train.config import to_toml
+from regiongrasp_cli.model.config import to_toml
 
 runner = CliRunner()
 

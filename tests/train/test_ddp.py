@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from regiongrasp_cli.train.checkpoint import load_weights
+from regiongrasp_cli.model.weights import load_weights
 
 
 def test_torchrun_two_processes_keep_parameters_in_sync(tiny_dataset, tmp_path):

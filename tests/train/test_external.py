@@ -264,7 +264,7 @@ def test_train_command_on_obman_and_its_errors(tmp_path, mano, tiny_config, caps
     from typer.testing import CliRunner
 
     from regiongrasp_cli.cli import app, main
-    from regiongrasp_cli.train.config import to_toml
+    from regiongrasp_cli.model.config import to_toml
 
     path, asset, model = mano
     obman, shapenet, _ = make_obman(tmp_path, model, asset, np.random.default_rng(4))

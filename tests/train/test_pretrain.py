@@ -5,7 +5,7 @@ import pytest
 import torch
 import trimesh
 
-from regiongrasp_cli.train.checkpoint import load_weights
+from regiongrasp_cli.model.weights import load_weights
 from regiongrasp_cli.train.config import load_config
 from regiongrasp_cli.train.pretrain import augment, load_clouds, random_rotations, run_pretraining
 

@@ -15,10 +15,12 @@ import pytest
 import torch
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_weights
+from regiongrasp_cli.model.weights import load_weights
+from regiongrasp_cli.train.checkpoint import latest_checkpoint
 from regiongrasp_cli.train.config import load_config
 from regiongrasp_cli.train.dataset import load_training_data
-from regiongrasp_cli.train.loop import Trainer, condition_hit_rate, lr_factor, run_training
+from regiongrasp_cli.train.loop import Trainer, condition_hit_rate, run_training
+from regiongrasp_cli.train.run import lr_factor
 from regiongrasp_cli.train.handspec import make_hand_spec
 
 from .conftest import euclidean_region, tiny_overrides
@@ -161,10 +163,13 @@ def test_load_trained_rebuilds_the_model(tiny_config, tiny_dataset, hand_spec, t
                  progress=False, stop_after=8)
     trained = load_trained(tmp_path / "a" / "model.safetensors")
     assert trained.hand_id == "tiny-hand" and torch.equal(trained.hand_point_idx, hand_spec.point_idx)
-    assert trained.config == tiny_config and not trained.model.training
+    assert trained.config == tiny_config.model and not trained.model.training
+    from regiongrasp_cli.train.config import config_from_text
+
+    assert config_from_text(trained.metadata["config"]) == tiny_config  # the whole run config round-trips
     with pytest.raises(InputError, match="not a readable safetensors"):
         load_trained(tmp_path / "a" / "checkpoints" / "latest")
-    from regiongrasp_cli.train.checkpoint import save_weights
+    from regiongrasp_cli.model.weights import save_weights
 
     save_weights(tmp_path / "mae.safetensors", {"x": torch.zeros(1)}, {"holds": "PointMAE"})
     with pytest.raises(InputError, match="does not hold RegionGrasp-CVAE"):
@@ -257,7 +262,7 @@ def test_train_init_starts_from_trained_weights_and_refuses_a_mismatch(hand_spec
     """train.init loads the whole model (float16 cast up); weights of another config are refused."""
     import torch
 
-    from regiongrasp_cli.train.checkpoint import save_weights
+    from regiongrasp_cli.model.weights import save_weights
 
     from .conftest import make_dataset
 

@@ -167,7 +167,7 @@ def generate(
     check_top_k(options.top_k, options.num_grasps)
     if options.oversample < 1:
         raise InputError(f"--oversample must be at least 1, got {options.oversample}")
-    m = sampler.config.model
+    m = sampler.config
     # Load, resample and place every region first: bad input fails before any output exists.
     jobs = []
     for mesh in meshes:

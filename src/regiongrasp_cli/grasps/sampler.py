@@ -52,7 +52,7 @@ def _to_numpy(rotmats, transl, betas, vertices) -> tuple[np.ndarray, ...]:
 
 
 class GraspSampler:
-    """Holds the network (eval mode), its config, and the hand layer it was trained with.
+    """Holds the network (eval mode), its model config, and the hand layer it was trained with.
 
     `decode_batch` latent samples are decoded (and posed) at a time, so `-n 1000` needs the
     working memory of one batch; the noise is drawn for all K at once, so the grasps do not
@@ -101,7 +101,7 @@ class GraspSampler:
         return points, neighborhoods, centers, mask, region_points
 
     def check_object(self, obj, region) -> None:
-        m = self.config.model
+        m = self.config
         if len(obj.sample.points) != m.num_points:
             raise InputError(f"these weights expect --num-points {m.num_points}, got {len(obj.sample.points)}")
         if len(obj.center_idx) != m.o_enc.num_patches or obj.patch_idx.shape[1] != m.o_enc.patch_size:

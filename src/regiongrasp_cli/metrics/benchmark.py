@@ -233,9 +233,9 @@ def run_benchmark(
     metrics = replace(options.metrics, seed=options.seed)
     weights = [Path(w) if w is not None else default_weights_path() for w in options.weights]
     samplers = [GraspSampler.load(w, device="cpu") for w in weights]
-    m = samplers[0].config.model
+    m = samplers[0].config
     for w, s in zip(weights, samplers):
-        c = s.config.model
+        c = s.config
         if (c.num_points, c.o_enc.num_patches, c.o_enc.patch_size) != (m.num_points, m.o_enc.num_patches, m.o_enc.patch_size):
             raise InputError(f"--weights {w.name} uses another object sampling than {weights[0].name}; benchmark them apart")
 

@@ -8,13 +8,15 @@ from dataclasses import dataclass
 import torch
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.model.config import ModelConfig, model_config_from_text
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
+from regiongrasp_cli.model.weights import load_weights
 
 
 @dataclass(frozen=True)
 class TrainedModel:
     model: RegionGraspCVAE  # in eval mode
-    config: "RunConfig"  # noqa: F821 - regiongrasp_cli.train.config.RunConfig
+    config: ModelConfig  # the [model] table of the run config embedded in metadata["config"]
     hand_id: str
     hand_point_idx: torch.Tensor  # (Vh,) the hand vertices the H-Enc was trained on
     metadata: dict[str, str]
@@ -22,14 +24,11 @@ class TrainedModel:
 
 def load_trained(path: str | os.PathLike, device: str | torch.device = "cpu") -> TrainedModel:
     """Rebuild the network from the config stored in the weights' metadata and load it."""
-    from regiongrasp_cli.train.checkpoint import load_weights
-    from regiongrasp_cli.train.config import config_from_text
-
     state, meta = load_weights(path)
     if meta.get("holds") != "RegionGraspCVAE" or "config" not in meta:
         raise InputError(f"{path} does not hold RegionGrasp-CVAE weights (holds {meta.get('holds', 'unknown')!r})")
-    config = config_from_text(meta["config"])
-    model = RegionGraspCVAE(config.model, num_betas=int(meta.get("num_betas", "0")))
+    config = model_config_from_text(meta["config"])
+    model = RegionGraspCVAE(config, num_betas=int(meta.get("num_betas", "0")))
     try:
         model.load_state_dict(state)
     except RuntimeError as exc:

@@ -1,7 +1,6 @@
-"""Weights and trainer state on disk, written atomically.
+"""Training checkpoints on disk, written atomically.
 
-- weights: safetensors with string metadata (format, config TOML, hand_id, dataset hash,
-  package version, step, what the file holds);
+- weights: through `regiongrasp_cli.model.weights` (safetensors + metadata);
 - trainer state: a plain dict (tensors, numbers, strings) for `torch.load(weights_only=True)`;
 - a checkpoint is a folder `checkpoints/step-XXXXXXXX/` made under a temporary name and
   renamed; `checkpoints/latest` names the newest (replaced atomically).
@@ -15,38 +14,9 @@ from pathlib import Path
 
 import torch
 
-from regiongrasp_cli import __version__
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.model.weights import load_weights, save_weights
 from regiongrasp_cli.outputs import atomic_folder, atomic_path, atomic_write_text
-
-WEIGHTS_FORMAT = "regiongrasp-weights/1"
-
-
-def save_weights(path: str | os.PathLike, state: dict[str, torch.Tensor], metadata: dict[str, str]) -> None:
-    """Write a state dict as safetensors (atomically: temporary file + rename)."""
-    from safetensors.torch import save_file
-
-    path = Path(path)
-    meta = {"format": WEIGHTS_FORMAT, "version": __version__, **{k: str(v) for k, v in metadata.items()}}
-    tensors = {k: v.detach().contiguous().cpu() for k, v in state.items()}
-    with atomic_path(path) as tmp:
-        save_file(tensors, str(tmp), metadata=meta)
-
-
-def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
-    """Read safetensors weights and their metadata."""
-    from safetensors import safe_open
-    from safetensors.torch import load_file
-
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"weights file {path} does not exist")
-    try:
-        with safe_open(str(path), framework="pt") as f:
-            meta = dict(f.metadata() or {})
-        return load_file(str(path)), meta
-    except Exception as exc:  # safetensors raises its own error types on bad files
-        raise InputError(f"{path} is not a readable safetensors file ({exc})") from None
 
 
 def _atomic_torch_save(obj: dict, path: Path) -> None:

@@ -10,11 +10,8 @@ Shapes: B batch, N object points, G patches, V hand vertices, Vh H-Enc points, L
 
 from __future__ import annotations
 
-import csv
 import math
 import os
-import signal
-import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -25,17 +22,19 @@ import torch.distributed as dist
 from torch import nn
 
 from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
+from regiongrasp_cli.metrics.contact import share_in_region
+from regiongrasp_cli.model.config import to_toml
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
 from regiongrasp_cli.model.losses import (
     edge_l1, finger_contact_distance, kl_standard_normal, penetration_loss, pose_prior, region_distance, vertex_l1,
 )
+from regiongrasp_cli.model.weights import load_model_into, load_o_enc_into, save_weights
 from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
-from regiongrasp_cli.train.checkpoint import (
-    latest_checkpoint, load_checkpoint, load_weights, restore_model_and_optimizer, save_checkpoint, save_weights,
-)
-from regiongrasp_cli.train.config import RunConfig, config_from_text, to_toml
+from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
+from regiongrasp_cli.train.config import RunConfig
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
+from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, dist_info, lr_factor, open_run
 
 LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "prior_contact", "val_cr", "seconds"]
 VAL_SEED = 1234
@@ -48,15 +47,6 @@ class TrainResult:
     interrupted: bool
     best_val_cr: float
     last_losses: list[float]  # the loss of every step this call ran
-
-
-def lr_factor(step: int, warmup: int, total: int, min_ratio: float) -> float:
-    """Linear warm-up over `warmup` steps, then cosine from 1 to `min_ratio` at `total`."""
-    if warmup > 0 and step < warmup:
-        return (step + 1) / warmup
-    span = max(1, total - warmup)
-    t = min(1.0, (step - warmup) / span)
-    return min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + math.cos(math.pi * t))
 
 
 def param_groups(model: RegionGraspCVAE, config: RunConfig) -> list[dict]:
@@ -79,54 +69,16 @@ def param_groups(model: RegionGraspCVAE, config: RunConfig) -> list[dict]:
 
 def condition_hit_rate(vertices: torch.Tensor, thumb_pulp: torch.Tensor, obj_points: torch.Tensor,
                        region_points: torch.Tensor) -> torch.Tensor:
-    """The paper's CR per grasp: of the object points nearest to the thumb-pulp vertices
-    (a set), the fraction inside the condition region.
+    """The paper's CR per grasp (`metrics.contact.share_in_region`): of the object points
+    nearest to the thumb-pulp vertices (a set), the fraction inside the condition region.
 
     vertices (B, V, 3), thumb_pulp (P,), obj_points (B, N, 3), region_points (B, N) bool -> (B,).
     """
     pulp = vertices[:, thumb_pulp]  # (B, P, 3)
-    nearest = torch.cdist(pulp, obj_points).argmin(dim=-1)  # (B, P)
-    hit = torch.zeros_like(region_points)
-    hit.scatter_(1, nearest, True)
-    return (hit & region_points).sum(1).float() / hit.sum(1).float()
-
-
-class _Stopper:
-    """Turns SIGINT / SIGTERM into a flag checked between steps (main thread only)."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._old = {}
-
-    def __enter__(self):
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum, frame) -> None:
-        self.requested = True
-
-    def __exit__(self, *exc) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-
-
-def _dist_info() -> tuple[int, int]:
-    if dist.is_available() and dist.is_initialized():
-        return dist.get_rank(), dist.get_world_size()
-    return 0, 1
-
-
-def init_distributed() -> bool:
-    """Join the torchrun process group when WORLD_SIZE > 1 (gloo on CPU, NCCL on CUDA)."""
-    if int(os.environ.get("WORLD_SIZE", "1")) <= 1 or dist.is_initialized():
-        return dist.is_initialized()
-    backend = "nccl" if torch.cuda.is_available() else "gloo"
-    dist.init_process_group(backend)
-    return True
+    nearest = torch.cdist(pulp, obj_points).argmin(dim=-1).cpu().numpy()  # (B, P)
+    region = region_points.cpu().numpy()
+    rates = [share_in_region(picked, mask) for picked, mask in zip(nearest, region)]
+    return torch.tensor(rates, dtype=torch.float32, device=vertices.device)
 
 
 class Trainer:
@@ -138,7 +90,7 @@ class Trainer:
         self.run_dir = Path(run_dir)
         self.device = torch.device(device)
         self.hand = hand
-        self.rank, self.world = _dist_info()
+        self.rank, self.world = dist_info()
         self.progress = progress and self.rank == 0
         tc = config.train
         if data.hand_id and data.hand_id != hand.hand_id:
@@ -162,10 +114,10 @@ class Trainer:
         torch.manual_seed(tc.seed + self.rank)
         self.model = RegionGraspCVAE(config.model, num_betas=hand.num_betas).to(self.device)
         self.o_enc_source = ""
-        if tc.init:
-            self._load_init(tc.init)
+        if tc.init:  # the whole model from trained weights, e.g. the bundled ones
+            self.o_enc_source = load_model_into(self.model, tc.init)
         if tc.o_enc_init:
-            self._load_o_enc(tc.o_enc_init)
+            self.o_enc_source = load_o_enc_into(self.model.o_enc, tc.o_enc_init)
         self.obj_tokens: torch.Tensor | None = None
         if tc.freeze_o_enc:
             if not config.model.condition_net:
@@ -190,28 +142,6 @@ class Trainer:
         self.edges = hand.edges.to(self.device)
 
     # --- set-up helpers -------------------------------------------------------------------
-    def _load_o_enc(self, path: str) -> None:
-        state, meta = load_weights(path)
-        prefix = "encoder." if any(k.startswith("encoder.") for k in state) else "o_enc."
-        sub = {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
-        if not sub:
-            raise InputError(f"{path} holds no O-Enc weights")
-        try:
-            self.model.o_enc.load_state_dict(sub)
-        except RuntimeError as exc:
-            raise InputError(f"{path}: O-Enc weights do not match model.o_enc ({str(exc).splitlines()[0]})") from None
-        self.o_enc_source = f"{Path(path).name}:{meta.get('step', '?')}"
-
-    def _load_init(self, path: str) -> None:
-        """train.init: the whole model from trained weights (float16 bundles are cast up)."""
-        state, meta = load_weights(path)
-        state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
-        try:
-            self.model.load_state_dict(state)
-        except RuntimeError as exc:
-            raise InputError(f"{path}: weights do not match this config's model ({str(exc).splitlines()[0]})") from None
-        self.o_enc_source = f"{Path(path).name}:{meta.get('step', '?')}"
-
     @torch.no_grad()
     def _cache_tokens(self) -> torch.Tensor:
         """Frozen O-Enc: its tokens once per object, (K, G, C)."""
@@ -364,12 +294,12 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         if self.rank == 0:
             (self.run_dir / "config.toml").write_text(to_toml(self.config))
-        log = _CsvLog(self.run_dir / "log.csv", self.step) if self.rank == 0 else None
+        log = CsvLog(self.run_dir / "log.csv", self.step, LOG_FIELDS) if self.rank == 0 else None
         losses: list[float] = []
         interrupted = False
         start_step = self.step
         t0 = time.perf_counter()
-        with _Stopper() as stopper, _progress(self.progress, self.total_steps, self.step) as bar:
+        with Stopper() as stopper, StepProgress(self.progress, self.total_steps, self.step) as bar:
             while self.step < self.total_steps:
                 epoch, offset = divmod(self.step, self.steps_per_epoch)
                 for rows in self.epoch_batches(epoch)[offset:]:
@@ -415,74 +345,6 @@ class Trainer:
                     save_weights(self.run_dir / "best.safetensors", self.model.state_dict(), {**self.metadata(), "val_cr": f"{cr:.4f}"})
             save_weights(self.run_dir / "model.safetensors", self.model.state_dict(), self.metadata())
         return TrainResult(self.run_dir, self.step, interrupted, self.best_val_cr, losses)
-
-
-class _CsvLog:
-    """Append-only CSV; on resume, rows past the checkpoint's step are dropped first."""
-
-    def __init__(self, path: Path, resume_step: int, fields: list[str] = LOG_FIELDS):
-        self.path = path
-        self.fields = fields
-        rows = []
-        if path.is_file() and resume_step > 0:
-            with path.open(newline="") as f:
-                rows = [r for r in csv.DictReader(f) if int(r["step"]) <= resume_step]
-        with path.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=fields)
-            w.writeheader()
-            w.writerows(rows)
-
-    def write(self, row: dict) -> None:
-        with self.path.open("a", newline="") as f:
-            csv.DictWriter(f, fieldnames=self.fields).writerow(row)
-
-
-class _progress:
-    """Rich progress on stderr, transient; silent when disabled or stderr is not a TTY."""
-
-    def __init__(self, enabled: bool, total: int, done: int, label: str = "train"):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.total, self.done, self.label = total, done, label
-
-    def __enter__(self):
-        if not self.enabled:
-            return lambda *a: None
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self._p = Progress(TextColumn(self.label), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                           TextColumn("{task.fields[info]}"), TimeRemainingColumn(),
-                           console=Console(stderr=True), transient=True)
-        self._p.__enter__()
-        task = self._p.add_task("train", total=self.total, completed=self.done, info="")
-
-        def update(step: int, loss: float, best: float) -> None:
-            info = f"loss {loss:.4f}" + (f"  best CR {best:.3f}" if best >= 0 else "")
-            self._p.update(task, completed=step, info=info)
-
-        return update
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self._p.__exit__(*exc)
-
-
-def open_run(config: RunConfig, run_dir: Path, resume: bool, device: str) -> tuple[RunConfig, Path | None, str]:
-    """Shared start of training and pretraining: with `resume`, the run folder's own config
-    and latest checkpoint (refused when there is none); without, refuse a folder that already
-    holds a run. Under torchrun with CUDA each process takes the GPU of its local rank."""
-    ckpt = None
-    if resume:
-        ckpt = latest_checkpoint(run_dir)
-        if ckpt is None:
-            raise InputError(f"nothing to resume in {run_dir} (no checkpoints/latest)")
-        config = config_from_text((run_dir / "config.toml").read_text())
-    elif (run_dir / "checkpoints").exists():
-        raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
-    if init_distributed() and str(device).startswith("cuda"):
-        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"  # one GPU per torchrun process
-        torch.cuda.set_device(device)
-    return config, ckpt, device
 
 
 def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str | os.PathLike, *,

@@ -23,11 +23,13 @@ import torch.distributed as dist
 from torch import nn
 
 from regiongrasp_cli.errors import InputError, RegionGraspError
+from regiongrasp_cli.model.config import to_toml
 from regiongrasp_cli.model.mae import PointMAE, random_patch_mask
+from regiongrasp_cli.model.weights import save_weights
 from regiongrasp_cli.points.patches import group_patches
-from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint, save_weights
-from regiongrasp_cli.train.config import RunConfig, to_toml
-from regiongrasp_cli.train.loop import _CsvLog, _dist_info, _progress, _Stopper, lr_factor, open_run
+from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
+from regiongrasp_cli.train.config import RunConfig
+from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, dist_info, lr_factor, open_run
 
 FIELDS = ["step", "epoch", "lr", "loss", "val_loss", "seconds"]
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
@@ -108,7 +110,7 @@ class Pretrainer:
         self.device = torch.device(device)
         pc = config.pretrain
         self.run_dir = Path(run_dir)
-        self.rank, self.world = _dist_info()
+        self.rank, self.world = dist_info()
         self.progress = progress and self.rank == 0
         k = len(clouds)
         rng = np.random.default_rng(pc.seed)
@@ -200,12 +202,12 @@ class Pretrainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         if self.rank == 0:
             (self.run_dir / "config.toml").write_text(to_toml(self.config))
-        log = _CsvLog(self.run_dir / "log.csv", self.step, FIELDS) if self.rank == 0 else None
+        log = CsvLog(self.run_dir / "log.csv", self.step, FIELDS) if self.rank == 0 else None
         losses: list[float] = []
         start = self.step
         t0 = time.perf_counter()
         val = float("nan")
-        with _Stopper() as stopper, _progress(self.progress, self.total_steps, self.step, "pretrain") as bar:
+        with Stopper() as stopper, StepProgress(self.progress, self.total_steps, self.step, "pretrain") as bar:
             while self.step < self.total_steps:
                 epoch, offset = divmod(self.step, self.steps_per_epoch)
                 stop = False

@@ -1,0 +1,77 @@
+"""The model's weights on disk: safetensors with string metadata (format, config TOML,
+hand_id, dataset hash, package version, step, what the file holds), written atomically.
+
+Training checkpoints (`regiongrasp_cli.train.checkpoint`) and the trained-model loader
+(`load`) both read and write weights through here.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import torch
+
+from regiongrasp_cli import __version__
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.outputs import atomic_path
+
+WEIGHTS_FORMAT = "regiongrasp-weights/1"
+
+
+def save_weights(path: str | os.PathLike, state: dict[str, torch.Tensor], metadata: dict[str, str]) -> None:
+    """Write a state dict as safetensors (atomically: temporary file + rename)."""
+    from safetensors.torch import save_file
+
+    path = Path(path)
+    meta = {"format": WEIGHTS_FORMAT, "version": __version__, **{k: str(v) for k, v in metadata.items()}}
+    tensors = {k: v.detach().contiguous().cpu() for k, v in state.items()}
+    with atomic_path(path) as tmp:
+        save_file(tensors, str(tmp), metadata=meta)
+
+
+def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
+    """Read safetensors weights and their metadata."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"weights file {path} does not exist")
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = dict(f.metadata() or {})
+        return load_file(str(path)), meta
+    except Exception as exc:  # safetensors raises its own error types on bad files
+        raise InputError(f"{path} is not a readable safetensors file ({exc})") from None
+
+
+def weights_label(path: str | os.PathLike, meta: dict[str, str]) -> str:
+    """'<file name>:<step>': where loaded weights came from, as training metadata records it."""
+    return f"{Path(path).name}:{meta.get('step', '?')}"
+
+
+def load_o_enc_into(o_enc: torch.nn.Module, path: str | os.PathLike) -> str:
+    """Load a pretrained O-Enc from a Point-MAE file (`encoder.*`, from `regiongrasp pretrain`)
+    or trained RegionGrasp-CVAE weights (`o_enc.*`) into `o_enc`; returns `weights_label`."""
+    state, meta = load_weights(path)
+    prefix = "encoder." if any(k.startswith("encoder.") for k in state) else "o_enc."
+    sub = {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
+    if not sub:
+        raise InputError(f"{path} holds no O-Enc weights")
+    try:
+        o_enc.load_state_dict(sub)
+    except RuntimeError as exc:
+        raise InputError(f"{path}: O-Enc weights do not match model.o_enc ({str(exc).splitlines()[0]})") from None
+    return weights_label(path, meta)
+
+
+def load_model_into(model: torch.nn.Module, path: str | os.PathLike) -> str:
+    """Load whole-model weights (float16 bundles are cast up) into `model`; returns `weights_label`."""
+    state, meta = load_weights(path)
+    state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
+    try:
+        model.load_state_dict(state)
+    except RuntimeError as exc:
+        raise InputError(f"{path}: weights do not match this config's model ({str(exc).splitlines()[0]})") from None
+    return weights_label(path, meta)

@@ -1,0 +1,136 @@
+"""Run plumbing shared by `regiongrasp train` (`loop`) and `regiongrasp pretrain` (`pretrain`):
+opening a run folder (fresh or resumed), the torchrun process group, SIGINT/SIGTERM turned
+into a stop between steps, the CSV log, the progress bar on stderr and the learning-rate
+schedule."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import sys
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.train.checkpoint import latest_checkpoint
+from regiongrasp_cli.train.config import RunConfig, config_from_text
+
+
+def lr_factor(step: int, warmup: int, total: int, min_ratio: float) -> float:
+    """Linear warm-up over `warmup` steps, then cosine from 1 to `min_ratio` at `total`."""
+    if warmup > 0 and step < warmup:
+        return (step + 1) / warmup
+    span = max(1, total - warmup)
+    t = min(1.0, (step - warmup) / span)
+    return min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + math.cos(math.pi * t))
+
+
+class Stopper:
+    """Turns SIGINT / SIGTERM into a flag checked between steps (main thread only)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old = {}
+
+    def __enter__(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.requested = True
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def dist_info() -> tuple[int, int]:
+    """(rank, world size) of this process; (0, 1) outside torchrun."""
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
+
+
+def init_distributed() -> bool:
+    """Join the torchrun process group when WORLD_SIZE > 1 (gloo on CPU, NCCL on CUDA)."""
+    if int(os.environ.get("WORLD_SIZE", "1")) <= 1 or dist.is_initialized():
+        return dist.is_initialized()
+    backend = "nccl" if torch.cuda.is_available() else "gloo"
+    dist.init_process_group(backend)
+    return True
+
+
+class CsvLog:
+    """Append-only CSV; on resume, rows past the checkpoint's step are dropped first."""
+
+    def __init__(self, path: Path, resume_step: int, fields: list[str]):
+        self.path = path
+        self.fields = fields
+        rows = []
+        if path.is_file() and resume_step > 0:
+            with path.open(newline="") as f:
+                rows = [r for r in csv.DictReader(f) if int(r["step"]) <= resume_step]
+        with path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=fields)
+            w.writeheader()
+            w.writerows(rows)
+
+    def write(self, row: dict) -> None:
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.fields).writerow(row)
+
+
+class StepProgress:
+    """Rich progress on stderr, transient; silent when disabled or stderr is not a TTY."""
+
+    def __init__(self, enabled: bool, total: int, done: int, label: str = "train"):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.total, self.done, self.label = total, done, label
+
+    def __enter__(self):
+        if not self.enabled:
+            return lambda *a: None
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._p = Progress(TextColumn(self.label), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                           TextColumn("{task.fields[info]}"), TimeRemainingColumn(),
+                           console=Console(stderr=True), transient=True)
+        self._p.__enter__()
+        task = self._p.add_task("train", total=self.total, completed=self.done, info="")
+
+        def update(step: int, loss: float, best: float) -> None:
+            info = f"loss {loss:.4f}" + (f"  best CR {best:.3f}" if best >= 0 else "")
+            self._p.update(task, completed=step, info=info)
+
+        return update
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self._p.__exit__(*exc)
+
+
+def open_run(config: RunConfig, run_dir: Path, resume: bool, device: str) -> tuple[RunConfig, Path | None, str]:
+    """Shared start of training and pretraining: with `resume`, the run folder's own config
+    and latest checkpoint (refused when there is none); without, refuse a folder that already
+    holds a run. Under torchrun with CUDA each process takes the GPU of its local rank."""
+    ckpt = None
+    if resume:
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise InputError(f"nothing to resume in {run_dir} (no checkpoints/latest)")
+        config = config_from_text((run_dir / "config.toml").read_text())
+    elif (run_dir / "checkpoints").exists():
+        raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
+    if init_distributed() and str(device).startswith("cuda"):
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"  # one GPU per torchrun process
+        torch.cuda.set_device(device)
+    return config, ckpt, device
