@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from regiongrasp_cli.hand import build_open_hand as B
+from tests.tools import build_open_hand as B
 
 
 def test_rotation_between_takes_a_to_b():

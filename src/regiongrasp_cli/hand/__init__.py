@@ -6,7 +6,8 @@
 
 The open hand's frame (metres): origin at the wrist joint, fingers along +x, palm facing +y,
 thumb on the +z side (a right hand); flexion is a positive rotation about each joint's
-flexion axis (close to +z for the four fingers). See `build_open_hand` and `derive`.
+flexion axis (close to +z for the four fingers). See `derive` and the
+build script `tests/tools/build_open_hand.py`.
 """
 
 from regiongrasp_cli.hand.asset import HandAsset, load_hand

@@ -159,7 +159,7 @@ def load_hand(name: str = "open", mano_model: str | os.PathLike | None = None) -
         if not OPEN_HAND.is_file():
             raise InputError(
                 f"the bundled open hand is missing ({OPEN_HAND}); rebuild it with "
-                "python -m regiongrasp_cli.hand.build_open_hand"
+                "tests/tools/build_open_hand.py (a developer script, needs anny)"
             )
         return read_asset(OPEN_HAND)
     if name == "mano":

@@ -3,7 +3,7 @@
 Run once, by a developer, with the optional extra installed:
 
     pip install 'regiongrasp[build-hand]'          # anny (Apache-2.0 code, CC0 data)
-    ANNY_CACHE_DIR=~/.cache/anny python -m regiongrasp_cli.hand.build_open_hand
+    ANNY_CACHE_DIR=~/.cache/anny PYTHONPATH=src python tests/tools/build_open_hand.py
 
 What it does, step by step (every random draw comes from a fixed seed, so the same anny
 version gives the same file):
@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from regiongrasp_cli.hand.asset import OPEN_HAND as ASSET  # the bundled asset this script writes
+
 N_SHAPES = 256
 SEED = 0
 NUM_BETAS = 10
@@ -60,7 +62,6 @@ BONE_TO_JOINT = {
 }
 # anny finger number -> its three phalanx bones (thumb = 1).
 FINGER_BONES = {k: tuple(f"finger{k}-{i}.R" for i in (1, 2, 3)) for k in range(1, 6)}
-ASSET = Path(__file__).resolve().parent / "assets" / "open_hand.npz"
 
 
 def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
