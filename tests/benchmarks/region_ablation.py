@@ -73,8 +73,9 @@ def main() -> None:
     common = ["--dataset", str(grasps), "--config", "cpu", "--threads", "1", "--max-steps", str(steps),
               "--set", "train.val_every=50",
               "--set", "train.val_fraction=0.15", "--set", "train.checkpoint_every=250", "--set", "optim.warmup_steps=50"]
-    # "full": the cpu model with O-Enc frozen at random init (tokens cached; no pretraining, to
-    # keep this cheap), so only CRE / H-Enc / HOI / VAE learn. "pointnet": Table 3 row 1.
+    # "full": the cpu model with O-Enc frozen (the bundled weights' pretrained O-Enc, tokens
+    # cached; a frozen random one is refused), so only CRE / H-Enc / HOI / VAE learn.
+    # "pointnet": Table 3 row 1.
     runs = {"full": [],
             "pointnet": ["--set", "model.condition_net=false", "--set", "model.hoi_net=false",
                          "--set", "train.freeze_o_enc=false"]}

@@ -1,6 +1,8 @@
 """`regiongrasp train` and `regiongrasp pretrain` through the Typer app and main()."""
 
+import io
 import json
+import sys
 
 import pytest
 import trimesh
@@ -66,3 +68,135 @@ def test_pretrain_command(tmp_path, tiny_toml, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and len(err.strip().splitlines()) == 1
+
+
+def _one_error_line(capsys, argv, match):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and err[0].startswith("error:") and match in err[0], err
+    return err[0]
+
+
+def test_plain_train_never_freezes_a_random_o_enc(tiny_dataset, tiny_toml, tmp_path, capsys):
+    """A frozen O-Enc with nothing to load is the bundled one; one that cannot be is refused."""
+    base = ["train", "--dataset", str(tiny_dataset), "--out", str(tmp_path / "r"), "--config", str(tiny_toml)]
+    _one_error_line(capsys, base + ["--set", "train.freeze_o_enc=true"], "needs a pretrained O-Enc")
+    assert not (tmp_path / "r" / "checkpoints").exists()
+
+
+def test_resume_with_max_steps_extends_a_finished_run(tiny_dataset, tiny_toml, tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--dataset", str(tiny_dataset), "--out", str(out), "--config", str(tiny_toml), "--json"]
+    r = runner.invoke(app, args + ["--max-steps", "2"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["step"] == 2
+    r = runner.invoke(app, args + ["--resume", "--max-steps", "4"])
+    assert r.exit_code == 0, r.output
+    facts = json.loads(r.stdout)
+    assert facts["step"] == 4 and facts["model"]
+    assert [row.split(",")[0] for row in (out / "log.csv").read_text().splitlines()[1:]] == ["1", "2", "3", "4"]
+    assert "max_steps = 4" in (out / "config.toml").read_text()
+    _one_error_line(capsys, args + ["--resume", "--max-steps", "3"], "at step 4")
+    # pretrain extends the same way
+    d = tmp_path / "meshes"
+    d.mkdir()
+    for i in range(5):
+        trimesh.creation.box((0.03 + 0.01 * i, 0.04, 0.05)).export(d / f"b{i}.obj")
+    pargs = ["pretrain", "--objects", str(d), "--out", str(tmp_path / "p"), "--config", str(tiny_toml), "--json"]
+    assert json.loads(runner.invoke(app, pargs + ["--max-steps", "2"]).stdout)["step"] == 2
+    r = runner.invoke(app, pargs + ["--resume", "--max-steps", "3"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["step"] == 3
+
+
+def test_train_refuses_non_finite_numbers_and_negative_steps(tiny_dataset, tiny_toml, tmp_path, capsys):
+    base = ["train", "--dataset", str(tiny_dataset), "--out", str(tmp_path / "r"), "--config", str(tiny_toml)]
+    _one_error_line(capsys, base + ["--set", "optim.lr=nan"], "optim.lr must be a finite number, got nan")
+    _one_error_line(capsys, base + ["--set", "optim.lr=inf"], "optim.lr must be a finite number, got inf")
+    _one_error_line(capsys, base + ["--set", "loss.kl=-inf"], "loss.kl must be a finite number")
+    _one_error_line(capsys, base + ["--max-steps", "-1"], "--max-steps must be positive, got -1")
+    _one_error_line(capsys, base + ["--set", "train.max_steps=-1"], "train.max_steps must be >= 0")
+    pre = ["pretrain", "--objects", str(tiny_dataset), "--out", str(tmp_path / "p"), "--config", str(tiny_toml)]
+    _one_error_line(capsys, pre + ["--set", "pretrain.lr=nan"], "pretrain.lr must be a finite number")
+    _one_error_line(capsys, pre + ["--max-steps", "-1"], "--max-steps must be positive")
+    assert not (tmp_path / "r").exists() and not (tmp_path / "p").exists()
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
+def test_signal_checkpoints_then_exits_non_zero(tiny_dataset, tiny_toml, tmp_path, sig, code):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from regiongrasp_cli.train.checkpoint import latest_checkpoint
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src"), "OMP_NUM_THREADS": "1"}
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name("cli_worker.py")), "--dataset", str(tiny_dataset),
+                             "--out", str(out), "--config", str(tiny_toml), "--max-steps", "40"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = out / "log.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not log.is_file() or len(log.read_text().splitlines()) < 3):
+        time.sleep(0.2)
+    proc.send_signal(getattr(signal, sig))
+    stdout, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    lines = err.strip().splitlines()
+    step = int(latest_checkpoint(out).name.split("-")[1])
+    assert len(lines) == 1 and f"stopped by {sig} at step {step}" in lines[0] and "--resume" in lines[0], err
+    assert 2 <= step < 40 and stdout == "" and not (out / "model.safetensors").exists()
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_on_a_terminal_only(tiny_config, tiny_dataset, hand_spec, tmp_path, monkeypatch):
+    from regiongrasp_cli.train.loop import run_training
+    from regiongrasp_cli.train.pretrain import run_pretraining
+
+    from .conftest import euclidean_region
+
+    monkeypatch.setenv("TERM", "xterm")
+    for progress, tty, name in [(True, True, "a"), (False, True, "b"), (True, False, "c")]:
+        stream = _Terminal() if tty else io.StringIO()
+        monkeypatch.setattr(sys, "stderr", stream)
+        run_training(tiny_config, tiny_dataset, tmp_path / name, hand=hand_spec, region_fn=euclidean_region,
+                     progress=progress, stop_after=3)
+        text = stream.getvalue()
+        if progress and tty:
+            assert "train" in text and "3/8" in text and "0:00:" in text, text  # the bar, steps done of total, ETA
+        else:
+            assert text == ""
+    d = tmp_path / "meshes"
+    d.mkdir()
+    for i in range(5):
+        trimesh.creation.box((0.03 + 0.01 * i, 0.04, 0.05)).export(d / f"b{i}.obj")
+    stream = _Terminal()
+    monkeypatch.setattr(sys, "stderr", stream)
+    run_pretraining(tiny_config, d, tmp_path / "p", progress=True, stop_after=2)
+    assert "pretrain" in stream.getvalue()
+
+
+def test_quiet_turns_the_progress_bar_off(tiny_dataset, tiny_toml, tmp_path, monkeypatch):
+    from regiongrasp_cli.train import loop, pretrain
+
+    seen = {}
+
+    def fake(*args, progress=True, **kwargs):
+        seen["progress"] = progress
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(loop, "run_training", fake)
+    monkeypatch.setattr(pretrain, "run_pretraining", fake)
+    for quiet in (False, True):
+        runner.invoke(app, ["train", "--dataset", str(tiny_dataset), "--out", str(tmp_path / "r"), "--config", str(tiny_toml)]
+                      + (["--quiet"] if quiet else []))
+        assert seen.pop("progress") is not quiet
+        runner.invoke(app, ["pretrain", "--objects", str(tiny_dataset), "--out", str(tmp_path / "p"), "--config", str(tiny_toml)]
+                      + (["-q"] if quiet else []))
+        assert seen.pop("progress") is not quiet

@@ -56,14 +56,40 @@ def test_every_parameter_group_gets_gradient_and_changes(tiny_config, tiny_datas
 
 
 def test_frozen_o_enc_stays_fixed_and_uses_cached_tokens(tiny_dataset, hand_spec, tmp_path):
+    from regiongrasp_cli.model.weights import save_weights
+
     cfg = load_config("cpu", tiny_overrides() + ["train.freeze_o_enc=true"])
-    with pytest.warns(Warning, match="o_enc_init"):
-        trainer = Trainer(cfg, _data(cfg, tiny_dataset), hand_spec, tmp_path / "run", progress=False)
+    data = _data(cfg, tiny_dataset)
+    # never a frozen random O-Enc: the default (the bundled O-Enc) does not fit the tiny model -> refused
+    with pytest.raises(InputError, match=r"freeze_o_enc = true needs a pretrained O-Enc.*train.o_enc_init=PATH"):
+        Trainer(cfg, data, hand_spec, tmp_path / "run", progress=False)
+    source = Trainer(load_config("cpu", tiny_overrides()), data, hand_spec, tmp_path / "src", progress=False)
+    pretrained = {f"o_enc.{k}": v for k, v in source.model.o_enc.state_dict().items()}
+    save_weights(tmp_path / "o_enc.safetensors", pretrained, {"step": "7"})
+    cfg = load_config("cpu", tiny_overrides() + ["train.freeze_o_enc=true", f"train.o_enc_init={tmp_path / 'o_enc.safetensors'}"])
+    trainer = Trainer(cfg, data, hand_spec, tmp_path / "run", progress=False)
+    assert trainer.o_enc_source == "o_enc.safetensors:7"
     assert trainer.obj_tokens is not None and trainer.obj_tokens.shape == (2, 16, 32)
     before = {n: p.detach().clone() for n, p in trainer.model.o_enc.named_parameters()}
     trainer.train_step(trainer.epoch_batches(0)[0])
     assert all(torch.equal(before[n], p) for n, p in trainer.model.o_enc.named_parameters())
     assert all(g["name"] != "o_enc" for g in trainer.optimizer.param_groups)
+
+
+def test_plain_frozen_o_enc_is_the_bundled_pretrained_one(tiny_dataset, hand_spec, tmp_path):
+    """cpu.toml freezes O-Enc; with no train.o_enc_init / train.init it is the bundled weights' O-Enc."""
+    from regiongrasp_cli.grasps.sampler import default_weights_path
+
+    sizes = [o for o in tiny_overrides() if not o.startswith("model.o_enc.")]  # the cpu config's O-Enc
+    cfg = load_config("cpu", sizes + ["train.freeze_o_enc=true"])
+    trainer = Trainer(cfg, _data(cfg, tiny_dataset), hand_spec, tmp_path / "run", progress=False)
+    path = default_weights_path()
+    bundled, _ = load_weights(path)
+    assert trainer.o_enc_source.startswith(path.name + ":")
+    for name, p in trainer.model.o_enc.state_dict().items():
+        assert torch.equal(p, bundled[f"o_enc.{name}"].float()), name
+    assert trainer.obj_tokens is not None and trainer.metadata()["o_enc_init"] == trainer.o_enc_source
+    assert all(not p.requires_grad for p in trainer.model.o_enc.parameters())
 
 
 def test_tiny_overfit(hand_spec, tmp_path):

@@ -120,3 +120,15 @@ def config_overrides(section: str, overrides: list[str] | None, seed: int | None
     if max_steps is not None:
         sets.append(f"{section}.max_steps={max_steps}")
     return sets
+
+
+def exit_if_stopped(run_dir: Any, step: int, signum: int) -> None:
+    """A training run stopped by SIGINT / SIGTERM (its checkpoint already written): one line
+    on stderr and exit 128 + the signal's number (130 / 143), as a shell reports it."""
+    if not signum:
+        return
+    import signal
+
+    print(f"{run_dir}: stopped by {signal.Signals(signum).name} at step {step}, checkpoint written; "
+          "continue with --resume", file=sys.stderr)
+    raise typer.Exit(128 + signum)

@@ -1,8 +1,8 @@
 """Typed configuration of every network component; each `build()` makes its module.
 
 Field defaults are the paper's sizes (see configs/paper.toml); configs/cpu.toml is smaller.
-The TOML codec of these dataclasses (`from_dict`, `to_dict`, `to_toml`; unknown keys and
-ill-typed values raise InputError) is here too: the run config (`regiongrasp_cli.train.config`)
+The TOML codec of these dataclasses (`from_dict`, `to_dict`, `to_toml`; unknown keys,
+ill-typed values and non-finite numbers raise InputError) is here too: the run config (`regiongrasp_cli.train.config`)
 nests ModelConfig as its `[model]` table, and trained weights embed that TOML, of which the
 model reads back only its own table (`model_config_from_text`).
 """
@@ -10,6 +10,7 @@ model reads back only its own table (`model_config_from_text`).
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -144,6 +145,8 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"config {where} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise InputError(f"config {where} must be a finite number, got {value!r}")
         return float(value)
     if tp is str:
         if not isinstance(value, str):

@@ -7,6 +7,7 @@ one of those names is accepted wherever a config is asked for.
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -156,6 +157,15 @@ def config_from_text(text: str) -> RunConfig:
     return from_dict(RunConfig, tomllib.loads(text))
 
 
+def with_max_steps(config: RunConfig, section: str, max_steps: int) -> RunConfig:
+    """`config` with `<section>.max_steps` (section "train" or "pretrain") replaced, e.g. to
+    extend a resumed run; refused unless positive."""
+    if max_steps < 1:
+        raise InputError(f"--max-steps must be a positive number of steps, got {max_steps}")
+    part = dataclasses.replace(getattr(config, section), max_steps=max_steps)
+    return dataclasses.replace(config, **{section: part})
+
+
 def validate(config: RunConfig) -> None:
     m = config.model
     if m.hoi_net and not m.condition_net:
@@ -183,6 +193,9 @@ def validate(config: RunConfig) -> None:
     for name in ("prior_region", "prior_penetration", "prior_pose", "prior_contact"):
         if getattr(config.loss, name) < 0.0:
             raise InputError(f"config loss.{name} must be >= 0")
+    for section in ("train", "pretrain"):
+        if getattr(config, section).max_steps < 0:
+            raise InputError(f"config {section}.max_steps must be >= 0 (0: the epochs decide)")
     if config.train.batch_size < 1 or config.pretrain.batch_size < 1:
         raise InputError("config batch sizes must be positive")
     if not 0.0 <= config.train.val_fraction < 1.0:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import os
 import time
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from regiongrasp_cli.errors import InputError, RegionGraspError, RegionGraspWarning
+from regiongrasp_cli.errors import InputError, RegionGraspError
 from regiongrasp_cli.metrics.contact import share_in_region
 from regiongrasp_cli.model.config import to_toml
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
@@ -34,7 +33,7 @@ from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_
 from regiongrasp_cli.train.config import RunConfig
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
-from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, dist_info, lr_factor, open_run
+from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, check_extension, dist_info, lr_factor, open_run
 
 LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "prior_contact", "val_cr", "seconds"]
 VAL_SEED = 1234
@@ -47,6 +46,7 @@ class TrainResult:
     interrupted: bool
     best_val_cr: float
     last_losses: list[float]  # the loss of every step this call ran
+    stop_signal: int = 0  # the signal (SIGINT / SIGTERM) that stopped the run, 0: none
 
 
 def param_groups(model: RegionGraspCVAE, config: RunConfig) -> list[dict]:
@@ -122,8 +122,8 @@ class Trainer:
         if tc.freeze_o_enc:
             if not config.model.condition_net:
                 raise InputError("config train.freeze_o_enc needs model.condition_net = true")
-            if not tc.o_enc_init and not tc.init:
-                warnings.warn("train.freeze_o_enc is set without train.o_enc_init: O-Enc stays at random init", RegionGraspWarning)
+            if not tc.o_enc_init and not tc.init:  # never a frozen random O-Enc
+                self.o_enc_source = self._load_bundled_o_enc()
             for p in self.model.o_enc.parameters():
                 p.requires_grad_(False)
             self.obj_tokens = self._cache_tokens()
@@ -142,6 +142,18 @@ class Trainer:
         self.edges = hand.edges.to(self.device)
 
     # --- set-up helpers -------------------------------------------------------------------
+    def _load_bundled_o_enc(self) -> str:
+        """A frozen O-Enc with no train.o_enc_init / train.init: the pretrained O-Enc inside the
+        bundled weights; refused (one line) when they are missing or do not fit model.o_enc."""
+        from regiongrasp_cli.grasps.sampler import default_weights_path
+
+        try:
+            return load_o_enc_into(self.model.o_enc, default_weights_path())
+        except InputError as exc:
+            raise InputError(f"train.freeze_o_enc = true needs a pretrained O-Enc and the bundled one cannot serve "
+                             f"({exc}); set train.o_enc_init=PATH (from regiongrasp pretrain) or "
+                             f"train.freeze_o_enc=false") from None
+
     @torch.no_grad()
     def _cache_tokens(self) -> torch.Tensor:
         """Frozen O-Enc: its tokens once per object, (K, G, C)."""
@@ -296,7 +308,6 @@ class Trainer:
             (self.run_dir / "config.toml").write_text(to_toml(self.config))
         log = CsvLog(self.run_dir / "log.csv", self.step, LOG_FIELDS) if self.rank == 0 else None
         losses: list[float] = []
-        interrupted = False
         start_step = self.step
         t0 = time.perf_counter()
         with Stopper() as stopper, StepProgress(self.progress, self.total_steps, self.step) as bar:
@@ -335,7 +346,7 @@ class Trainer:
                 else:
                     continue
                 break
-            interrupted = stopper.requested
+            interrupted, stop_signal = stopper.requested, stopper.signum
         self.save()
         if self.rank == 0 and self.step >= self.total_steps:
             if tc.val_every:
@@ -344,19 +355,21 @@ class Trainer:
                     self.best_val_cr = cr
                     save_weights(self.run_dir / "best.safetensors", self.model.state_dict(), {**self.metadata(), "val_cr": f"{cr:.4f}"})
             save_weights(self.run_dir / "model.safetensors", self.model.state_dict(), self.metadata())
-        return TrainResult(self.run_dir, self.step, interrupted, self.best_val_cr, losses)
+        return TrainResult(self.run_dir, self.step, interrupted, self.best_val_cr, losses, stop_signal)
 
 
 def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str | os.PathLike, *,
                  resume: bool = False, hand: HandSpec | None = None, region_fn=None, object_loader=None,
-                 device: str = "cpu", progress: bool = True, stop_after: int | None = None) -> TrainResult:
+                 device: str = "cpu", progress: bool = True, stop_after: int | None = None,
+                 max_steps: int | None = None) -> TrainResult:
     """Load data, build or restore a Trainer, and fit. `resume=True` takes the run folder's
-    config and latest checkpoint."""
+    config and latest checkpoint; `max_steps` replaces train.max_steps (with `resume`: extends
+    the run, finished or not; the cosine schedule then spans the new total)."""
     from regiongrasp_cli.train.dataset import default_region_fn, load_training_data
     from regiongrasp_cli.train.handspec import load_hand_spec
 
     run_dir = Path(run_dir)
-    config, ckpt, device = open_run(config, run_dir, resume, device)
+    config, ckpt, device = open_run(config, run_dir, resume, device, section="train", max_steps=max_steps)
     m = config.model
     hand = hand or load_hand_spec(config.train.hand, m.h_enc.num_points)
     data = load_training_data(dataset_dir, num_points=m.num_points, num_patches=m.o_enc.num_patches,
@@ -366,4 +379,5 @@ def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str
     trainer = Trainer(config, data, hand, run_dir, device=device, progress=progress)
     if ckpt is not None:
         trainer.restore(ckpt)
+        check_extension(trainer.step, trainer.total_steps)
     return trainer.fit(stop_after=stop_after)

@@ -29,7 +29,7 @@ from regiongrasp_cli.model.weights import save_weights
 from regiongrasp_cli.points.patches import group_patches
 from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
 from regiongrasp_cli.train.config import RunConfig
-from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, dist_info, lr_factor, open_run
+from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, check_extension, dist_info, lr_factor, open_run
 
 FIELDS = ["step", "epoch", "lr", "loss", "val_loss", "seconds"]
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
@@ -42,6 +42,7 @@ class PretrainResult:
     interrupted: bool
     last_losses: list[float]
     val_loss: float
+    stop_signal: int = 0  # the signal (SIGINT / SIGTERM) that stopped the run, 0: none
 
 
 def random_rotations(batch: int, generator: torch.Generator) -> torch.Tensor:
@@ -234,24 +235,27 @@ class Pretrainer:
                         break
                 if stop:
                     break
-            interrupted = stopper.requested
+            interrupted, stop_signal = stopper.requested, stopper.signum
         val = self.validate()
         self.save()
         if self.rank == 0 and self.step >= self.total_steps:
             save_weights(self.run_dir / "o_enc.safetensors", self.model.state_dict(), {**self.metadata(), "val_loss": f"{val:.6f}"})
-        return PretrainResult(self.run_dir, self.step, interrupted, losses, val)
+        return PretrainResult(self.run_dir, self.step, interrupted, losses, val, stop_signal)
 
 
 def run_pretraining(config: RunConfig, source: str | os.PathLike, run_dir: str | os.PathLike, *,
                     resume: bool = False, progress: bool = True, stop_after: int | None = None,
-                    device: str = "cpu") -> PretrainResult:
+                    device: str = "cpu", max_steps: int | None = None) -> PretrainResult:
+    """Load the clouds, build or restore a Pretrainer, and fit; `resume` and `max_steps` as in
+    `loop.run_training` (on pretrain.max_steps)."""
     import hashlib
 
     run_dir = Path(run_dir)
-    config, ckpt, device = open_run(config, run_dir, resume, device)
+    config, ckpt, device = open_run(config, run_dir, resume, device, section="pretrain", max_steps=max_steps)
     ids, clouds = load_clouds(source, config.model.num_points, config.train.object_seed)
     digest = hashlib.sha256(clouds.tobytes()).hexdigest()[:16]
     trainer = Pretrainer(config, clouds, run_dir, progress=progress, source_hash=digest, device=device)
     if ckpt is not None:
         trainer.restore(ckpt)
+        check_extension(trainer.step, trainer.total_steps)
     return trainer.fit(stop_after=stop_after)

@@ -17,7 +17,7 @@ import torch.distributed as dist
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.train.checkpoint import latest_checkpoint
-from regiongrasp_cli.train.config import RunConfig, config_from_text
+from regiongrasp_cli.train.config import RunConfig, config_from_text, with_max_steps
 
 
 def lr_factor(step: int, warmup: int, total: int, min_ratio: float) -> float:
@@ -30,10 +30,12 @@ def lr_factor(step: int, warmup: int, total: int, min_ratio: float) -> float:
 
 
 class Stopper:
-    """Turns SIGINT / SIGTERM into a flag checked between steps (main thread only)."""
+    """Turns SIGINT / SIGTERM into a flag checked between steps (main thread only);
+    `signum` keeps which signal asked (0: none)."""
 
     def __init__(self) -> None:
         self.requested = False
+        self.signum = 0
         self._old = {}
 
     def __enter__(self):
@@ -46,6 +48,7 @@ class Stopper:
 
     def _handle(self, signum, frame) -> None:
         self.requested = True
+        self.signum = self.signum or int(signum)
 
     def __exit__(self, *exc) -> None:
         for sig, old in self._old.items():
@@ -118,10 +121,18 @@ class StepProgress:
             self._p.__exit__(*exc)
 
 
-def open_run(config: RunConfig, run_dir: Path, resume: bool, device: str) -> tuple[RunConfig, Path | None, str]:
+def check_extension(step: int, total_steps: int) -> None:
+    """A resumed run cannot be cut below the step its checkpoint reached."""
+    if step > total_steps:
+        raise InputError(f"the run is at step {step}; --max-steps {total_steps} would not extend it")
+
+
+def open_run(config: RunConfig, run_dir: Path, resume: bool, device: str, *, section: str = "train",
+             max_steps: int | None = None) -> tuple[RunConfig, Path | None, str]:
     """Shared start of training and pretraining: with `resume`, the run folder's own config
     and latest checkpoint (refused when there is none); without, refuse a folder that already
-    holds a run. Under torchrun with CUDA each process takes the GPU of its local rank."""
+    holds a run. `max_steps` replaces `<section>.max_steps` (with `resume`: extends the run,
+    finished or not). Under torchrun with CUDA each process takes the GPU of its local rank."""
     ckpt = None
     if resume:
         ckpt = latest_checkpoint(run_dir)
@@ -130,6 +141,8 @@ def open_run(config: RunConfig, run_dir: Path, resume: bool, device: str) -> tup
         config = config_from_text((run_dir / "config.toml").read_text())
     elif (run_dir / "checkpoints").exists():
         raise InputError(f"{run_dir} already holds a run; pass --resume or choose another --out")
+    if max_steps is not None:
+        config = with_max_steps(config, section, max_steps)
     if init_distributed() and str(device).startswith("cuda"):
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"  # one GPU per torchrun process
         torch.cuda.set_device(device)
