@@ -15,10 +15,12 @@ import pytest
 import torch
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.train.checkpoint import latest_checkpoint, load_weights
+from regiongrasp_cli.model.weights import load_weights
+from regiongrasp_cli.train.checkpoint import latest_checkpoint
 from regiongrasp_cli.train.config import load_config
 from regiongrasp_cli.train.dataset import load_training_data
-from regiongrasp_cli.train.loop import Trainer, condition_hit_rate, lr_factor, run_training
+from regiongrasp_cli.train.loop import Trainer, condition_hit_rate, run_training
+from regiongrasp_cli.train.run import lr_factor
 from regiongrasp_cli.train.handspec import make_hand_spec
 
 from .conftest import euclidean_region, tiny_overrides
@@ -54,14 +56,40 @@ def test_every_parameter_group_gets_gradient_and_changes(tiny_config, tiny_datas
 
 
 def test_frozen_o_enc_stays_fixed_and_uses_cached_tokens(tiny_dataset, hand_spec, tmp_path):
+    from regiongrasp_cli.model.weights import save_weights
+
     cfg = load_config("cpu", tiny_overrides() + ["train.freeze_o_enc=true"])
-    with pytest.warns(Warning, match="o_enc_init"):
-        trainer = Trainer(cfg, _data(cfg, tiny_dataset), hand_spec, tmp_path / "run", progress=False)
+    data = _data(cfg, tiny_dataset)
+    # never a frozen random O-Enc: the default (the bundled O-Enc) does not fit the tiny model -> refused
+    with pytest.raises(InputError, match=r"freeze_o_enc = true needs a pretrained O-Enc.*train.o_enc_init=PATH"):
+        Trainer(cfg, data, hand_spec, tmp_path / "run", progress=False)
+    source = Trainer(load_config("cpu", tiny_overrides()), data, hand_spec, tmp_path / "src", progress=False)
+    pretrained = {f"o_enc.{k}": v for k, v in source.model.o_enc.state_dict().items()}
+    save_weights(tmp_path / "o_enc.safetensors", pretrained, {"step": "7"})
+    cfg = load_config("cpu", tiny_overrides() + ["train.freeze_o_enc=true", f"train.o_enc_init={tmp_path / 'o_enc.safetensors'}"])
+    trainer = Trainer(cfg, data, hand_spec, tmp_path / "run", progress=False)
+    assert trainer.o_enc_source == "o_enc.safetensors:7"
     assert trainer.obj_tokens is not None and trainer.obj_tokens.shape == (2, 16, 32)
     before = {n: p.detach().clone() for n, p in trainer.model.o_enc.named_parameters()}
     trainer.train_step(trainer.epoch_batches(0)[0])
     assert all(torch.equal(before[n], p) for n, p in trainer.model.o_enc.named_parameters())
     assert all(g["name"] != "o_enc" for g in trainer.optimizer.param_groups)
+
+
+def test_plain_frozen_o_enc_is_the_bundled_pretrained_one(tiny_dataset, hand_spec, tmp_path):
+    """cpu.toml freezes O-Enc; with no train.o_enc_init / train.init it is the bundled weights' O-Enc."""
+    from regiongrasp_cli.grasps.sampler import default_weights_path
+
+    sizes = [o for o in tiny_overrides() if not o.startswith("model.o_enc.")]  # the cpu config's O-Enc
+    cfg = load_config("cpu", sizes + ["train.freeze_o_enc=true"])
+    trainer = Trainer(cfg, _data(cfg, tiny_dataset), hand_spec, tmp_path / "run", progress=False)
+    path = default_weights_path()
+    bundled, _ = load_weights(path)
+    assert trainer.o_enc_source.startswith(path.name + ":")
+    for name, p in trainer.model.o_enc.state_dict().items():
+        assert torch.equal(p, bundled[f"o_enc.{name}"].float()), name
+    assert trainer.obj_tokens is not None and trainer.metadata()["o_enc_init"] == trainer.o_enc_source
+    assert all(not p.requires_grad for p in trainer.model.o_enc.parameters())
 
 
 def test_tiny_overfit(hand_spec, tmp_path):
@@ -161,10 +189,13 @@ def test_load_trained_rebuilds_the_model(tiny_config, tiny_dataset, hand_spec, t
                  progress=False, stop_after=8)
     trained = load_trained(tmp_path / "a" / "model.safetensors")
     assert trained.hand_id == "tiny-hand" and torch.equal(trained.hand_point_idx, hand_spec.point_idx)
-    assert trained.config == tiny_config and not trained.model.training
+    assert trained.config == tiny_config.model and not trained.model.training
+    from regiongrasp_cli.train.config import config_from_text
+
+    assert config_from_text(trained.metadata["config"]) == tiny_config  # the whole run config round-trips
     with pytest.raises(InputError, match="not a readable safetensors"):
         load_trained(tmp_path / "a" / "checkpoints" / "latest")
-    from regiongrasp_cli.train.checkpoint import save_weights
+    from regiongrasp_cli.model.weights import save_weights
 
     save_weights(tmp_path / "mae.safetensors", {"x": torch.zeros(1)}, {"holds": "PointMAE"})
     with pytest.raises(InputError, match="does not hold RegionGrasp-CVAE"):
@@ -257,7 +288,7 @@ def test_train_init_starts_from_trained_weights_and_refuses_a_mismatch(hand_spec
     """train.init loads the whole model (float16 cast up); weights of another config are refused."""
     import torch
 
-    from regiongrasp_cli.train.checkpoint import save_weights
+    from regiongrasp_cli.model.weights import save_weights
 
     from .conftest import make_dataset
 

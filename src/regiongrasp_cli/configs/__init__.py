@@ -10,7 +10,8 @@ Two kinds of file live here:
   value is written in its file alone: the dataclasses that hold them take their defaults
   from it (`toml_defaults`), so code and help texts name the file instead of the number.
 
-Unknown keys, missing keys and ill-typed values raise InputError. Only the standard library
+`to_toml` writes a config dataclass back (it round-trips through `from_dict`). Unknown keys,
+missing keys, ill-typed and non-finite values raise InputError. Only the standard library
 is imported here (tomllib): the CLI's --help stays light.
 """
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import math
 import tomllib
 import typing
 from pathlib import Path
@@ -58,6 +60,8 @@ def coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"config {where} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise InputError(f"config {where} must be a finite number, got {value!r}")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
@@ -80,6 +84,53 @@ def from_dict(cls: type, data: dict, where: str = "") -> Any:
             raise InputError(f"unknown config key {path!r} (known here: {known})")
         kwargs[name] = coerce(value, hints[name], path)
     return cls(**kwargs)
+
+
+def to_dict(obj: Any) -> dict:
+    """Dataclass -> nested dict of TOML-able values (tuples as lists, 'global_' as 'global')."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        key = "global" if f.name == "global_" else f.name
+        if dataclasses.is_dataclass(v):
+            out[key] = to_dict(v)
+        elif isinstance(v, tuple):
+            out[key] = list(v)
+        else:
+            out[key] = v
+    return out
+
+
+def to_toml(obj: Any) -> str:
+    """Write a config as TOML text (round-trips through `load_config`)."""
+    lines: list[str] = []
+
+    def emit(table: dict, prefix: str) -> None:
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        if prefix and scalars:
+            lines.append(f"[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        if scalars:
+            lines.append("")
+        for k, v in table.items():
+            if isinstance(v, dict):
+                emit(v, f"{prefix}.{k}" if prefix else k)
+
+    emit(to_dict(obj), "")
+    return "\n".join(lines)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
 
 
 def read_toml(path: Path) -> dict:

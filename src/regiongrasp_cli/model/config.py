@@ -1,11 +1,19 @@
 """Typed configuration of every network component; each `build()` makes its module.
 
 Field defaults are the paper's sizes (see configs/paper.toml); configs/cpu.toml is smaller.
+They are read and written by the project's one TOML codec (`regiongrasp_cli.configs`): the
+run config (`regiongrasp_cli.train.config`) nests ModelConfig as its `[model]` table, and
+trained weights embed that TOML, of which the model reads back only its own table
+(`model_config_from_text`).
 """
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field
+
+from regiongrasp_cli.configs import from_dict
+from regiongrasp_cli.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -105,3 +113,12 @@ class ModelConfig:
     hoi: HOIConfig = field(default_factory=HOIConfig)
     vae: VAEConfig = field(default_factory=VAEConfig)
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
+
+
+def model_config_from_text(text: str) -> ModelConfig:
+    """The `[model]` table of a run config's TOML text (as embedded in trained weights)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"embedded config is not valid TOML: {exc}") from None
+    return from_dict(ModelConfig, data.get("model", {}), "model")

@@ -2,8 +2,8 @@
 with `section.key=value` overrides. Unknown keys and ill-typed values raise InputError.
 
 The bundled configs live in `regiongrasp_cli/configs/` (`paper.toml`, `cpu.toml`); a path or
-one of those names is accepted wherever a config is asked for. The TOML-to-dataclass loading
-(`from_dict`) is `regiongrasp_cli.configs`', shared with the settings files there.
+one of those names is accepted wherever a config is asked for. The TOML codec (`from_dict`,
+`to_toml`) is `regiongrasp_cli.configs`', shared with the settings files there.
 """
 
 from __future__ import annotations
@@ -98,53 +98,6 @@ class RunConfig:
     pretrain: PretrainConfig = field(default_factory=PretrainConfig)
 
 
-def to_dict(obj: Any) -> dict:
-    """Dataclass -> nested dict of TOML-able values (tuples as lists, 'global_' as 'global')."""
-    out = {}
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        key = "global" if f.name == "global_" else f.name
-        if dataclasses.is_dataclass(v):
-            out[key] = to_dict(v)
-        elif isinstance(v, tuple):
-            out[key] = list(v)
-        else:
-            out[key] = v
-    return out
-
-
-def to_toml(obj: Any) -> str:
-    """Write a config as TOML text (round-trips through `load_config`)."""
-    lines: list[str] = []
-
-    def emit(table: dict, prefix: str) -> None:
-        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
-        if prefix and scalars:
-            lines.append(f"[{prefix}]")
-        for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
-        if scalars:
-            lines.append("")
-        for k, v in table.items():
-            if isinstance(v, dict):
-                emit(v, f"{prefix}.{k}" if prefix else k)
-
-    emit(to_dict(obj), "")
-    return "\n".join(lines)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
 def resolve_config_path(name_or_path: str) -> Path:
     """A bundled config name ('cpu', 'paper') or a path to a TOML file."""
     p = Path(name_or_path)
@@ -200,6 +153,15 @@ def config_from_text(text: str) -> RunConfig:
     return from_dict(RunConfig, tomllib.loads(text))
 
 
+def with_max_steps(config: RunConfig, section: str, max_steps: int) -> RunConfig:
+    """`config` with `<section>.max_steps` (section "train" or "pretrain") replaced, e.g. to
+    extend a resumed run; refused unless positive."""
+    if max_steps < 1:
+        raise InputError(f"--max-steps must be a positive number of steps, got {max_steps}")
+    part = dataclasses.replace(getattr(config, section), max_steps=max_steps)
+    return dataclasses.replace(config, **{section: part})
+
+
 def validate(config: RunConfig) -> None:
     m = config.model
     if m.hoi_net and not m.condition_net:
@@ -227,6 +189,9 @@ def validate(config: RunConfig) -> None:
     for name in ("prior_region", "prior_penetration", "prior_pose", "prior_contact"):
         if getattr(config.loss, name) < 0.0:
             raise InputError(f"config loss.{name} must be >= 0")
+    for section in ("train", "pretrain"):
+        if getattr(config, section).max_steps < 0:
+            raise InputError(f"config {section}.max_steps must be >= 0 (0: the epochs decide)")
     if config.train.batch_size < 1 or config.pretrain.batch_size < 1:
         raise InputError("config batch sizes must be positive")
     if not 0.0 <= config.train.val_fraction < 1.0:
