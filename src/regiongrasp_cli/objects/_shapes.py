@@ -45,6 +45,20 @@ def fillet(points: np.ndarray, radii: np.ndarray | list[float], steps: int = 4) 
     return np.asarray(out)
 
 
+def profile(rows: list[tuple[float, float, float]], steps: int = 3, spacing: float = 2e-4) -> np.ndarray:
+    """(r, z, fillet) rows -> filleted profile without points closer than `spacing` (trimesh's
+    revolve leaves holes at sub-0.1 mm steps)."""
+    arr = np.asarray(rows, dtype=np.float64)
+    pts = fillet(arr[:, :2], arr[:, 2], steps=steps)
+    keep = [0]
+    for i in range(1, len(pts) - 1):
+        if np.linalg.norm(pts[i] - pts[keep[-1]]) >= spacing:
+            keep.append(i)
+    if np.linalg.norm(pts[-1] - pts[keep[-1]]) < spacing and len(keep) > 1:
+        keep.pop()
+    return pts[keep + [len(pts) - 1]]
+
+
 def revolve(profile: np.ndarray, sections: int = 48) -> trimesh.Trimesh:
     """Solid of revolution of an (r, z) profile that starts and ends on the axis, or of a closed
     loop off the axis (first point repeated last) for a hollow tube."""
@@ -127,6 +141,47 @@ def rounded_slab(width: float, length: float, thickness: float, corner: float, e
         for zz in (z, -z):
             pts.append(np.column_stack([ring[:, 0] * scale_x, ring[:, 1] * scale_y, np.full(len(ring), zz)]))
     return hull(np.concatenate(pts))
+
+
+def sweep(path: np.ndarray, rings: np.ndarray) -> trimesh.Trimesh:
+    """Closed solid around a centreline in the x-y plane (a banana, a claw, a bent handle).
+
+    path : (P, 3) stations with z = 0, P >= 3, no sharp turns; rings : (P - 2, K, 2) the
+    cross-section at each inner station as (in-plane normal, z) offsets going once around the
+    centreline; the first and last stations are the solid's two tips (single vertices).
+    """
+    path = np.asarray(path, dtype=np.float64)
+    rings = np.asarray(rings, dtype=np.float64)
+    P, K = len(path), rings.shape[1]
+    tangent = np.gradient(path, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    up = np.array([0.0, 0.0, 1.0])
+    normal = np.cross(up, tangent)
+    inner = path[1:-1, None, :] + rings[..., :1] * normal[1:-1, None, :] + rings[..., 1:2] * up
+    verts = np.concatenate([path[:1], inner.reshape(-1, 3), path[-1:]])
+    k = np.arange(K)
+    k1 = (k + 1) % K
+    faces = [np.column_stack([np.zeros(K, int), 1 + k1, 1 + k])]
+    for i in range(P - 3):
+        a, b = 1 + i * K, 1 + (i + 1) * K
+        faces += [np.column_stack([a + k, a + k1, b + k1]), np.column_stack([a + k, b + k1, b + k])]
+    last, tip = 1 + (P - 3) * K, len(verts) - 1
+    faces.append(np.column_stack([last + k, last + k1, np.full(K, tip)]))
+    return _oriented(trimesh.Trimesh(verts, np.concatenate(faces), process=True))
+
+
+def ellipse_rings(radii_n: np.ndarray, radii_z: np.ndarray, sides: int, power: float = 2.0) -> np.ndarray:
+    """(S, sides, 2) superellipse cross-sections (|n/a|^p + |z/b|^p = 1) for `sweep`."""
+    t = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    c, s = np.cos(t), np.sin(t)
+    cn = np.sign(c) * np.abs(c) ** (2.0 / power)
+    sz = np.sign(s) * np.abs(s) ** (2.0 / power)
+    return np.stack([np.asarray(radii_n)[:, None] * cn, np.asarray(radii_z)[:, None] * sz], axis=-1)
+
+
+def along_x(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The mesh turned so that its +z axis points along +x (long objects made by `revolve` lie down)."""
+    return transformed(mesh, rotation([0, 1, 0], np.pi / 2))
 
 
 def cylinder_z(radius: float, height: float, center=(0.0, 0.0, 0.0), sections: int = 48) -> trimesh.Trimesh:

@@ -12,6 +12,10 @@ from regiongrasp_cli.objects.families import containers as _containers  # noqa: 
 from regiongrasp_cli.objects.families import solids as _solids  # noqa: F401
 from regiongrasp_cli.objects.families import devices as _devices  # noqa: F401
 from regiongrasp_cli.objects.families import irregular as _irregular  # noqa: F401
+from regiongrasp_cli.objects.families import tools as _tools  # noqa: F401
+from regiongrasp_cli.objects.families import kitchen as _kitchen  # noqa: F401
+from regiongrasp_cli.objects.families import produce as _produce  # noqa: F401
+from regiongrasp_cli.objects.families import stationery as _stationery  # noqa: F401
 
 
 def family_names() -> list[str]:
