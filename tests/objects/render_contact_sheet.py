@@ -1,6 +1,8 @@
 """Dev tool: render a contact sheet of library objects to PNG (matplotlib, not a test).
 
-    PYTHONPATH=src python tests/objects/render_contact_sheet.py OUT.png [--per-family 4] [--families a,b]
+    PYTHONPATH=src python tests/objects/render_contact_sheet.py OUT.png [--per-family 4] [--families a,b] [--pose K]
+
+--pose K draws each object in its resting pose K (`<id>@p<K>`; column j gets pose K + j).
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ def main() -> None:
     parser.add_argument("--per-family", type=int, default=4)
     parser.add_argument("--families", default="")
     parser.add_argument("--seed0", type=int, default=0)
+    parser.add_argument("--pose", type=int, default=None)
     args = parser.parse_args()
     names = [n for n in args.families.split(",") if n] or all_families()
     n = args.per_family
@@ -62,7 +65,8 @@ def main() -> None:
                 continue
             record = records[min(args.seed0 + j * max(1, len(records) // n), len(records) - 1)] if len(records) > n else records[j]
             ax = fig.add_subplot(len(names), n, i * n + j + 1, projection="3d")
-            draw(ax, load_mesh(record.id), f"{record.id} ({record.split})")
+            oid = record.id if args.pose is None else f"{record.id}@p{args.pose + j}"
+            draw(ax, load_mesh(oid), f"{oid} ({record.split})")
     fig.tight_layout()
     fig.savefig(args.out)
 

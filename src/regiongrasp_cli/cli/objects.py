@@ -72,7 +72,7 @@ def list_cmd(
 @objects_app.command("export")
 @guarded
 def export_cmd(
-    object_id: Annotated[str, typer.Argument(help="Object id, e.g. mug-0042 or pb-random-0123.")],
+    object_id: Annotated[str, typer.Argument(help="Object id, e.g. mug-0042, pb-random-0123 or hammer-0003@p2 (resting pose 2).")],
     out: Annotated[Path, typer.Argument(help="Mesh file to write: .obj, .ply, .stl, .glb or .off (metres).")],
     *,
     repaired: Annotated[bool, typer.Option("--repaired", help="Write the closed solid from the geometry cache (pybullet_data meshes are raw otherwise).")] = False,

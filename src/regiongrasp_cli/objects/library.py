@@ -2,10 +2,17 @@
 
 Ids are `<family>-<NNNN>`: for a procedural family NNNN is the seed (`mug-0042`), for a
 pybullet_data family the index of its file (`pb-random-0123`; single models are `-0000`).
+Any id may carry a resting-pose suffix `@p<K>` (`hammer-0003@p2`): the same object set down
+in one of its stable poses on a plane and turned about the vertical, chosen by pose seed K
+(`objects.poses`). A posed object has its base object's split and licence; posed ids are
+not listed (`list_objects`, the manifest) but load everywhere an id does.
 
 Splits (stable, disjoint):
 
-- `ood`: every object of the held-out families `OOD_FAMILIES` (never in train/val/test);
+- `ood`: every object of the held-out families `OOD_FAMILIES` (never in train/val/test):
+  camera, bowl, toy and the tool family `wrench` (a flat tool whose head is jaws
+  and a ring, unlike any trained shape; hammer, screwdriver, brush and spatula stay in
+  training, so held-out evaluation asks whether "tool" grasps carry over to a new head);
 - otherwise a hash of the id alone decides: sha256(id) mod 1000 < 800 -> `train`,
   < 900 -> `val`, else `test`. Adding objects never moves an existing one; single
   pybullet models (`pb-mug`, ...) are always `test`.
@@ -17,14 +24,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 from regiongrasp_cli.errors import InputError
 
 SPLITS = ("train", "val", "test", "ood")
 LIBRARY_SEEDS = 250
-OOD_FAMILIES = ("camera", "bowl", "toy")
+OOD_FAMILIES = ("camera", "bowl", "toy", "wrench")
 PROCEDURAL_LICENCE = "CC0-1.0 meshes made by regiongrasp's own generator (code Apache-2.0)"
 MANIFEST_VERSION = 1
 
@@ -32,7 +39,8 @@ MANIFEST_VERSION = 1
 @dataclass(frozen=True)
 class ObjectRecord:
     """One library object: id, family, index (seed or file index), source kind
-    ("procedural" or "pybullet_data"), split and licence."""
+    ("procedural" or "pybullet_data"), split, licence and resting-pose seed (None: the
+    object as its family or file makes it)."""
 
     id: str
     family: str
@@ -40,6 +48,12 @@ class ObjectRecord:
     source: str
     split: str
     licence: str
+    pose: int | None = None
+
+    @property
+    def base_id(self) -> str:
+        """The id without its pose suffix."""
+        return make_id(self.family, self.index)
 
 
 def split_of(object_id: str, family: str, single: bool = False) -> str:
@@ -62,6 +76,19 @@ def parse_id(object_id: str) -> tuple[str, int]:
 
 def make_id(family: str, index: int) -> str:
     return f"{family}-{index:04d}"
+
+
+POSE_MARK = "@p"
+
+
+def split_pose(object_id: str) -> tuple[str, int | None]:
+    """'hammer-0003@p2' -> ('hammer-0003', 2); 'hammer-0003' -> ('hammer-0003', None)."""
+    base, sep, pose = object_id.partition("@")
+    if not sep:
+        return object_id, None
+    if not pose.startswith("p") or not pose[1:].isdigit():
+        raise InputError(f"bad object id {object_id!r}: a pose suffix is @p<number>, e.g. hammer-0003@p2")
+    return base, int(pose[1:])
 
 
 def _family_tables():
@@ -104,29 +131,39 @@ def list_objects(split: str | None = None, family: str | None = None) -> list[Ob
 
 def get_object(object_id: str) -> ObjectRecord:
     """The record for `object_id`. Procedural ids with any seed are valid (beyond the listed
-    LIBRARY_SEEDS too); pybullet ids must name a file that exists in the index range."""
-    family, index = parse_id(object_id)
+    LIBRARY_SEEDS too); pybullet ids must name a file that exists in the index range. A pose
+    suffix (`@p2`) gives the base object's record with that pose."""
+    base_id, pose = split_pose(object_id)
+    family, index = parse_id(base_id)
     FAMILIES, PYBULLET = _family_tables()
-    if family in FAMILIES:
-        return _record(family, index)
-    if family in PYBULLET:
-        if index >= PYBULLET[family].count:
-            raise InputError(f"{object_id}: {family} has objects 0000..{PYBULLET[family].count - 1:04d}")
-        return _record(family, index)
-    raise InputError(f"unknown object family {family!r} in {object_id!r}; known: {', '.join(all_families())}")
+    if family in PYBULLET and index >= PYBULLET[family].count:
+        raise InputError(f"{object_id}: {family} has objects 0000..{PYBULLET[family].count - 1:04d}")
+    if family not in FAMILIES and family not in PYBULLET:
+        raise InputError(f"unknown object family {family!r} in {object_id!r}; known: {', '.join(all_families())}")
+    record = _record(family, index)
+    if pose is None:
+        return record
+    return replace(record, id=f"{record.id}{POSE_MARK}{pose}", pose=pose)
 
 
 def load_mesh(object_id: str):
     """The object's mesh in metres: a procedural object as generated (already a closed
-    solid), a pybullet_data one raw at its URDF scale (the cache repairs it)."""
+    solid), a pybullet_data one raw at its URDF scale (the cache repairs it); a posed id
+    (`@p<K>`) that mesh in its resting pose (`objects.poses.rest_pose`)."""
     record = get_object(object_id)
     if record.source == "procedural":
         from regiongrasp_cli.objects.families import make_object
 
-        return make_object(record.family, record.index)
-    from regiongrasp_cli.objects.bundled import load_pybullet_mesh
+        mesh = make_object(record.family, record.index)
+    else:
+        from regiongrasp_cli.objects.bundled import load_pybullet_mesh
 
-    return load_pybullet_mesh(record.family, record.index)
+        mesh = load_pybullet_mesh(record.family, record.index)
+    if record.pose is None:
+        return mesh
+    from regiongrasp_cli.objects.poses import pose_seed, rest_pose
+
+    return rest_pose(mesh, pose_seed(record.base_id, record.pose))
 
 
 def manifest() -> dict:
@@ -145,6 +182,7 @@ def manifest() -> dict:
         "version": MANIFEST_VERSION,
         "rules": {
             "ids": "<family>-<NNNN>; NNNN = seed (procedural) or file index (pybullet_data)",
+            "poses": "<id>@p<K>: the object in a stable resting pose chosen by pose seed K; same split as <id>; not listed",
             "ood": f"whole families held out of training: {', '.join(OOD_FAMILIES)}",
             "split": "sha256(id) first 8 bytes big-endian mod 1000: <800 train, <900 val, else test; single pybullet models: test",
         },

@@ -92,13 +92,13 @@ def _long_handle(x0: float, z0: float, reach: float, rise: float, W: float, Th: 
 @register("pan", (0.30, 0.45), 0.03, "frying pan: shallow flared pan with a long rising handle")
 def pan(rng: np.random.Generator) -> trimesh.Trimesh:
     total = U(rng, 0.31, 0.44)
-    R_top = U(rng, 0.085, min(0.135, (total - 0.13) / 2))
+    R_top = U(rng, max(0.085, total / 4.2), min(0.135, (total - 0.13) / 2))  # handle at most ~1.1 diameters
     H = U(rng, 0.03, 0.055)
-    R_bot = R_top - H * U(rng, 0.3, 0.9)
+    R_bot = R_top - H * U(rng, 0.25, 0.6)
     t = U(rng, 0.0025, 0.005)
-    body, cavity = _vessel(R_top, R_bot, H, t, t * U(rng, 1.0, 1.6), 0.0)
-    Th = U(rng, 0.011, 0.018)
-    W = U(rng, 0.02, 0.03)
+    body, cavity = _vessel(R_top, R_bot, H, t, U(rng, 0.005, 0.009), 0.0)  # heavy base: it sits flat
+    Th = U(rng, 0.01, 0.015)
+    W = U(rng, 0.018, 0.026)
     rise = np.radians(U(rng, 5.0, 20.0))
     x0 = R_top - t - 0.01
     handle = _long_handle(x0, H - Th * 0.6, total - R_top - x0, rise, W, Th, rng)

@@ -90,7 +90,9 @@ def produce_long(rng: np.random.Generator) -> trimesh.Trimesh:
         L, bend = U(rng, 0.17, 0.26), U(rng, 0.6, 1.2)
         Rm = U(rng, 0.016, 0.021)
         stalk = U(rng, 0.08, 0.12)
-        body = np.sin(np.pi * np.clip((si - stalk) / (1 - stalk), 0, 1)) ** 0.55
+        q = np.clip((si - stalk) / (1 - stalk), 0, 1)
+        n = U(rng, 2.0, 3.0)
+        body = (1 - np.abs(2 * q - 1) ** n) ** (1 / n) * (1 - 0.15 * q)  # full along most of its length
         r = Rm * np.maximum(body, 0.28) * _ends(si, 0.02, 0.03)
         r = np.where(si < stalk, np.minimum(r, Rm * 0.3 * _ends(si, 0.02, 1.0)), r)
         sides, ridge = 20, U(rng, 0.05, 0.09)

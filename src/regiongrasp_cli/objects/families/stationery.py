@@ -53,14 +53,14 @@ def pen(rng: np.random.Generator) -> trimesh.Trimesh:
             return S.union(body, _clip(L - 0.006, L - lc * 0.9, rc, rng))
         return S.union(S.along_x(body), _clip(0.012, 0.012 + U(rng, 0.035, 0.05), r, rng))
     # marker: thick barrel, cap with a ring, flat or rounded ends
-    r = U(rng, 0.007, 0.0098)
+    r = U(rng, 0.006, 0.0082)
     lc = U(rng, 0.04, 0.055)
-    rc = r * U(rng, 1.05, 1.12)
+    rc = r * U(rng, 1.04, 1.1)
     body = S.revolve(S.profile([(0.0, 0.0, 0.0), (r * 0.9, 0.0, 0.001), (r, 0.003, 0.001), (r, L - lc + 0.004, 0.0),
                                 (r * 0.7, L - lc + 0.008, 0.0), (0.0, L - lc + 0.008, 0.0)]), sections=32)
     end_r = U(rng, 0.001, rc * 0.9)
-    cap = S.revolve(S.profile([(0.0, L - lc, 0.0), (rc, L - lc, 0.0006), (rc, L - lc + 0.003, 0.0), (rc * 1.06, L - lc + 0.005, 0.0005),
-                               (rc * 1.06, L - lc + 0.008, 0.0005), (rc, L - lc + 0.01, 0.0), (rc, L, end_r), (0.0, L, 0.0)]), sections=32)
+    cap = S.revolve(S.profile([(0.0, L - lc, 0.0), (rc, L - lc, 0.0006), (rc, L - lc + 0.003, 0.0), (rc * 1.05, L - lc + 0.005, 0.0005),
+                               (rc * 1.05, L - lc + 0.008, 0.0005), (rc, L - lc + 0.01, 0.0), (rc, L, end_r), (0.0, L, 0.0)]), sections=32)
     mesh = S.union(S.along_x(body), S.along_x(cap))
     if rng.random() < 0.4:
         mesh = S.union(mesh, _clip(L - 0.008, L - lc * 0.85, rc, rng))
@@ -68,8 +68,9 @@ def pen(rng: np.random.Generator) -> trimesh.Trimesh:
 
 
 def _flat_sizes(rng: np.random.Generator) -> tuple[float, float, float]:
-    long_side = U(rng, 0.15, 0.25)
-    return long_side, float(np.clip(long_side * U(rng, 0.55, 0.85), 0.10, 0.18)), U(rng, 0.015, 0.05)
+    # (just inside 15-25 x 10-18 x 1.5-5 cm: rounded edges may lose a few micrometres)
+    long_side = U(rng, 0.151, 0.249)
+    return long_side, float(np.clip(long_side * U(rng, 0.55, 0.85), 0.101, 0.179)), U(rng, 0.0155, 0.0495)
 
 
 @register("book", (0.15, 0.25), 0.015, "book lying flat: hardcover (boards, rounded spine, recessed page block) or paperback")
