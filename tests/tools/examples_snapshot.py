@@ -31,6 +31,7 @@ RUNS = {
 }
 TIMING_KEYS = {"timing_s", "timings", "seconds_per_grasp", "seconds", "elapsed_s"}
 # report.md / viewer.html lines that carry timings
+EXAMPLES_PATH = re.compile(r"/[^\s\"']*/examples/")
 TIMING_LINE = re.compile(r"(seconds|timing|[0-9.]+ ?s\b|s/grasp|ms\b)", re.IGNORECASE)
 
 
@@ -54,12 +55,17 @@ def _strip(obj):
     return obj
 
 
+def _masked(path: Path, root: Path) -> str:
+    """The file's text with the snapshot's own folder and the checkout's examples path masked."""
+    return EXAMPLES_PATH.sub("EXAMPLES/", path.read_text().replace(str(root), "ROOT"))
+
+
 def _normalised(path: Path, root: Path):
     if path.suffix == ".json":
-        return _strip(json.loads(path.read_text().replace(str(root), "ROOT")))
+        return _strip(json.loads(_masked(path, root)))
     if path.suffix in (".md", ".html"):
         lines, in_timing_section = [], False
-        for line in path.read_text().replace(str(root), "ROOT").splitlines():
+        for line in _masked(path, root).splitlines():
             if line.startswith("#"):
                 in_timing_section = bool(re.match(r"#+ time", line, re.IGNORECASE))
             if not in_timing_section and not TIMING_LINE.search(line):
