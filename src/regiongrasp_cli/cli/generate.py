@@ -9,29 +9,18 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import guarded, parse_vector, print_json, set_torch_threads
+from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
 
 REFINE_STEPS = 40  # = grasps.refine.DEFAULT_STEPS (not imported: --help must not load torch)
 OVERSAMPLE = 8  # = grasps.screen.DEFAULT_OVERSAMPLE (not imported, as above)
 
 
-def _read_lines(path: Path, what: str) -> list[str]:
-    from regiongrasp_cli.errors import InputError
-
-    if not path.is_file():
-        raise InputError(f"{what} file not found: {path}")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {what} file {path}: {exc}") from None
-    return [line.strip() for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
-
-
 def _centres_from_csv(path: Path) -> list[tuple[float, float, float]]:
     from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.grasps.batch import read_lines
 
     centres = []
-    for i, line in enumerate(_read_lines(path, "--centers-csv"), 1):
+    for i, line in enumerate(read_lines(path, "--centers-csv"), 1):
         if i == 1 and any(c.isalpha() for c in line.replace("e", "").replace("E", "")):
             continue  # a header row such as x,y,z
         try:
@@ -43,20 +32,15 @@ def _centres_from_csv(path: Path) -> list[tuple[float, float, float]]:
     return centres
 
 
-def _metrics_tier(metrics: str | None, no_metrics: bool, simulate: bool | None, top_k: int | None) -> str:
-    """The report's tier from --metrics / --no-metrics, checked against --simulate."""
+def _metrics_choice(metrics: str | None, no_metrics: bool) -> str | None:
+    """--metrics, with --no-metrics as --metrics none."""
     from regiongrasp_cli.errors import InputError
 
     if no_metrics:
         if metrics not in (None, "none"):
             raise InputError(f"--no-metrics is --metrics none; it cannot go with --metrics {metrics}")
-        metrics = "none"
-    tier = metrics if metrics is not None else ("full" if top_k is not None else "quick")
-    if tier not in ("quick", "full", "none"):
-        raise InputError(f"--metrics must be quick, full or none, got {tier!r}")
-    if simulate and tier != "full" and top_k is None:
-        raise InputError(f"--simulate goes with --metrics full or --top-k: the {tier} report has no simulation")
-    return tier
+        return "none"
+    return metrics
 
 
 @guarded
@@ -93,124 +77,27 @@ def generate(
     viewer.html (open it in any browser), and the metrics report (report.json/.md): by default
     the quick one, whose missing values (contact, IV, GD) `regiongrasp metrics OUTDIR` adds in place."""
     from regiongrasp_cli.errors import InputError
-    from regiongrasp_cli.grasps.write import check_output_dir
-    from regiongrasp_cli.mesh.load import UNIT_SCALE
+    from regiongrasp_cli.grasps.batch import NO_REGION, BatchOptions, mesh_paths, run_batch
+    from regiongrasp_cli.grasps.generate import RegionRequest
 
-    if units not in UNIT_SCALE:
-        raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
-    if num_grasps <= 0:
-        raise InputError(f"-n/--num-grasps must be positive, got {num_grasps}")
-    if region_size <= 0:
-        raise InputError(f"--region-size must be positive, got {region_size}")
-    if oversample < 1:
-        raise InputError(f"--oversample must be at least 1, got {oversample}")
-    if hand not in ("open", "mano"):
-        raise InputError(f"--hand must be open or mano, got {hand!r}")
-    if weights is not None and not weights.is_file():
-        raise InputError(f"--weights file not found: {weights}")
-    tier = _metrics_tier(metrics, no_metrics, simulate, top_k)
-    simulate = simulate is not False
-    set_torch_threads(threads)  # checks --threads before anything is read or written
-    from regiongrasp_cli.grasps.rank import check_top_k
-    from regiongrasp_cli.grasps.refine import RefineConfig
-
-    check_top_k(top_k, num_grasps)
-    refine_config = RefineConfig(steps=refine_steps)  # checks --refine-steps even without --refine
-
-    mesh_paths = list(meshes or [])
-    if mesh_list is not None:
-        mesh_paths += [(mesh_list.parent / line) for line in _read_lines(mesh_list, "--mesh-list")]
-    if not mesh_paths:
-        raise InputError("give at least one mesh (or --mesh-list)")
-
-    from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate as run_generate
-
+    options = BatchOptions(
+        num_grasps=num_grasps, region_size=region_size, seed=seed, units=units, out=out, overwrite=overwrite,
+        weights=weights, hand=hand, mano_model=mano_model, device=device, threads=threads,
+        metrics=_metrics_choice(metrics, no_metrics), simulate=simulate, refine=refine, refine_steps=refine_steps,
+        top_k=top_k, oversample=oversample, preview=preview, command=shlex.join(["regiongrasp", *sys.argv[1:]]),
+    )
+    options.check()  # every option before any file is read
+    paths = mesh_paths(meshes or [], mesh_list)
     regions = [RegionRequest(center=parse_vector(c, "--center")) for c in (center or [])]
     regions += [RegionRequest(point_index=i) for i in (point_index or [])]
     if centers_csv is not None:
         regions += [RegionRequest(center=c) for c in _centres_from_csv(centers_csv)]
     if not regions:
-        raise InputError("give a region: --center x,y,z, --point-index I or --centers-csv FILE")
+        raise InputError(NO_REGION)
 
-    single = len(mesh_paths) == 1 and len(regions) == 1
-    root = out if out is not None else Path(f"{mesh_paths[0].stem}-grasps" if single else "grasps-out")
-    targets = {}
-    for mesh in mesh_paths:
-        for j, _ in enumerate(regions):
-            targets[(str(mesh), j)] = root if single else root / (f"{mesh.stem}_r{j:02d}")
-    if single:
-        check_output_dir(root, overwrite)
-    else:
-        if root.exists() and not root.is_dir():
-            raise InputError(f"--out {root} exists and is not a folder")
-        if len({t.name for t in targets.values()}) != len(targets):
-            raise InputError("two meshes share a file name; give them distinct names or separate calls")
-        for target in targets.values():
-            if target.exists():
-                check_output_dir(target, overwrite)
-        check_output_dir(root, overwrite=True)
+    def written(row: dict) -> None:
+        typer.echo(f"wrote {row['out']} ({row['num_grasps']} grasps, {row['region']})", err=True)
 
-    from regiongrasp_cli.grasps.sampler import GraspSampler
-    from regiongrasp_cli.grasps.write import write_grasp_set
-
-    sampler = GraspSampler.load(weights, hand=hand, mano_model=str(mano_model) if mano_model else None, device=device)
-    from regiongrasp_cli.metrics.run import MetricsOptions
-
-    options = GenerateOptions(
-        num_grasps=num_grasps, seed=seed, region_size=region_size, units=units,
-        command=shlex.join(["regiongrasp", *sys.argv[1:]]),
-        refine=refine_config if refine else None,
-        top_k=top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed), oversample=oversample,
-    )
-    if not single:
-        root.mkdir(parents=True, exist_ok=True)
-    summary = []
-    mesh_index = {str(m): m for m in mesh_paths}
-    region_index = {id(r): j for j, r in enumerate(regions)}
-
-    reports: dict[str, dict] = {}
-    if tier != "none":
-        from regiongrasp_cli.grasps.measure import measure_folder
-        from regiongrasp_cli.metrics.run import tier_options
-
-        metric_options = tier_options(tier, simulate=simulate, seed=seed)
-
-    def write(mesh: Path, request, grasps) -> None:
-        target = targets[(str(mesh), region_index[id(request)])]
-
-        def finalize(folder: Path) -> None:
-            # `folder` is temporary, renamed into place once complete: plain writes suffice.
-            if tier != "none":  # viewer.html shows grasps.json's metrics, so it is written after them
-                reports[str(target)] = measure_folder(folder, metric_options, name=target.name, viewer=True, atomic=False,
-                                                      full_command=shlex.join(["regiongrasp", "metrics", str(target)]))
-            else:
-                from regiongrasp_cli.view import write_viewer
-
-                write_viewer(folder, atomic=False)
-            if preview:
-                from regiongrasp_cli.view.render import render_sheet
-
-                sheet = render_sheet(folder)
-                report_md = folder / "report.md"
-                if report_md.is_file():  # the sheet goes into the report a person reads
-                    report_md.write_text(report_md.read_text() + f"\n## Grasps\n\n![contact sheet]({sheet.name})\n")
-
-        write_grasp_set(grasps, target, overwrite=overwrite, finalize=finalize)
-        row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
-        if str(target) in reports:
-            from regiongrasp_cli.metrics.report import headline
-
-            row["metrics"] = headline(reports[str(target)]["summary"])
-        summary.append(row)
-        typer.echo(f"wrote {target} ({len(grasps)} grasps, {request.label()})", err=True)
-
-    meshes = [mesh_index[str(m)] for m in mesh_paths]
-    if len(targets) > 1 and top_k is None:  # a batch: each folder written while the next run samples
-        from regiongrasp_cli.grasps.background import BackgroundWriter
-
-        with BackgroundWriter(write) as writer:
-            run_generate(meshes, regions, sampler, options, on_result=writer)
-    else:
-        run_generate(meshes, regions, sampler, options, on_result=write)
+    rows = run_batch(options, paths, regions, on_written=written)
     if json_out:
-        print_json({"runs": summary})
+        print_json({"runs": rows})

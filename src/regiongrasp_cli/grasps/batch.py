@@ -1,0 +1,232 @@
+"""`regiongrasp generate` as one library call: checked options, output folders, files, reports.
+
+    from regiongrasp_cli.grasps.batch import BatchOptions, run_batch
+    from regiongrasp_cli.grasps.generate import RegionRequest
+
+    rows = run_batch(BatchOptions(out=Path("mug-grasps")), [Path("mug.obj")], [RegionRequest(center=(0, 0, 0.05))])
+
+One mesh and one region write one folder (`out`, default MESH_STEM-grasps); more write one
+folder per run under `out` (default grasps-out), named <mesh stem>_rNN. Each folder gets
+the metrics report of its tier (`grasps.measure.measure_folder`; quick by default) and
+viewer.html, and with `preview` a contact sheet. A batch without --top-k writes each folder
+while the next run samples (`grasps.background`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Sequence
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+
+if TYPE_CHECKING:
+    from regiongrasp_cli.grasps.generate import RegionRequest
+
+HANDS = ("open", "mano")
+TIERS = ("quick", "full", "none")
+NO_MESH = "give at least one mesh (or --mesh-list)"
+NO_REGION = "give a region: --center x,y,z, --point-index I or --centers-csv FILE"
+
+
+def read_lines(path: Path, what: str) -> list[str]:
+    """The lines of a list file (`what` names it in errors), blank and '#' lines left out."""
+    if not path.is_file():
+        raise InputError(f"{what} file not found: {path}")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {what} file {path}: {exc}") from None
+    return [line.strip() for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+
+
+def mesh_paths(meshes: Sequence[Path], mesh_list: Path | None = None) -> list[Path]:
+    """`meshes`, then the paths of the --mesh-list file (relative to it); InputError for none."""
+    paths = list(meshes)
+    if mesh_list is not None:
+        paths += [(mesh_list.parent / line) for line in read_lines(mesh_list, "--mesh-list")]
+    if not paths:
+        raise InputError(NO_MESH)
+    return paths
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    """What `run_batch` does: generate's options. metrics: the report's tier (quick, full or
+    none; None: full with top_k, else quick); simulate: whether the full metrics simulate
+    (None: they do; True needs the full tier or top_k); refine_steps: None, the refinement's
+    default; threads: torch's intra-op threads for the run (None leaves torch's setting);
+    command: the command line recorded in grasps.json."""
+
+    num_grasps: int = 20
+    region_size: int = 16
+    seed: int = 0
+    units: str = "m"
+    out: Path | None = None
+    overwrite: bool = False
+    weights: Path | None = None
+    hand: str = "open"
+    mano_model: Path | None = None
+    device: str = "auto"
+    threads: int | None = None
+    metrics: str | None = None
+    simulate: bool | None = None
+    refine: bool = False
+    refine_steps: int | None = None
+    top_k: int | None = None
+    oversample: int = DEFAULT_OVERSAMPLE
+    preview: bool = False
+    command: str = ""
+
+    @property
+    def tier(self) -> str:
+        return self.metrics if self.metrics is not None else ("full" if self.top_k is not None else "quick")
+
+    def check(self) -> None:
+        """InputError (one line, naming the option) for anything unusable; reads no mesh."""
+        from regiongrasp_cli.grasps.rank import check_top_k
+        from regiongrasp_cli.mesh.load import UNIT_SCALE
+
+        if self.units not in UNIT_SCALE:
+            raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {self.units!r}")
+        if self.num_grasps <= 0:
+            raise InputError(f"-n/--num-grasps must be positive, got {self.num_grasps}")
+        if self.region_size <= 0:
+            raise InputError(f"--region-size must be positive, got {self.region_size}")
+        if self.oversample < 1:
+            raise InputError(f"--oversample must be at least 1, got {self.oversample}")
+        if self.hand not in HANDS:
+            raise InputError(f"--hand must be open or mano, got {self.hand!r}")
+        if self.weights is not None and not Path(self.weights).is_file():
+            raise InputError(f"--weights file not found: {self.weights}")
+        tier = self.tier
+        if tier not in TIERS:
+            raise InputError(f"--metrics must be quick, full or none, got {tier!r}")
+        if self.simulate and tier != "full" and self.top_k is None:
+            raise InputError(f"--simulate goes with --metrics full or --top-k: the {tier} report has no simulation")
+        if self.threads is not None and self.threads <= 0:
+            raise InputError(f"--threads must be positive, got {self.threads}")
+        check_top_k(self.top_k, self.num_grasps)
+        self.refine_config()  # checks refine_steps even without refine
+
+    def refine_config(self):
+        """The refinement's `grasps.refine.RefineConfig` (of refine_steps)."""
+        from regiongrasp_cli.grasps.refine import RefineConfig
+
+        return RefineConfig() if self.refine_steps is None else RefineConfig(steps=self.refine_steps)
+
+
+def output_targets(meshes: Sequence[Path], regions: Sequence, out: Path | None, overwrite: bool) -> tuple[Path, dict]:
+    """The output root and each run's folder, keyed (str(mesh), region index), checked: a
+    single run's folder (one mesh, one region: the root itself) new or empty (or overwrite),
+    a batch's root a folder and its run folders distinct and new (or overwrite)."""
+    from regiongrasp_cli.grasps.write import check_output_dir
+
+    single = len(meshes) == 1 and len(regions) == 1
+    root = out if out is not None else Path(f"{meshes[0].stem}-grasps" if single else "grasps-out")
+    targets = {}
+    for mesh in meshes:
+        for j, _ in enumerate(regions):
+            targets[(str(mesh), j)] = root if single else root / (f"{mesh.stem}_r{j:02d}")
+    if single:
+        check_output_dir(root, overwrite)
+    else:
+        if root.exists() and not root.is_dir():
+            raise InputError(f"--out {root} exists and is not a folder")
+        if len({t.name for t in targets.values()}) != len(targets):
+            raise InputError("two meshes share a file name; give them distinct names or separate calls")
+        for target in targets.values():
+            if target.exists():
+                check_output_dir(target, overwrite)
+        check_output_dir(root, overwrite=True)
+    return root, targets
+
+
+def run_batch(
+    options: BatchOptions,
+    meshes: Sequence[Path],
+    regions: Sequence[RegionRequest],
+    on_written: Callable[[dict], None] | None = None,
+) -> list[dict]:
+    """Generate every (mesh, region) run and write its folder; returns one row per run (mesh,
+    region label, out folder, num_grasps, the report's headline as `metrics`), in run order,
+    also given to on_written as each folder is complete. InputError for bad options or input,
+    before anything is written."""
+    import shlex
+
+    from regiongrasp_cli.grasps.generate import GenerateOptions, generate as run_generate
+    from regiongrasp_cli.metrics.run import MetricsOptions
+
+    options.check()
+    if not meshes:
+        raise InputError(NO_MESH)
+    if not regions:
+        raise InputError(NO_REGION)
+    if options.threads is not None:
+        import torch
+
+        torch.set_num_threads(options.threads)
+    meshes = [Path(m) for m in meshes]
+    root, targets = output_targets(meshes, regions, options.out, options.overwrite)
+
+    from regiongrasp_cli.grasps.sampler import GraspSampler
+    from regiongrasp_cli.grasps.write import write_grasp_set
+
+    mano = str(options.mano_model) if options.mano_model else None
+    sampler = GraspSampler.load(options.weights, hand=options.hand, mano_model=mano, device=options.device)
+    tier, simulate, seed = options.tier, options.simulate is not False, options.seed
+    generate_options = GenerateOptions(
+        num_grasps=options.num_grasps, seed=seed, region_size=options.region_size, units=options.units,
+        command=options.command, refine=options.refine_config() if options.refine else None,
+        top_k=options.top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed), oversample=options.oversample,
+    )
+    if not (len(meshes) == 1 and len(regions) == 1):  # a batch: the root holds the run folders
+        root.mkdir(parents=True, exist_ok=True)
+    rows = []
+    region_index = {id(r): j for j, r in enumerate(regions)}
+    reports: dict[str, dict] = {}
+    if tier != "none":
+        from regiongrasp_cli.grasps.measure import measure_folder
+        from regiongrasp_cli.metrics.run import tier_options
+
+        metric_options = tier_options(tier, simulate=simulate, seed=seed)
+
+    def write(mesh: Path, request, grasps) -> None:
+        target = targets[(str(mesh), region_index[id(request)])]
+
+        def finalize(folder: Path) -> None:
+            # `folder` is temporary, renamed into place once complete: plain writes suffice.
+            if tier != "none":  # viewer.html shows grasps.json's metrics, so it is written after them
+                reports[str(target)] = measure_folder(folder, metric_options, name=target.name, viewer=True, atomic=False,
+                                                      full_command=shlex.join(["regiongrasp", "metrics", str(target)]))
+            else:
+                from regiongrasp_cli.view import write_viewer
+
+                write_viewer(folder, atomic=False)
+            if options.preview:
+                from regiongrasp_cli.view.render import render_sheet
+
+                sheet = render_sheet(folder)
+                report_md = folder / "report.md"
+                if report_md.is_file():  # the sheet goes into the report a person reads
+                    report_md.write_text(report_md.read_text() + f"\n## Grasps\n\n![contact sheet]({sheet.name})\n")
+
+        write_grasp_set(grasps, target, overwrite=options.overwrite, finalize=finalize)
+        row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
+        if str(target) in reports:
+            from regiongrasp_cli.metrics.report import headline
+
+            row["metrics"] = headline(reports[str(target)]["summary"])
+        rows.append(row)
+        if on_written is not None:
+            on_written(row)
+
+    if len(targets) > 1 and options.top_k is None:  # a batch: each folder written while the next run samples
+        from regiongrasp_cli.grasps.background import BackgroundWriter
+
+        with BackgroundWriter(write) as writer:
+            run_generate(meshes, regions, sampler, generate_options, on_result=writer)
+    else:
+        run_generate(meshes, regions, sampler, generate_options, on_result=write)
+    return rows
