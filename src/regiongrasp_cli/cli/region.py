@@ -9,10 +9,6 @@ import typer
 
 from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
 
-REGION_COLOR = (230, 80, 30)
-ANCHOR_COLOR = (20, 90, 230)
-OTHER_COLOR = (170, 170, 170)
-
 
 @guarded
 def region(
@@ -30,58 +26,20 @@ def region(
 ) -> None:
     """Show which part of the object a centre selects: write the resampled cloud with the
     region coloured and print its centre, point count and patch ids."""
-    from regiongrasp_cli.errors import InputError
-    from regiongrasp_cli.mesh.load import UNIT_SCALE
-    from regiongrasp_cli.outputs import check_output_file
+    from regiongrasp_cli.points.region_cloud import write_region_cloud
 
-    if units not in UNIT_SCALE:
-        raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
     centre = parse_vector(center, "--center") if center is not None else None
-    if (centre is None) == (point_index is None):
-        raise InputError("give exactly one of --center or --point-index")
-    if num_points <= 0:
-        raise InputError(f"--num-points must be positive, got {num_points}")
-    if region_size <= 0:
-        raise InputError(f"--region-size must be positive, got {region_size}")
-    out = check_output_file(out if out is not None else Path(f"{mesh.stem}.region.ply"), overwrite)
-
-    import numpy as np
-
-    from regiongrasp_cli.outputs import atomic_write_bytes, point_cloud_ply
-    from regiongrasp_cli.points.prepare import prepare_object
-    from regiongrasp_cli.points.region import select_region
-
-    obj = prepare_object(mesh, units=units, num_points=num_points, seed=seed)
-    reg = select_region(obj, center=centre, point_index=point_index, region_size=region_size)
-
-    colors = np.tile(np.array(OTHER_COLOR, dtype=np.uint8), (num_points, 1))
-    colors[reg.point_ids] = REGION_COLOR
-    colors[reg.anchor_index] = ANCHOR_COLOR
-    points_file = obj.sample.points / obj.mesh.scale
-    atomic_write_bytes(out, point_cloud_ply(points_file, obj.sample.normals, colors))
-
-    result = {
-        "mesh": str(mesh),
-        "units": units,
-        "num_points": num_points,
-        "seed": seed,
-        "requested_center": (reg.requested / obj.mesh.scale).round(6).tolist(),
-        "center": (reg.center / obj.mesh.scale).round(6).tolist(),
-        "center_point_id": reg.anchor_index,
-        "off_surface": round(reg.off_surface / obj.mesh.scale, 6),
-        "region_size": region_size,
-        "patch_ids": reg.patch_ids.tolist(),
-        "num_region_points": int(len(reg.point_ids)),
-        "ply": str(out),
-    }
+    cloud = write_region_cloud(mesh, out, center=centre, point_index=point_index, region_size=region_size,
+                               num_points=num_points, seed=seed, units=units, overwrite=overwrite)
+    result = cloud.info
     if json_out:
         print_json(result)
         return
     from rich.console import Console
 
     console = Console()
-    console.print(f"[bold]region[/bold] of {mesh.name} ({num_points} points, {region_size} of {len(obj.center_idx)} patches)")
-    console.print(f"  centre      {', '.join(f'{v:.5g}' for v in result['center'])} {units}  (resampled point {reg.anchor_index}; the request was {result['off_surface']:.3g} {units} off the surface)")
+    console.print(f"[bold]region[/bold] of {mesh.name} ({num_points} points, {region_size} of {cloud.num_patches} patches)")
+    console.print(f"  centre      {', '.join(f'{v:.5g}' for v in result['center'])} {units}  (resampled point {result['center_point_id']}; the request was {result['off_surface']:.3g} {units} off the surface)")
     console.print(f"  points      {result['num_region_points']}")
     console.print(f"  patch ids   {' '.join(map(str, result['patch_ids']))}")
-    typer.echo(f"wrote {out}", err=True)
+    typer.echo(f"wrote {result['ply']}", err=True)

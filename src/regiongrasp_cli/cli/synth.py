@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from regiongrasp_cli.cli._common import err_console, guarded, print_json, require_positive
+from regiongrasp_cli.cli._common import err_console, guarded, print_json
 
 
 @guarded
@@ -32,54 +31,20 @@ def synth(
     """Optimise hands onto library objects with the thumb on many target regions per object,
     keep those passing every acceptance filter, and write the dataset (manifest.json +
     shard-*.npz). A killed run resumes where it stopped when rerun with the same options."""
-    from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.synth.job import SynthJob, plan_job, run_job, summary_json
 
-    require_positive(grasps_per_object, "--grasps-per-object")
-    require_positive(batch_size, "--batch-size")
-    require_positive(steps, "--steps")
-    require_positive(targets_per_object, "--targets")
-    require_positive(max_candidates_factor, "--max-candidates-factor")
-    require_positive(threads, "--threads")
-    if objects < 0:
-        raise InputError(f"--objects must be 0 (all) or positive, got {objects}")
-    if seed < 0:
-        raise InputError(f"--seed must be non-negative, got {seed}")
-    if not betas_std >= 0:
-        raise InputError(f"--betas-std must be non-negative, got {betas_std}")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out} exists and is not a folder")
-
-    from regiongrasp_cli.synth.run import parse_shard
-
-    shard_ix = parse_shard(shard)
-
-    import torch
-
-    from regiongrasp_cli import __version__
-    from regiongrasp_cli.synth import library
-    from regiongrasp_cli.synth.optimise import OptimConfig
-    from regiongrasp_cli.synth.run import SynthConfig, run_synth
-
-    torch.set_num_threads(threads)
-    ids = library.object_ids(split)
-    if objects:
-        if objects > len(ids):
-            raise InputError(f"--objects {objects}: split {split!r} has only {len(ids)} objects")
-        ids = ids[:objects]
-    config = SynthConfig(
-        grasps_per_object=grasps_per_object, targets_per_object=targets_per_object, batch_size=batch_size,
-        max_candidates_factor=max_candidates_factor, seed=seed, optim=OptimConfig(steps=steps), betas_std=betas_std,
-    )
-    made = {"command": "regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
-            "split": split, "objects": ids, "seed": seed, "version": __version__,
-            "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-
+    plan = plan_job(SynthJob(
+        out=out, split=split, objects=objects, grasps_per_object=grasps_per_object, shard=shard, seed=seed,
+        batch_size=batch_size, steps=steps, targets_per_object=targets_per_object,
+        max_candidates_factor=max_candidates_factor, betas_std=betas_std, threads=threads,
+        command="regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
+    ))
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     console = err_console()
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TimeRemainingColumn(), TextColumn("{task.fields[info]}"), console=console, transient=False) as bar:
-        task = bar.add_task(f"synth {split} shard {shard}", total=len(ids[shard_ix[0]::shard_ix[1]]), info="")
+        task = bar.add_task(f"synth {split} shard {shard}", total=len(plan.shard_objects), info="")
         totals = {"accepted": 0}
 
         def progress(event, **kw):
@@ -89,13 +54,10 @@ def synth(
                 totals["accepted"] += kw["accepted"]
                 bar.update(task, advance=1, info=f"{totals['accepted']} accepted" + (" (resumed)" if kw["skipped"] else ""))
 
-        summary = run_synth(out, ids, library.object_geometry, config, shard=shard_ix, made=made, progress=progress)
+        summary = run_job(plan, progress=progress)
 
     if json_out:
-        print_json({"out": summary.out, "objects": summary.objects, "done_before": summary.done_before,
-                    "accepted": summary.accepted, "candidates": summary.candidates,
-                    "grasps_per_second": summary.grasps_per_second, "seconds": summary.seconds,
-                    "acceptance": summary.rates})
+        print_json(summary_json(summary))
         return
     console.print(f"{summary.accepted} accepted grasps from {summary.candidates} candidates on {summary.objects} objects "
                   f"({summary.done_before} done before), {summary.grasps_per_second:.2f} accepted/s of synthesis time")

@@ -1,0 +1,118 @@
+"""One `regiongrasp synth` run as library calls: checked options (`SynthJob`), what the run
+will do (`plan_job`: the split's objects, this shard, the config, the manifest's `made`) and
+the run itself (`run_job`, `synth.run.run_synth` on the library's objects)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from regiongrasp_cli.errors import InputError
+
+
+@dataclass(frozen=True)
+class SynthJob:
+    """synth's options: out, the dataset folder; objects: the split's first K (0: all);
+    shard: 'i/n'; threads: torch's threads (None leaves torch's setting); command: recorded in
+    the manifest."""
+
+    out: Path
+    split: str = "train"
+    objects: int = 0
+    grasps_per_object: int = 40
+    shard: str = "0/1"
+    seed: int = 0
+    batch_size: int = 32
+    steps: int = 100
+    targets_per_object: int = 32
+    max_candidates_factor: int = 4
+    betas_std: float = 0.0
+    threads: int | None = 1
+    command: str = "regiongrasp synth"
+
+    def check(self) -> tuple[int, int]:
+        """InputError (one line, naming the option) for anything unusable; the shard (i, n)."""
+        from regiongrasp_cli.synth.run import parse_shard
+
+        for name, value in (("--grasps-per-object", self.grasps_per_object), ("--batch-size", self.batch_size),
+                            ("--steps", self.steps), ("--targets", self.targets_per_object),
+                            ("--max-candidates-factor", self.max_candidates_factor), ("--threads", self.threads)):
+            if value is not None and value <= 0:
+                raise InputError(f"{name} must be positive, got {value}")
+        if self.objects < 0:
+            raise InputError(f"--objects must be 0 (all) or positive, got {self.objects}")
+        if self.seed < 0:
+            raise InputError(f"--seed must be non-negative, got {self.seed}")
+        if not self.betas_std >= 0:
+            raise InputError(f"--betas-std must be non-negative, got {self.betas_std}")
+        out = Path(self.out)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"--out {out} exists and is not a folder")
+        return parse_shard(self.shard)
+
+
+@dataclass(frozen=True)
+class SynthPlan:
+    """A checked job: every object id of the run (all shards), this shard, the config and the
+    manifest's `made` block."""
+
+    job: SynthJob
+    object_ids: list[str]
+    shard: tuple[int, int]
+    config: object
+    made: dict = field(default_factory=dict)
+
+    @property
+    def shard_objects(self) -> list[str]:
+        """The ids this shard works on."""
+        from regiongrasp_cli.synth.run import shard_objects
+
+        return shard_objects(self.object_ids, self.shard)
+
+
+def plan_job(job: SynthJob) -> SynthPlan:
+    """Check `job` and set torch's threads; InputError for options or a split that do not work."""
+    shard = job.check()
+
+    import torch
+
+    from regiongrasp_cli import __version__
+    from regiongrasp_cli.synth import library
+    from regiongrasp_cli.synth.optimise import OptimConfig
+    from regiongrasp_cli.synth.run import SynthConfig
+
+    if job.threads is not None:
+        torch.set_num_threads(job.threads)
+    ids = library.object_ids(job.split)
+    if job.objects:
+        if job.objects > len(ids):
+            raise InputError(f"--objects {job.objects}: split {job.split!r} has only {len(ids)} objects")
+        ids = ids[:job.objects]
+    config = SynthConfig(
+        grasps_per_object=job.grasps_per_object, targets_per_object=job.targets_per_object,
+        batch_size=job.batch_size, max_candidates_factor=job.max_candidates_factor, seed=job.seed,
+        optim=OptimConfig(steps=job.steps), betas_std=job.betas_std,
+    )
+    made = {"command": job.command, "split": job.split, "objects": ids, "seed": job.seed, "version": __version__,
+            "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    return SynthPlan(job, ids, shard, config, made)
+
+
+def run_job(plan: SynthPlan, progress: Callable | None = None):
+    """Synthesise the plan's shard into its folder (resumable); `synth.run.RunSummary`.
+    progress(event, **info) as `synth.run.run_synth`."""
+    from regiongrasp_cli.synth import library
+    from regiongrasp_cli.synth.run import run_synth
+
+    return run_synth(Path(plan.job.out), plan.object_ids, library.object_geometry, plan.config, shard=plan.shard,
+                     made=plan.made, progress=progress)
+
+
+def summary_json(summary) -> dict:
+    """A `synth.run.RunSummary` as the command's --json prints it."""
+    return {"out": summary.out, "objects": summary.objects, "done_before": summary.done_before,
+            "accepted": summary.accepted, "candidates": summary.candidates,
+            "grasps_per_second": summary.grasps_per_second, "seconds": summary.seconds,
+            "acceptance": summary.rates}
