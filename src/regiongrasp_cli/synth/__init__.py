@@ -5,7 +5,8 @@ Pipeline: the object as a `fitting.scene.Scene` (SDF grid, 2048-point sample, ta
 `fitting.optimise` (batched Adam over rotation, translation and joint angles on the
 `fitting.energies`) -> `filters` (exact re-measurement and acceptance, values kept), per
 object in `synthesise`; `run` drives the objects (shards, resume), written in the
-"regiongrasp-grasps/1" format of `dataset.format`. `library` lists the objects.
+"regiongrasp-grasps/1" format of `dataset.format`. `library` lists the objects; `job` is one
+`regiongrasp synth` run from its options (checked, planned on the library's objects, run).
 """
 
 from regiongrasp_cli.dataset.format import FORMAT, read_grasp_dataset
