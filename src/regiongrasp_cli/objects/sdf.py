@@ -169,6 +169,23 @@ def exact_signed_distance(mesh, points: np.ndarray, sign: str = "pseudonormal") 
     return np.asarray(igl.signed_distance(np.ascontiguousarray(points, dtype=np.float64), V, F, sign_type=kind)[0])
 
 
+def closest_surface(mesh, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Signed distance (M,), closest surface point (M, 3) and outward unit normal there (M, 3)
+    for `points` (M, 3) against a closed trimesh (libigl, pseudonormal sign: the normal is the
+    angle-weighted pseudonormal of the closest face, edge or vertex)."""
+    import igl
+
+    if len(points) == 0:
+        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    F = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    s, _, c, n = igl.signed_distance(np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3), V, F,
+                                     sign_type=igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
+    n = np.asarray(n, dtype=np.float64)
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    return np.asarray(s, dtype=np.float64), np.asarray(c, dtype=np.float64), n
+
+
 def _trilinear_np(coarse: np.ndarray, fx: np.ndarray, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
     """Trilinear upsampling of a (x, y, z) array at fractional node coordinates (separable)."""
 
