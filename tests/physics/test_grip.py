@@ -84,3 +84,57 @@ def test_effective_friction_is_the_product():
     s = GripSettings()
     assert s.effective_friction == pytest.approx(s.hand_friction * s.object_friction)
     assert 0.4 <= s.effective_friction <= 1.0
+
+
+def _close_hand_on_cylinder(model, centre: np.ndarray, radius: float, half_length: float,
+                            step: float = 0.02, max_angle: float = 1.6):
+    """GraspIt-style auto-grasp of the open hand around a cylinder along z: every finger's
+    joints flex together by `step`; once a segment touches (a vertex within 1 mm of the
+    surface), that joint and the ones proximal to it stop. Returns the posed HandOutput."""
+    from regiongrasp_cli.hand.derive import dominant_joint
+    from regiongrasp_cli.hand.limits import pose_from_angles
+    from regiongrasp_cli.hand.skeleton import FINGER_JOINTS
+
+    seg = dominant_joint(model.weights.numpy())
+    angles = torch.zeros(1, 15, 3, dtype=torch.float64)
+    moving = {j for chain in FINGER_JOINTS.values() for j in chain}
+    axes = model.joint_axes.double()
+
+    def pose():
+        with torch.no_grad():
+            return model(hand_pose=pose_from_angles(angles, axes).float())
+
+    while moving:
+        for j in moving:
+            angles[0, j - 1, 0] += step
+        v = pose().vertices[0].numpy().astype(np.float64)
+        radial = np.linalg.norm(v[:, :2] - centre[:2], axis=1) - radius
+        touching = (radial < 0.001) & (np.abs(v[:, 2] - centre[2]) < half_length)
+        for chain in FINGER_JOINTS.values():
+            for k, j in enumerate(chain):
+                if touching[seg == j].any() or angles[0, j - 1, 0] >= max_angle:
+                    moving -= set(chain[: k + 1])
+    return pose()
+
+
+def test_open_hand_closed_around_a_cylinder_holds(tester):
+    from regiongrasp_cli.hand import HandModel, load_hand
+    from regiongrasp_cli.hand.derive import dominant_joint
+
+    model = HandModel(load_hand("open"))
+    with torch.no_grad():
+        flat = model()
+    v0, j0 = flat.vertices[0].numpy(), flat.joints[0].numpy()
+    radius, half_length = 0.02, 0.045
+    mcp_x = j0[[1, 4, 7, 10], 0].mean()
+    palm = v0[dominant_joint(model.weights.numpy()) == 0]
+    near = palm[np.abs(palm[:, 0] - (mcp_x - 0.005)) < 0.01]
+    centre = np.array([mcp_x - 0.005, near[:, 1].max() + radius + 0.001, j0[[1, 4, 7, 10], 2].mean()])
+    out = _close_hand_on_cylinder(model, centre, radius, half_length)
+    cyl = trimesh.creation.cylinder(radius=radius, height=2 * half_length, sections=48)
+    cyl.apply_translation(centre)
+    verts = out.vertices[0].numpy().astype(np.float64)
+    assert hand_epsilon(verts, cyl) > 1e-3
+    rig = hand_rig(verts, model.weights.numpy(), out.transforms[0].numpy(), model.joint_axes.numpy(), model.parents)
+    res = tester.test(rig, "cylinder", ObjectShape.from_parts([cyl]), cyl.volume)
+    assert res.success, res.displacement_cm

@@ -21,9 +21,9 @@ position; grip success when held in all six.
 Constants (`GripSettings` defaults) and why:
 - time step 1/240 s (pybullet's default and the ObMan recipe), 50 solver iterations;
 - settle 0.1 s (24 steps): the motors close 0.15 rad in about 10 steps here;
-- 0.5 s (120 steps) per direction: an unheld object falls 2 cm in 0.064 s (16 steps), and
-  one that slides creeps past 2 cm within 0.5 s at the friction below (on the grasps tried
-  here, 1 s changed no verdict against 0.5 s; see the benchmark);
+- 0.5 s (120 steps) per direction, half the usual 1 s for time: an unheld object falls
+  2 cm in 0.064 s (16 steps) in free fall; only a slow creep (under 4 cm/s) can pass 2 cm
+  between 0.5 and 1 s (the benchmark's --test-steps 240 compares the verdicts);
 - squeeze 0.15 rad (8.6 degrees) per joint, torque limit 0.3 N m per joint (a light grip:
   about 6 N at a fingertip 5 cm from the knuckle, a small fraction of a maximal
   voluntary finger flexion);
