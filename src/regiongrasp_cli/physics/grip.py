@@ -23,7 +23,8 @@ Constants (`GripSettings` defaults) and why:
 - settle 0.1 s (24 steps): the motors close 0.15 rad in about 10 steps here;
 - 0.5 s (120 steps) per direction, half the usual 1 s for time: an unheld object falls
   2 cm in 0.064 s (16 steps) in free fall; only a slow creep (under 4 cm/s) can pass 2 cm
-  between 0.5 and 1 s (the benchmark's --test-steps 240 compares the verdicts);
+  between 0.5 and 1 s: on 48 synth-val-v0 grasps 1 s (240 steps) gave the same grip
+  verdict for every grasp (8 held), though held directions fell from 2.15 to 1.83 a grasp;
 - squeeze 0.15 rad (8.6 degrees) per joint, torque limit 0.3 N m per joint (a light grip:
   about 6 N at a fingertip 5 cm from the knuckle, a small fraction of a maximal
   voluntary finger flexion);
