@@ -1,4 +1,9 @@
-"""Physics simulation of grasps with pybullet: the ObMan displacement test and a stricter one."""
+"""Does a grasp hold: pybullet displacement tests and analytic force closure.
+
+- `simulate`: the ObMan displacement test (static hand) and its six-direction variant;
+- `closure`: contacts of a posed hand and the Ferrari-Canny epsilon (force closure);
+- `grip`: the grip test, an articulated squeezing hand under gravity from six directions.
+"""
 
 from regiongrasp_cli.physics.simulate import (
     SimResult,

@@ -185,6 +185,8 @@ class GripTester:
         return body
 
     def _rig(self, rig: Rig) -> tuple[int, list[int]]:
+        from scipy.spatial import ConvexHull
+
         p, c, s = self.p, self.client, self.settings
         shapes, masses, centres = [], [], []
         for pts, pivot in zip(rig.parts, rig.pivots):
@@ -196,8 +198,6 @@ class GripTester:
                 continue
             local = hv - pivot
             shapes.append(p.createCollisionShape(p.GEOM_MESH, vertices=local.tolist(), physicsClientId=c))
-            from scipy.spatial import ConvexHull
-
             masses.append(max(ConvexHull(local).volume * s.hand_density, 0.001))
             centres.append(local.mean(0).tolist())
         links = range(1, len(rig.parts))
