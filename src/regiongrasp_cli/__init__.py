@@ -1,13 +1,21 @@
 """regiongrasp: region-controllable hand grasp generation.
 
-The package folders follow the pipeline:
+The package folders follow the pipeline; each imports only those below it
+(docs/architecture.md draws it; tests/architecture checks it):
 
-    mesh/     read a user's mesh, units and sanity checks
-    points/   resample the surface, FPS + kNN patches, the condition region
-    model/    the RegionGrasp-CVAE networks
-    hand/     the MANO-structured hand layer and the bundled open hand
-    grasps/   generation end to end and the output files
-    metrics/  grasp quality measures
+    cli/          the Typer commands, thin over the library
+    experiments/  drivers: the benchmark, scoring folders and grasp datasets
+    grasps/       generate end to end: sampler, screen, refine, rank, batches
+    synth/        the grasp synthesiser (training data)   train/  training, pretraining
+    fitting/      hand fitting shared by synth and --refine   model/  the CVAE networks
+    metrics/      grasp quality measures    view/  viewer, contact sheets
+    rundir/       the generate run folder   dataset/  the grasp dataset format
+    physics/      pybullet tests, force closure
+    points/       resample the surface, FPS + kNN patches, the condition region
+    objects/      the procedural object library and its cache
+    hand/         the MANO-structured hand layer and the bundled open hand
+    mesh/         read a user's mesh       ops/  tensor ops
+    configs/      TOML settings and their codec; errors, outputs, resources: basics
 
 Shape letters used in every docstring:
 
