@@ -150,6 +150,28 @@ def publish_folder(tmp: str | Path, path: str | Path, overwrite: bool = False) -
             shutil.rmtree(old, ignore_errors=True)
 
 
+STALE_S = 24 * 3600  # a write in progress older than this was left by a killed process
+
+
+def sweep_stale(parent: Path, prefix: str) -> None:
+    """Remove `prefix*.partial` / `prefix*.old` folders in `parent` untouched for STALE_S
+    (what a SIGKILL leaves; caught signals clean up at once). Best effort."""
+    import time
+
+    try:
+        entries = list(Path(parent).iterdir())
+    except OSError:
+        return
+    now = time.time()
+    for entry in entries:
+        if entry.name.startswith(prefix) and entry.name.endswith((".partial", ".old")):
+            try:
+                if entry.is_dir() and not entry.is_symlink() and now - entry.stat().st_mtime > STALE_S:
+                    shutil.rmtree(entry, ignore_errors=True)
+            except OSError:
+                pass
+
+
 @contextmanager
 def atomic_folder(path: str | Path, overwrite: bool = False, *, prefix: str | None = None) -> Iterator[Path]:
     """A temporary sibling folder to fill; published with `publish_folder` when the block
@@ -157,6 +179,7 @@ def atomic_folder(path: str | Path, overwrite: bool = False, *, prefix: str | No
     path = Path(path)
     tmp: Path | None = None
     try:
+        sweep_stale(path.resolve().parent, prefix or f".{path.name}.")
         tmp = Path(tempfile.mkdtemp(prefix=prefix or f".{path.name}.", suffix=".partial", dir=path.resolve().parent))
         os.chmod(tmp, default_mode(directory=True))
         yield tmp

@@ -99,7 +99,7 @@ def test_several_meshes_and_centres_in_one_call(tmp_path, random_weights):
     [
         (["--center", "5,5,5"], "from the surface"),
         (["--center", "0,0"], "needs 3"),
-        (["-n", "0", "--center", "0,0,0"], "positive"),
+        (["-n", "0", "--center", "0,0,0"], "-n/--num-grasps must be 1..10000"),
         (["--point-index", "999999"], "out of range"),
         ([], "give a region"),
         (["--center", "0,0,0", "--hand", "left"], "--hand"),

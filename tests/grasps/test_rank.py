@@ -66,7 +66,7 @@ def test_top_k_without_metrics_still_scores(tmp_path, random_weights):
         (["--top-k", "5"], "more than the 4 grasps"),
         (["--refine-steps", "-1"], "--refine-steps"),
         (["--refine", "--refine-steps", "-1"], "--refine-steps"),
-        (["--threads", "0"], "--threads must be positive"),
+        (["--threads", "0"], "--threads must be 1..256"),
     ],
 )
 def test_bad_values_are_one_line_exit_2_nothing_written(tmp_path, random_weights, args, message):

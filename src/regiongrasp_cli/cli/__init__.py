@@ -109,13 +109,17 @@ def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else list(argv)
     if "--debug" in args:
         _common.STATE.debug = True
+    _common.catch_termination()
     try:
         result = _app_for(args)(args=args, prog_name="regiongrasp", standalone_mode=False)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
-        print("interrupted", file=sys.stderr)
+        print("error: interrupted (SIGINT); nothing half-written was kept", file=sys.stderr)
         sys.exit(130)
+    except _common.Terminated as exc:
+        print(f"error: stopped by {exc.name}; nothing half-written was kept", file=sys.stderr)
+        sys.exit(128 + exc.signum)
     except _usage_error_types() as exc:
         if _common.STATE.debug:
             raise

@@ -44,6 +44,9 @@ def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
             return func(*args, **kwargs)
         except (typer.Exit, typer.Abort):
             raise
+        except KeyboardInterrupt:  # (typer would turn it into a silent exit 130)
+            print("error: interrupted (SIGINT); nothing half-written was kept", file=sys.stderr)
+            raise typer.Exit(130) from None
         except RegionGraspError as exc:
             if STATE.debug:
                 raise
@@ -65,15 +68,55 @@ def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP, raised in the main thread so that every `finally` (the temporary
+    folders of atomic writes) runs before the process exits with 128 + signum."""
+
+    def __init__(self, signum: int) -> None:
+        import signal
+
+        super().__init__(signum)
+        self.signum, self.name = signum, signal.Signals(signum).name
+
+
+def catch_termination() -> None:
+    """Turn SIGTERM and SIGHUP into `Terminated` (a command may install its own handler, as
+    training does to checkpoint first)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def raise_terminated(signum, frame):
+        raise Terminated(signum)
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, raise_terminated)
+
+
 def one_line(message: str, limit: int = 400) -> str:
     """A message as one line: whitespace runs (newlines, tabs) collapsed, long ones cut."""
     text = " ".join(message.split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _json_safe(data: Any) -> Any:
+    """`data` with NaN and infinities as null: JSON has no such numbers."""
+    import math
+
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _json_safe(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_json_safe(v) for v in data]
+    return data
+
+
 def print_json(data: Any) -> None:
     """Write a result to stdout as JSON (the machine-readable channel)."""
-    sys.stdout.write(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    sys.stdout.write(json.dumps(_json_safe(data), indent=2, sort_keys=False, allow_nan=False) + "\n")
     sys.stdout.flush()
 
 
@@ -106,9 +149,11 @@ def set_torch_threads(threads: int | None) -> None:
     """--threads N: torch's intra-op threads (None leaves torch's default)."""
     if threads is None:
         return
+    from regiongrasp_cli.limits import check_threads
+
+    check_threads(threads)
     import torch
 
-    require_positive(threads, "--threads")
     torch.set_num_threads(threads)
 
 

@@ -89,8 +89,12 @@ class BatchOptions:
 
         if self.units not in UNIT_SCALE:
             raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {self.units!r}")
-        if self.num_grasps <= 0:
-            raise InputError(f"-n/--num-grasps must be positive, got {self.num_grasps}")
+        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+        from regiongrasp_cli.limits import check_decoded, check_seed, check_threads
+
+        check_decoded(self.num_grasps, self.oversample or DEFAULT_OVERSAMPLE)
+        check_seed(self.seed)
+        check_threads(self.threads)
         if self.region_size <= 0:
             raise InputError(f"--region-size must be positive, got {self.region_size}")
         if self.oversample is not None and self.oversample < 1:
@@ -104,8 +108,6 @@ class BatchOptions:
             raise InputError(f"--metrics must be quick, full or none, got {tier!r}")
         if self.simulate and tier != "full" and self.top_k is None:
             raise InputError(f"--simulate goes with --metrics full or --top-k: the {tier} report has no simulation")
-        if self.threads is not None and self.threads <= 0:
-            raise InputError(f"--threads must be positive, got {self.threads}")
         check_top_k(self.top_k, self.num_grasps)
         self.refine_config()  # checks refine_steps even without refine
 
@@ -122,6 +124,12 @@ def output_targets(meshes: Sequence[Path], regions: Sequence, out: Path | None, 
     a batch's root a folder and its run folders distinct and new (or overwrite)."""
     from regiongrasp_cli.rundir.write import check_output_dir
 
+    seen = set()
+    for mesh in meshes:
+        key = str(Path(mesh).resolve())
+        if key in seen:
+            raise InputError(f"mesh {mesh} is given twice; give each mesh once (several regions: repeat --center)")
+        seen.add(key)
     single = len(meshes) == 1 and len(regions) == 1
     root = out if out is not None else Path(f"{meshes[0].stem}-grasps" if single else "grasps-out")
     targets = {}
@@ -138,7 +146,7 @@ def output_targets(meshes: Sequence[Path], regions: Sequence, out: Path | None, 
         for target in targets.values():
             if target.exists():
                 check_output_dir(target, overwrite)
-        check_output_dir(root, overwrite=True)
+        check_output_dir(root, overwrite=True, holds_runs=True)
     return root, targets
 
 
@@ -165,7 +173,7 @@ def run_batch(
     if options.threads is not None:
         import torch
 
-        torch.set_num_threads(options.threads)
+        torch.set_num_threads(options.threads)  # bounded by options.check()
     meshes = [Path(m) for m in meshes]
     root, targets = output_targets(meshes, regions, options.out, options.overwrite)
 
@@ -181,8 +189,25 @@ def run_batch(
         top_k=options.top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed),
         **({} if options.oversample is None else {"oversample": options.oversample}),
     )
+    made_root = not (len(meshes) == 1 and len(regions) == 1) and not root.exists()
     if not (len(meshes) == 1 and len(regions) == 1):  # a batch: the root holds the run folders
         root.mkdir(parents=True, exist_ok=True)
+    try:
+        return _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written)
+    except BaseException:
+        if made_root and root.is_dir() and not any(root.iterdir()):
+            root.rmdir()  # a batch that failed before its first folder leaves nothing behind
+        raise
+
+
+def _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written) -> list[dict]:
+    """The runs of `run_batch`, written into their target folders (see there)."""
+    import shlex
+
+    from regiongrasp_cli.grasps.generate import generate as run_generate
+    from regiongrasp_cli.rundir.write import write_run
+
+    tier, simulate, seed = options.tier, options.simulate is not False, options.seed
     rows = []
     region_index = {id(r): j for j, r in enumerate(regions)}
     reports: dict[str, dict] = {}

@@ -25,6 +25,8 @@ def read_params(path: str | os.PathLike, num_betas: int) -> dict[str, np.ndarray
         raise InputError(f"parameters file not found: {path}") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"cannot read parameters file {path}: {exc}") from None
+    except RecursionError:
+        raise InputError(f"parameters file {path} is nested too deeply") from None
     if not isinstance(data, dict):
         raise InputError(f"parameters file {path} must hold a JSON object")
     unknown = sorted(set(data) - set(PARAM_SIZES))
@@ -64,6 +66,8 @@ def write_obj(path: str | os.PathLike, vertices: np.ndarray, faces: np.ndarray, 
         raise InputError(f"the export file must end in .obj, got {path.name}")
     if not path.parent.is_dir():
         raise InputError(f"the export folder does not exist: {path.parent}")
+    if not np.isfinite(vertices).all():
+        raise InputError(f"the posed hand has non-finite vertices (angles or translations too large?); {path.name} not written")
     lines = [f"# {line}" for line in header.splitlines()]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]

@@ -19,6 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import MAX_JSON_DEPTH, json_depth
 from regiongrasp_cli.rundir.check import check_run_arrays, check_run_doc
 from regiongrasp_cli.rundir.format import FORMAT, GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ
 
@@ -36,8 +37,11 @@ def read_doc(folder: Path, required: bool = True) -> dict:
         return {}
     try:
         doc = json.loads(path.read_text())
+        json_depth(doc)
     except (OSError, ValueError) as exc:  # ValueError: a JSON or UTF-8 decoding error
         raise InputError(f"{path} is not readable JSON: {exc}") from None
+    except (RecursionError, InputError):
+        raise InputError(f"{path} is nested deeper than {MAX_JSON_DEPTH} levels: not a grasps.json") from None
     if required:
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
@@ -179,13 +183,16 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
 
 
 def find_runs(paths: Sequence[str | Path]) -> list[Path]:
-    """Run folders among `paths`: a folder with grasps.npz, or its direct subfolders that have one."""
+    """Run folders among `paths`: a folder with grasps.npz, or its direct subfolders that have one
+    (never a hidden one: see below)."""
     found: list[Path] = []
     for p in map(Path, paths):
         if (p / GRASPS_NPZ).is_file():
             found.append(p)
         elif p.is_dir():
-            subs = sorted(q for q in p.iterdir() if (q / GRASPS_NPZ).is_file())
+            # hidden entries are never results: `.NAME.*.partial` folders are writes in progress
+            # (or left by a killed process) and `.NAME.*.old` replaced ones being removed
+            subs = sorted(q for q in p.iterdir() if not q.name.startswith(".") and (q / GRASPS_NPZ).is_file())
             if not subs:
                 raise InputError(f"{p} has no {GRASPS_NPZ}, nor subfolders with one")
             found.extend(subs)

@@ -37,13 +37,34 @@ OBJECT_RGB = (170, 170, 170)
 HAND_RGB = (224, 172, 140)
 
 
-def check_output_dir(path: str | Path, overwrite: bool) -> Path:
-    """Refuse, before any work, an output folder that exists (without overwrite) or can't be made."""
+def is_run_folder(path: str | Path) -> bool:
+    """Whether `path` is a folder this tool wrote: its grasps.json names FORMAT (the marker)."""
+    doc = Path(path) / GRASPS_JSON
+    try:
+        if not doc.is_file() or doc.is_symlink():
+            return False
+        with doc.open("rb") as f:
+            head = f.read(256).decode("utf-8", errors="replace")
+        return f'"format": "{FORMAT}"' in head
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def check_output_dir(path: str | Path, overwrite: bool, *, holds_runs: bool = False) -> Path:
+    """Refuse, before any work, an output folder that exists (without overwrite) or can't be made.
+
+    With overwrite, a non-empty folder is replaced only if it is a previous run folder
+    (`is_run_folder`): anything else of the user's is never deleted. holds_runs: the folder is
+    a batch's root, which holds run folders and is itself never replaced."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"--out {path} exists and is not a folder")
-    if path.exists() and any(path.iterdir()) and not overwrite:
-        raise InputError(f"--out {path} already exists and is not empty; pass --overwrite to replace it")
+    if path.exists() and not holds_runs and any(path.iterdir()):
+        if not overwrite:
+            raise InputError(f"--out {path} already exists and is not empty; pass --overwrite to replace it")
+        if not is_run_folder(path):
+            raise InputError(f"--out {path} is not a regiongrasp run folder (no {GRASPS_JSON} of {FORMAT}); "
+                             "--overwrite replaces only those, so remove or rename it yourself")
     parent = path.resolve().parent
     if not parent.is_dir():
         raise InputError(f"--out parent folder {parent} does not exist")

@@ -43,8 +43,10 @@ class SynthJob:
                 raise InputError(f"{name} must be positive, got {value}")
         if self.objects < 0:
             raise InputError(f"--objects must be 0 (all) or positive, got {self.objects}")
-        if self.seed < 0:
-            raise InputError(f"--seed must be non-negative, got {self.seed}")
+        from regiongrasp_cli.limits import check_seed, check_threads
+
+        check_seed(self.seed)
+        check_threads(self.threads)
         if not self.betas_std >= 0:
             raise InputError(f"--betas-std must be non-negative, got {self.betas_std}")
         out = Path(self.out)

@@ -1,0 +1,63 @@
+"""Bounds on every size a user controls, checked before any work, with a message naming the limit.
+
+Each is far above what a run needs and below what this kind of machine (2 cores, 24 GiB)
+survives: `-n 100000` took 13 GB and `--threads 100000` crashed torch before these existed.
+"""
+
+from __future__ import annotations
+
+import math
+
+from regiongrasp_cli.errors import InputError
+
+MAX_GRASPS = 10_000          # -n per mesh and region
+MAX_DECODED = 100_000        # -n x --oversample latent samples decoded for one region
+MAX_THREADS = 256            # --threads
+MAX_SEED = 2**32 - 1         # --seed (numpy's and torch's generators take 32-bit seeds)
+MAX_POINTS = 100_000         # --num-points of a resampled cloud
+MAX_TILE_PX = 2_000          # render --tile-px
+MAX_JSON_DEPTH = 64          # nesting of a JSON file the tool reads back
+
+
+def check_count(value: int, name: str, limit: int, minimum: int = 1) -> int:
+    """`value` if minimum <= value <= limit, else InputError naming `name` and the bounds."""
+    if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= limit:
+        raise InputError(f"{name} must be {minimum}..{limit}, got {value}")
+    return value
+
+
+def check_seed(seed: int, name: str = "--seed") -> int:
+    return check_count(seed, name, MAX_SEED, minimum=0)
+
+
+def check_threads(threads: int | None, name: str = "--threads") -> int | None:
+    return None if threads is None else check_count(threads, name, MAX_THREADS)
+
+
+def check_decoded(num_grasps: int, oversample: int) -> None:
+    """-n and --oversample together: at most MAX_DECODED latent samples for one region."""
+    check_count(num_grasps, "-n/--num-grasps", MAX_GRASPS)
+    if num_grasps * oversample > MAX_DECODED:
+        raise InputError(f"-n {num_grasps} x --oversample {oversample} is {num_grasps * oversample} samples "
+                         f"to decode; the limit is {MAX_DECODED}")
+
+
+def finite(value: float, name: str) -> float:
+    if not math.isfinite(value):
+        raise InputError(f"{name} must be a finite number, got {value}")
+    return value
+
+
+def json_depth(data, limit: int = MAX_JSON_DEPTH) -> int:
+    """The nesting depth of parsed JSON `data`, without recursion; InputError past `limit`."""
+    depth, stack = 0, [(data, 1)]
+    while stack:
+        node, level = stack.pop()
+        if level > limit:
+            raise InputError(f"JSON nested deeper than {limit} levels")
+        depth = max(depth, level)
+        if isinstance(node, dict):
+            stack.extend((v, level + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, level + 1) for v in node)
+    return depth
