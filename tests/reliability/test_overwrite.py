@@ -1,0 +1,65 @@
+"""--overwrite replaces a previous run folder only; the user's other folders are never deleted."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import MAX_GRASPS, check_decoded, json_depth
+from regiongrasp_cli.rundir.format import FORMAT
+from regiongrasp_cli.rundir.write import check_output_dir, is_run_folder
+
+
+def test_a_folder_of_the_users_is_refused_and_kept(tmp_path):
+    mine = tmp_path / "mine"
+    (mine / "sub").mkdir(parents=True)
+    (mine / "notes.txt").write_text("keep me")
+    with pytest.raises(InputError, match="is not a regiongrasp run folder"):
+        check_output_dir(mine, overwrite=True)
+    assert (mine / "notes.txt").read_text() == "keep me" and (mine / "sub").is_dir()
+
+
+def test_a_previous_run_folder_may_be_replaced(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "grasps.json").write_text(json.dumps({"format": FORMAT, "grasps": []}, indent=1))
+    assert is_run_folder(run)
+    assert check_output_dir(run, overwrite=True) == run
+    with pytest.raises(InputError, match="pass --overwrite"):
+        check_output_dir(run, overwrite=False)
+
+
+def test_a_fake_marker_elsewhere_in_the_file_does_not_count(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "grasps.json").write_text(json.dumps({"other": "x" * 400, "format": FORMAT}))
+    assert not is_run_folder(run)
+
+
+def test_sizes_are_bounded_with_the_limit_named():
+    with pytest.raises(InputError, match=f"1..{MAX_GRASPS}"):
+        check_decoded(MAX_GRASPS + 1, 1)
+    with pytest.raises(InputError, match="the limit is 100000"):
+        check_decoded(2, 1_000_000)
+    deep = []
+    for _ in range(100):
+        deep = [deep]
+    with pytest.raises(InputError, match="deeper than 64"):
+        json_depth(deep)
+    assert json_depth({"a": [1, {"b": 2}]}) == 3
+
+
+def test_cli_overwrite_keeps_a_non_run_folder(tmp_path):
+    from typer.testing import CliRunner
+
+    from regiongrasp_cli.cli import app
+
+    mine = tmp_path / "out"
+    mine.mkdir()
+    (mine / "mesh.obj").write_text("v 0 0 0\n")
+    mug = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
+    result = CliRunner().invoke(app, ["generate", str(mug), "--center", "0,-0.04,0.045", "-n", "2",
+                                      "-o", str(mine), "--overwrite", "--metrics", "none"])
+    assert result.exit_code == 2 and "not a regiongrasp run folder" in result.stderr
+    assert (mine / "mesh.obj").read_text() == "v 0 0 0\n"
