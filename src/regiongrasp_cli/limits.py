@@ -53,11 +53,11 @@ def json_depth(data, limit: int = MAX_JSON_DEPTH) -> int:
     depth, stack = 0, [(data, 1)]
     while stack:
         node, level = stack.pop()
+        children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else None
+        if children is None:
+            continue  # a number or string: no level of its own
         if level > limit:
             raise InputError(f"JSON nested deeper than {limit} levels")
         depth = max(depth, level)
-        if isinstance(node, dict):
-            stack.extend((v, level + 1) for v in node.values())
-        elif isinstance(node, list):
-            stack.extend((v, level + 1) for v in node)
+        stack.extend((v, level + 1) for v in children)
     return depth
