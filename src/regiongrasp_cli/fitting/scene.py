@@ -102,6 +102,13 @@ class Scene:
         return ObjectOccupancy.build(self.vertices, self.faces, pitch=1e-3)
 
     @cached_property
+    def mesh(self):
+        """The object as a trimesh (not processed: the scene's own vertices and faces)."""
+        import trimesh
+
+        return trimesh.Trimesh(self.vertices, self.faces, process=False)
+
+    @cached_property
     def sample_tree(self):
         """scipy cKDTree over `sample_points` (float64), built once."""
         from scipy.spatial import cKDTree

@@ -226,9 +226,11 @@ class GripTester:
     def _position(self, body: int) -> np.ndarray:
         return np.asarray(self.p.getBasePositionAndOrientation(body, physicsClientId=self.client)[0])
 
-    def test(self, rig: Rig, object_key: str, shape: ObjectShape, volume: float) -> GripResult:
+    def test(self, rig: Rig, object_key: str, shape: ObjectShape, volume: float, stop_on_drop: bool = False) -> GripResult:
         """Grip test of one grasp: the rig (object frame), the object's convex parts as an
-        ObjectShape cached under object_key, its volume in m^3 (mass = volume x density)."""
+        ObjectShape cached under object_key, its volume in m^3 (mass = volume x density).
+        stop_on_drop: stop at the first direction that lets the object go (the verdict is
+        then known: not held in all six); the result lists only the directions run."""
         p, c, s = self.p, self.client, self.settings
         self._reset()
         obj = self._object(object_key, shape, volume * s.density)
@@ -252,6 +254,8 @@ class GripTester:
                     if not np.isfinite(d) or d >= s.hold_cm:
                         break
             moved[name] = d if np.isfinite(d) else float("inf")
+            if stop_on_drop and not moved[name] < s.hold_cm:
+                break
         p.removeState(state, physicsClientId=c)
         held = {k: v < s.hold_cm for k, v in moved.items()}
-        return GripResult(moved, held, all(held.values()), float(np.linalg.norm(settled - start) * 100.0))
+        return GripResult(moved, held, len(held) == len(GRAVITY_DIRECTIONS) and all(held.values()), float(np.linalg.norm(settled - start) * 100.0))

@@ -16,10 +16,14 @@ expensive ones; their values are then NaN and the grasp is rejected):
 4. self:    finger self-penetration (capsule overlap) at most `max_self_pen_m`.
 5. depth:   penetration depth (deepest hand vertex inside the object) at most `max_depth_cm`.
 6. volume:  interpenetration volume (1 mm grid, sealed hand) at most `max_volume_cm3`.
-7. stable:  pybullet, hand static, object 1 kg, gravity along each of +-x, +-y, +-z in turn
-            (`physics.Simulator.strict_displacement`, `sim_steps` steps each); the object
-            counts as held along a direction when it moves less than `max_displacement_cm`;
-            the grasp is stable when it is held along at least `min_held_directions` of six.
+7. closure: force closure (`physics.closure`, `synth.holding`): the Ferrari-Canny epsilon of
+            the hand's contacts (vertices within 3 mm of the surface or inside, mu 0.5,
+            8-sided friction pyramids, at most 64 contacts) above `min_epsilon`.
+8. grip:    the articulated grip test (`physics.grip`): the fingers squeeze 0.15 rad
+            under 0.3 N m torque limits, effective friction 0.8, gravity along each of
+            +-x, +-y, +-z in turn; a direction is held when the object moves < 2 cm; the
+            grasp passes when held along `min_grip_directions` (all six). The expensive
+            one (0.3-2 s a grasp), last; it stops at the first direction that drops.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-FILTER_NAMES = ("thumb", "fingers", "joints", "self", "depth", "volume", "stable")
+FILTER_NAMES = ("thumb", "fingers", "joints", "self", "depth", "volume", "closure", "grip")
 OTHER_FINGERS = ("index", "middle", "ring", "little")
 
 
@@ -42,7 +46,7 @@ class FilterConfig:
         much; 5 mm is also the contact tolerance every contact measure here uses, so a grasp
         may be as far inside as it may be outside. Deeper overlap is visible as a finger
         sunk into the object, and makes pybullet's penalty forces pin the object, which
-        would let the stability test pass grasps that do not hold.
+        would let a physics test pass grasps that do not hold.
     max_volume_cm3 = 2.0: with five pads in contact each flattened by ~3 mm over ~1.5 x 1.5 cm
         the overlap is roughly 5 x 0.35 cm^3 ~ 1.8 cm^3; a palm or a phalanx sunk into the
         object adds several cm^3 at once, so 2 cm^3 separates the two.
@@ -50,21 +54,17 @@ class FilterConfig:
         (6 degrees) in total over all joints is within the spread of measured ranges.
     max_self_pen_m = 0.005: finger capsules are approximate (radius 0.8 x median); a few mm of
         overlap is fingers touching side by side, more is fingers passing through each other.
-    max_displacement_cm = 3.0: ObMan's "stable" bound for one direction over 0.15 s (free
-        fall covers 10.7 cm in that time).
-    min_held_directions = 4: the hand is static and rigid and applies no grip force, so
-        when gravity pulls the object out through the hand's opening nothing but friction
-        from resting contact holds it; DexGraspNet can require all six directions only
-        because it squeezes the fingers into the object first. Measured here on the mug
-        (16 optimised grasps): hands only touching one side hold 1-2 directions (gravity
-        pushing the object into the palm), grasps that wrap the object hold 4-6. Four of
-        six separates the two.
-    sim_hand = "segments": pybullet gets the hand as one static concave mesh made of the
-        convex hulls of its 16 skinning segments (vertices grouped by dominant joint), about
-        900 triangles instead of 3196: measured 2-3x faster per grasp here, with the same
-        held / not held outcome on most grasps; "mesh" uses the sealed hand mesh itself.
-    sim_steps = 35: ObMan's 0.15 s per direction; a direction stops early once the object
-        has moved `max_displacement_cm` (it has fallen). DexGraspNet's 1.7 s costs 11x more.
+    min_epsilon = 0.001: the force-closure threshold of the project's outside evaluation
+        (notes/holding.md); epsilon is the largest unit-grip disturbance resisted in every
+        wrench direction, 0 for a hand on one side of the object (it cannot pull), so
+        anything above numerical noise means the contacts oppose each other. It is cheap
+        (5-30 ms) and rejects one-sided grasps before the grip test is run.
+    min_grip_directions = 6: a grasp that holds must hold whichever way gravity pulls:
+        the grip test squeezes the fingers (0.15 rad, 0.3 N m a joint, a light grip), so
+        unlike a static rigid hand it can resist gravity pulling the object out through
+        the hand's opening; DexGraspNet, BODex and UniDexGrasp require all six directions
+        with such a squeeze. The grip test's own constants and their reasons are in
+        `physics.grip` (effective friction 0.8: skin on household materials).
     """
 
     contact_m: float = 0.005
@@ -73,10 +73,8 @@ class FilterConfig:
     max_self_pen_m: float = 0.005
     max_depth_cm: float = 0.5
     max_volume_cm3: float = 2.0
-    max_displacement_cm: float = 3.0
-    min_held_directions: int = 4
-    sim_steps: int = 35
-    sim_hand: str = "segments"
+    min_epsilon: float = 0.001
+    min_grip_directions: int = 6
 
 
 @dataclass(frozen=True)
@@ -86,11 +84,11 @@ class GraspQuality:
     thumb_sd_mm: the closest thumb-pulp vertex's signed distance (mm, negative inside);
     thumb_region: 1 when strict region contact holds; cr: the paper's condition ratio;
     fingers: number of other fingers in contact; joint_violation_rad; self_pen_mm;
-    depth_cm; volume_cm3; sim_held: gravity directions (of six) the object is held along;
-    displacement_cm: the median over the six directions (a direction stopped early at
-    `max_displacement_cm` reports what it had moved by then; a grasp that fails the
-    stability test may have been simulated along fewer directions, see `stability`: then
-    sim_held and the median count only those);
+    depth_cm; volume_cm3; epsilon: Ferrari-Canny epsilon (mu 0.5); contacts: how many
+    hand contacts it was computed from; grip_held: gravity directions (of six) the grip test
+    held the object along; grip_max_cm: the largest object displacement over the directions
+    run (a direction stops once the object has moved 2 cm; the test stops at the first
+    direction that drops, so for a grasp rejected by it both count only the directions run);
     passed: the first filter failed ("" when accepted).
     """
 
@@ -102,8 +100,10 @@ class GraspQuality:
     self_pen_mm: float = math.nan
     depth_cm: float = math.nan
     volume_cm3: float = math.nan
-    sim_held: float = math.nan
-    displacement_cm: float = math.nan
+    epsilon: float = math.nan
+    contacts: float = math.nan
+    grip_held: float = math.nan
+    grip_max_cm: float = math.nan
     failed: str = ""
 
     @property
@@ -120,25 +120,26 @@ QUALITY_NAMES = tuple(f.name for f in fields(GraspQuality) if f.name != "failed"
 
 def check_grasp(
     vertices: np.ndarray,
+    transforms: np.ndarray,
     joint_violation_rad: float,
     self_pen_m: float,
     scene,
     region_point_ids: np.ndarray,
     vertex_sets: dict,
     sealed_faces: np.ndarray,
-    parts,
+    holding,
     config: FilterConfig = FilterConfig(),
     simulate: bool = True,
-    segments: np.ndarray | None = None,
 ) -> GraspQuality:
     """Run the filters on one posed hand.
 
-    vertices (V, 3) metres, object frame; joint_violation_rad, self_pen_m: from the hand
+    vertices (V, 3) metres, object frame; transforms (16, 4, 4) the joints' world transforms
+    (for the grip test's articulated hand); joint_violation_rad, self_pen_m: from the hand
     module's measures at this pose; scene: `fitting.scene.Scene`; region_point_ids (P,) into
-    scene.sample_points; vertex_sets: the asset's sets; sealed_faces (F', 3); parts: the
-    object's convex parts (for pybullet); simulate False skips the stability filter (its
-    values stay NaN and it counts as passed: for tests and quick looks, never for a dataset
-    - `regiongrasp synth` always simulates).
+    scene.sample_points; vertex_sets: the asset's sets; sealed_faces (F', 3); holding: the
+    object's `synth.holding.ObjectHolding`; simulate False skips the grip test (its values
+    stay NaN and it counts as passed: for tests and quick looks, never for a dataset -
+    `regiongrasp synth` always simulates).
     """
     from regiongrasp_cli import metrics
 
@@ -172,79 +173,15 @@ def check_grasp(
                                                       occupancy=scene.occupancy)
     if q["volume_cm3"] > config.max_volume_cm3:
         return GraspQuality(**q, failed="volume")
+    eps, ncon = holding.epsilon(vertices)
+    q["epsilon"], q["contacts"] = eps, float(ncon)
+    if not eps > config.min_epsilon:
+        return GraspQuality(**q, failed="closure")
     if not simulate:
         return GraspQuality(**q)
-    if config.sim_hand == "segments":
-        sim_v, sim_f = segment_hulls(vertices, segments)
-    else:
-        sim_v, sim_f = vertices, sealed_faces
-    per = stability(sim_v, sim_f, scene.object_id, parts, config)
-    q["sim_held"] = float(sum(d < config.max_displacement_cm for d in per))
-    q["displacement_cm"] = float(np.median(per)) if per else config_fail(config)
-    # (a grasp the stability test gave up on early has these over the directions it ran; an
-    # accepted grasp always has all six)
-    if q["sim_held"] < config.min_held_directions:
-        return GraspQuality(**q, failed="stable")
+    g = holding.grip(vertices, transforms, stop_on_drop=True)
+    q["grip_held"] = float(sum(g.held.values()))
+    q["grip_max_cm"] = float(max(g.displacement_cm.values()))
+    if q["grip_held"] < config.min_grip_directions:
+        return GraspQuality(**q, failed="grip")
     return GraspQuality(**q)
-
-
-def segment_hulls(vertices: np.ndarray, segments: np.ndarray, max_vertices: int = 32) -> tuple[np.ndarray, np.ndarray]:
-    """The hand as the union of its segments' convex hulls, as one triangle soup.
-
-    vertices (V, 3); segments (V,) int labels -> (vertices (V', 3), faces (F', 3)). A hull
-    with more than `max_vertices` vertices is rebuilt from its FPS subset of that size.
-    """
-    from scipy.spatial import ConvexHull
-
-    vs, fs, off = [], [], 0
-    for label in np.unique(segments):
-        pts = vertices[segments == label]
-        if len(pts) < 4:
-            continue
-        hull = ConvexHull(pts)
-        hv = pts[hull.vertices]
-        if len(hv) > max_vertices:
-            keep = [0]
-            d = np.linalg.norm(hv - hv[0], axis=1)
-            for _ in range(max_vertices - 1):
-                keep.append(int(d.argmax()))
-                d = np.minimum(d, np.linalg.norm(hv - hv[keep[-1]], axis=1))
-            hv = hv[keep]
-        hull = ConvexHull(hv)
-        faces = hull.simplices.copy()
-        # orient outward: normal away from the hull centroid
-        c = hv.mean(0)
-        tri = hv[faces]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        flip = (n * (tri.mean(1) - c)).sum(1) < 0
-        faces[flip] = faces[flip][:, ::-1]
-        vs.append(hv)
-        fs.append(faces + off)
-        off += len(hv)
-    return np.concatenate(vs), np.concatenate(fs)
-
-
-def config_fail(config: FilterConfig) -> float:
-    from regiongrasp_cli.physics import SimSettings
-
-    return SimSettings().fail_displacement_cm
-
-
-def stability(vertices: np.ndarray, faces: np.ndarray, object_key: str, parts, config: FilterConfig) -> list[float]:
-    """Object displacement (cm) under gravity along each of +-x, +-y, +-z, hand static
-    (`physics.Simulator.strict_displacement`, `sim_steps` per direction, a direction stopped
-    once the object has moved `max_displacement_cm`). [] when the simulation failed.
-
-    The test stops as soon as so many directions have let the object go that fewer than
-    `min_held_directions` could hold (the grasp fails whatever the rest do); then the list
-    holds only the directions run. The verdict is the same as with all six."""
-    from regiongrasp_cli.physics import SimSettings, get_simulator
-    from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS
-
-    sim = get_simulator(SimSettings(strict_steps=config.sim_steps, strict_stop_cm=config.max_displacement_cm,
-                                    stable_cm=config.max_displacement_cm))
-    res = sim.strict_displacement(vertices, faces, object_key, parts,
-                                  max_unheld=len(GRAVITY_DIRECTIONS) - config.min_held_directions)
-    return [] if res.failed else [float(v) for v in res.per_direction_cm.values()]
-
-

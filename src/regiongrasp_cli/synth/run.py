@@ -201,6 +201,8 @@ _QUALITY_DOCS = {
     "self_pen_mm": "finger capsule overlap (mm)",
     "depth_cm": "penetration depth: deepest hand vertex inside the object (cm)",
     "volume_cm3": "interpenetration volume, 1 mm grid, sealed hand (cm^3)",
-    "sim_held": "gravity directions of +-x, +-y, +-z (35 steps each) along which the object moved < 3 cm",
-    "displacement_cm": "median object displacement over the six gravity directions (cm; a direction stops at 3 cm)",
+    "epsilon": "Ferrari-Canny epsilon of the hand's contacts (within 3 mm, mu 0.5, 8-sided pyramids); > 0.001 is force closure",
+    "contacts": "number of hand contacts the epsilon was computed from (at most 64)",
+    "grip_held": "gravity directions of +-x, +-y, +-z the grip test held the object along (squeezing hand, friction 0.8, < 2 cm)",
+    "grip_max_cm": "largest object displacement over the grip test's directions (cm; a direction stops at 2 cm)",
 }

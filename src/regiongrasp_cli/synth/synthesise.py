@@ -1,4 +1,5 @@
-"""Synthesise grasps on one object: batches of candidates -> optimise -> filter -> keep.
+"""Synthesise grasps on one object: batches of candidates -> optimise -> close the fingers
+(`fitting.close`) -> filter -> keep.
 
 Shape letters: B candidates per batch, T target points per object, M accepted grasps.
 
@@ -22,10 +23,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import torch
 
+from regiongrasp_cli.fitting.close import CloseConfig, close_fingers
 from regiongrasp_cli.fitting.energies import EnergyWeights
 from regiongrasp_cli.fitting.optimise import OptimConfig, optimise_grasps
 from regiongrasp_cli.dataset.format import concat, empty_arrays
 from regiongrasp_cli.synth.filters import QUALITY_NAMES, FilterConfig, GraspQuality, check_grasp
+from regiongrasp_cli.synth.holding import ObjectHolding
 from regiongrasp_cli.synth.init import InitConfig, initial_grasps
 
 
@@ -34,8 +37,9 @@ class SynthConfig:
     """grasps_per_object : M wanted per object; targets_per_object : T distinct thumb
     targets; batch_size : B; max_candidates_factor : give up on an object after this many
     candidates per wanted grasp; region_size : condition-region patches; seed; simulate :
-    run the pybullet stability filter (False skips it and counts it passed: only for tests
-    and quick looks; the CLI always simulates); betas_std : hand shape variation: each
+    run the grip test (False skips it and counts it passed: only for tests and quick
+    looks; the CLI always simulates); closing : run the closing phase after the
+    optimisation (`fitting.close`, settings `close`); betas_std : hand shape variation: each
     candidate's shape coefficients are drawn from N(0, betas_std^2), clipped to
     +-2 betas_std, for every coefficient of the hand's shape space (kept fixed while it is
     optimised, stored in the `betas` column); 0 keeps the template hand (betas all 0)."""
@@ -48,6 +52,8 @@ class SynthConfig:
     seed: int = 0
     simulate: bool = True
     betas_std: float = 0.0
+    closing: bool = True
+    close: CloseConfig = field(default_factory=CloseConfig)
     weights: EnergyWeights = field(default_factory=EnergyWeights)
     init: InitConfig = field(default_factory=InitConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
@@ -132,6 +138,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
     accepted = [empty_arrays(QUALITY_NAMES)]
     n_acc = 0
     cand_q: list[GraspQuality] = []
+    holding = ObjectHolding.build(scene.object_id, scene.mesh, parts, hand.model, sdf=scene.sdf)
     max_cand = config.max_candidates_factor * m
     batch = 0
     start = 0  # candidates optimised so far
@@ -164,12 +171,15 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
             res = optimise_grasps(hand, scene, ini.global_orient[c], ini.hand_pose[c], ini.transl[c], target[c],
                                   normal[c], prior[c], config.weights, config.optim, cb)
             optim_s += res.seconds
+            pose = res.hand_pose
+            if config.closing:
+                pose = close_fingers(hand, scene.sdf, res.global_orient, pose, res.transl, cb, config.close).hand_pose
             with torch.no_grad():
-                out = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, betas=cb,
-                                 transl=res.transl)
-                jv = hand.limit_fn(res.hand_pose).numpy()
+                out = hand.model(global_orient=res.global_orient, hand_pose=pose, betas=cb, transl=res.transl)
+                jv = hand.limit_fn(pose).numpy()
                 sp = hand.self_pen_fn(out.joints).numpy()
             verts = out.vertices.numpy().astype(np.float64)
+            tfs = out.transforms.numpy().astype(np.float64)
             for j in range(hi - lo):
                 if n_acc + len(keep) >= m:
                     break
@@ -177,11 +187,11 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
                 a = int(tid[i])
                 if a not in regions:
                     regions[a] = scene.region(a, config.region_size).point_ids
-                q = check_grasp(verts[j], float(jv[j]), float(sp[j]), scene, regions[a], hand.vertex_sets, sealed,
-                                parts, config.filters, simulate=config.simulate, segments=hand.segments)
+                q = check_grasp(verts[j], tfs[j], float(jv[j]), float(sp[j]), scene, regions[a], hand.vertex_sets,
+                                sealed, holding, config.filters, simulate=config.simulate)
                 cand_q.append(q)
                 if q.accepted:
-                    keep.append((i, q, res.global_orient[j], res.hand_pose[j], res.transl[j]))
+                    keep.append((i, q, res.global_orient[j], pose[j], res.transl[j]))
         if keep:
             idx = [k[0] for k in keep]
             cols = {
@@ -202,6 +212,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
         batch += 1
         if on_batch is not None:
             on_batch(n_acc, len(cand_q))
+    holding.close()
     candidates = {f"q_{n}": np.array([q.values()[n] for q in cand_q], np.float32) for n in QUALITY_NAMES}
     candidates["failed"] = np.array([q.failed for q in cand_q], dtype="<U16")
     return ObjectResult(concat(accepted), candidates, time.perf_counter() - t0, optim_s)
