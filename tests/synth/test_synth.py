@@ -109,10 +109,10 @@ def test_every_candidate_has_a_verdict_and_values(sphere_result):
 
 def test_accepted_grasps_pass_each_filter_when_rechecked(hand, scenes, sphere_result):
     """Re-measure accepted grasps with independent code paths (trimesh distances, the lead's
-    region selection, the hand's limits, pybullet again)."""
+    region selection, the hand's limits, force closure and the grip test again)."""
     from regiongrasp_cli.hand.limits import joint_limit_violation
     from regiongrasp_cli.metrics import interpenetration_volume_naive
-    from regiongrasp_cli.physics import SimSettings, get_simulator
+    from regiongrasp_cli.synth.holding import ObjectHolding, recheck
 
     res, cfg = sphere_result
     acc = res.accepted
@@ -125,7 +125,9 @@ def test_accepted_grasps_pass_each_filter_when_rechecked(hand, scenes, sphere_re
         out = hand.model(global_orient=torch.as_tensor(acc["global_orient"]), hand_pose=torch.as_tensor(acc["hand_pose"]),
                          transl=torch.as_tensor(acc["transl"]))
     jv = joint_limit_violation(torch.as_tensor(acc["hand_pose"]), hand.axes, hand.limits)
-    sim = get_simulator(SimSettings(strict_steps=f.sim_steps, strict_stop_cm=f.max_displacement_cm))
+    holding = ObjectHolding.build("sphere-recheck", mesh, [mesh.convex_hull], hand.model)
+    held = recheck(holding, hand.model, acc, range(n))
+    holding.close()
     pulp = hand.vertex_sets["thumb_pulp"]
     for i in range(n):
         v = out.vertices[i].numpy().astype(np.float64)
@@ -145,13 +147,10 @@ def test_accepted_grasps_pass_each_filter_when_rechecked(hand, scenes, sphere_re
         assert max(0.0, -sd.min()) * 100 <= f.max_depth_cm + 0.02
         iv = interpenetration_volume_naive(v, hand.sealed_faces.numpy(), mesh.vertices, mesh.faces)
         assert iv <= f.max_volume_cm3 + 0.05
-        # the same physical test (hand as its segments' hulls), run again in its own world
-        from regiongrasp_cli.synth.filters import segment_hulls
-
-        hv, hf = segment_hulls(v, hand.segments)
-        r = sim.strict_displacement(hv, hf, "sphere-recheck", [mesh.convex_hull])
-        held = sum(d < f.max_displacement_cm for d in r.per_direction_cm.values())
-        assert held >= f.min_held_directions - 1  # pybullet is not bit-reproducible across worlds
+        # force closure and the grip test, run again in a world of their own
+        eps, directions, _ = held[i]
+        assert eps > f.min_epsilon
+        assert directions >= f.min_grip_directions - 1  # pybullet is not bit-reproducible across worlds
 
 
 def _small_config():
@@ -249,33 +248,6 @@ def test_main_unknown_split_exits_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "split" in err[0]
     assert not (tmp_path / "d").exists()
-
-
-def test_stability_stops_early_only_when_the_verdict_is_known(hand, scenes):
-    """The filter's early stop (once too many gravity directions let go) gives the same
-    held / not-held verdict as simulating all six, and the same values when it holds."""
-    from regiongrasp_cli.physics import SimSettings, get_simulator
-    from regiongrasp_cli.synth.filters import segment_hulls, stability
-
-    scene, f = scenes["sphere"], FilterConfig()
-    bsz = 6
-    _, res, _, _, _ = _optimise_some(hand, scene, bsz, seed=3, steps=20)
-    with torch.no_grad():
-        verts = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, transl=res.transl).vertices
-    mesh = _sphere()
-    sim = get_simulator(SimSettings(strict_steps=f.sim_steps, strict_stop_cm=f.max_displacement_cm,
-                                    stable_cm=f.max_displacement_cm))
-    for i in range(bsz):
-        hv, hf = segment_hulls(verts[i].numpy().astype(np.float64), hand.segments)
-        early = stability(hv, hf, "sphere-early", [mesh.convex_hull], f)
-        full = list(sim.strict_displacement(hv, hf, "sphere-early", [mesh.convex_hull]).per_direction_cm.values())
-        held_early = sum(d < f.max_displacement_cm for d in early) >= f.min_held_directions
-        held_full = sum(d < f.max_displacement_cm for d in full) >= f.min_held_directions
-        assert held_early == held_full
-        assert early == full[: len(early)]
-        if held_full:
-            assert len(early) == 6
-    assert len(full) == 6
 
 
 def test_betas_variation_draws_shapes_and_stores_them(hand, scenes):

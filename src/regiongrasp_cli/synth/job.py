@@ -15,7 +15,9 @@ from regiongrasp_cli.errors import InputError
 @dataclass(frozen=True)
 class SynthJob:
     """synth's options: out, the dataset folder; objects: the split's first K (0: all);
-    shard: 'i/n'; threads: torch's threads (None leaves torch's setting); command: recorded in
+    shard: 'i/n'; poses: P > 0 replaces each of the objects by its P seeded resting poses
+    (`<id>@p0` .. `<id>@p<P-1>`, `objects.poses`: the object set down on a table, rotated
+    about z), so the data covers lying objects; 0 keeps the objects as modelled; threads: torch's threads (None leaves torch's setting); command: recorded in
     the manifest."""
 
     out: Path
@@ -29,6 +31,7 @@ class SynthJob:
     targets_per_object: int = 32
     max_candidates_factor: int = 4
     betas_std: float = 0.0
+    poses: int = 0
     threads: int | None = 1
     command: str = "regiongrasp synth"
 
@@ -43,6 +46,8 @@ class SynthJob:
                 raise InputError(f"{name} must be positive, got {value}")
         if self.objects < 0:
             raise InputError(f"--objects must be 0 (all) or positive, got {self.objects}")
+        if self.poses < 0:
+            raise InputError(f"--poses must be 0 (objects as modelled) or positive, got {self.poses}")
         if self.seed < 0:
             raise InputError(f"--seed must be non-negative, got {self.seed}")
         if not self.betas_std >= 0:
@@ -90,14 +95,24 @@ def plan_job(job: SynthJob) -> SynthPlan:
         if job.objects > len(ids):
             raise InputError(f"--objects {job.objects}: split {job.split!r} has only {len(ids)} objects")
         ids = ids[:job.objects]
+    if job.poses:
+        ids = posed_ids(ids, job.poses)
     config = SynthConfig(
         grasps_per_object=job.grasps_per_object, targets_per_object=job.targets_per_object,
         batch_size=job.batch_size, max_candidates_factor=job.max_candidates_factor, seed=job.seed,
         optim=OptimConfig() if job.steps is None else OptimConfig(steps=job.steps), betas_std=job.betas_std,
     )
-    made = {"command": job.command, "split": job.split, "objects": ids, "seed": job.seed, "version": __version__,
+    made = {"command": job.command, "split": job.split, "objects": ids, "poses": job.poses, "seed": job.seed, "version": __version__,
             "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     return SynthPlan(job, ids, shard, config, made)
+
+
+def posed_ids(ids: list[str], poses: int) -> list[str]:
+    """Each id replaced by its posed ids: [a, b], 2 -> [a@p0, a@p1, b@p0, b@p1]; sharding
+    and resuming work on posed ids as on any."""
+    from regiongrasp_cli.objects.library import POSE_MARK
+
+    return [f"{oid}{POSE_MARK}{k}" for oid in ids for k in range(poses)]
 
 
 def run_job(plan: SynthPlan, progress: Callable | None = None):
