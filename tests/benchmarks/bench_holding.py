@@ -7,6 +7,10 @@ then over the grasps: force-closure rate (epsilon > 0.001), grip success rate, a
 epsilon for predicting grip success (Mann-Whitney, ties counted half).
 
     PYTHONPATH=src python tests/benchmarks/bench_holding.py [--per-object 2] [--objects 24] [--repeats 3]
+
+With --dataset FOLDER: re-check every grasp of a synthesised dataset from its stored
+parameters (`synth.holding.recheck`, all six directions) and print the share that passes
+force closure and the grip test, with the stored q_epsilon / q_grip_held beside them.
 """
 
 from __future__ import annotations
@@ -60,8 +64,11 @@ def main() -> None:
     ap.add_argument("--per-object", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--test-steps", type=int, default=GripSettings.test_steps, help="steps per direction")
+    ap.add_argument("--dataset", default=None, help="re-check every grasp of this synthesised dataset folder")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.dataset:
+        return recheck_dataset(args.dataset)
     arrays = read_grasp_dataset(args.data).arrays
     ids = arrays["object_id"]
     objects = sorted(set(ids.tolist()))[: args.objects]
@@ -102,6 +109,30 @@ def main() -> None:
     print(f"grip success among force closure: {held[fc].mean() * 100 if fc.any() else float('nan'):.1f} %, "
           f"among not: {held[~fc].mean() * 100 if (~fc).any() else float('nan'):.1f} %; "
           f"held directions per grasp (mean): {np.mean([sum(r[4].held.values()) for r in rows]):.2f}/6")
+
+
+def recheck_dataset(folder: str) -> None:
+    from regiongrasp_cli.synth.holding import ObjectHolding, recheck
+
+    arrays = read_grasp_dataset(folder).arrays
+    ids = arrays["object_id"]
+    model = HandModel(load_hand("open"))
+    rows = []
+    for oid in sorted(set(ids.tolist())):
+        sel = np.flatnonzero(ids == oid)
+        geom = object_geometry(oid)
+        holding = ObjectHolding.build(oid, geom.mesh, list(geom.convex), model, sdf=geom.sdf)
+        for i, (eps, held, worst) in zip(sel, recheck(holding, model, arrays, sel)):
+            rows.append((eps, held))
+            print(f"{oid:24s} #{i:3d} eps {eps:.4f} (stored {arrays['q_epsilon'][i]:.4f}) held {held}/6 "
+                  f"(stored {arrays['q_grip_held'][i]:.0f}) worst {worst:.2f} cm", flush=True)
+        holding.close()
+    eps = np.array([r[0] for r in rows])
+    held = np.array([r[1] for r in rows])
+    fc = np.array([force_closure(e) for e in eps])
+    print(f"\n{len(rows)} grasps ({folder}): force closure {fc.mean() * 100:.1f} % ({fc.sum()}), "
+          f"grip held in all six {np.mean(held == 6) * 100:.1f} % ({int((held == 6).sum())}), "
+          f"mean directions held {held.mean():.2f}/6")
 
 
 if __name__ == "__main__":
