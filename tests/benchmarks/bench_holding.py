@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from regiongrasp_cli.grasps.dataset import read_grasp_dataset
+from regiongrasp_cli.dataset.format import read_grasp_dataset
 from regiongrasp_cli.hand import HandModel, load_hand
 from regiongrasp_cli.objects.cache import object_geometry
 from regiongrasp_cli.physics.closure import (
