@@ -5,7 +5,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from regiongrasp_cli.errors import InputError
+
 PACKAGE_DIR = Path(__file__).resolve().parent
+DEFAULT_WEIGHTS = "regiongrasp-open-cpu.safetensors"
 
 
 def cache_dir() -> Path:
@@ -26,6 +29,15 @@ def weights_dirs() -> list[Path]:
 def weights_files() -> list[str]:
     """Names of the safetensors weight files found in the weights folders."""
     return sorted({p.name for d in weights_dirs() for p in d.glob("*.safetensors")})
+
+
+def default_weights_path() -> Path:
+    """The bundled weights file (package folder, else a source checkout's `weights/`)."""
+    for folder in weights_dirs():
+        candidate = folder / DEFAULT_WEIGHTS
+        if candidate.is_file():
+            return candidate
+    raise InputError(f"no bundled weights ({DEFAULT_WEIGHTS}) found in this installation; pass --weights PATH")
 
 
 def hand_models() -> dict[str, str]:

@@ -74,7 +74,7 @@ def posed(model: HandModel, asset) -> list[np.ndarray]:
 
 def place(template: np.ndarray, pulp: np.ndarray, point, normal, offset: float, mesh, rng, tries: int) -> np.ndarray:
     """The template rotated (best of `tries` random rotations by vertices inside) with its pulp at point."""
-    from regiongrasp_cli.metrics.geometry import signed_distance
+    from regiongrasp_cli.geometry.distance import signed_distance
 
     best = None
     for rot in Rotation.random(tries, random_state=int(rng.integers(1 << 31))):

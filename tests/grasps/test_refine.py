@@ -49,7 +49,7 @@ def test_refinement_lowers_the_energy_and_not_the_penetration(refined):
     grasps, info = refined
     assert np.all(info.energy_after <= info.energy_before + 1e-4)
     assert info.energy_after.mean() < 0.9 * info.energy_before.mean()
-    from regiongrasp_cli.metrics.geometry import signed_distance
+    from regiongrasp_cli.geometry.distance import signed_distance
 
     obj = grasps.obj
     mesh_v = obj.mesh.vertices_m - obj.frame.offset

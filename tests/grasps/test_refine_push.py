@@ -13,7 +13,7 @@ from regiongrasp_cli.fitting.optimise import Adam
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
 from regiongrasp_cli.grasps.refine import RefineConfig, object_scene, push_out, refine_grasps
 from regiongrasp_cli.grasps.sampler import GraspSampler
-from regiongrasp_cli.metrics.geometry import signed_distance
+from regiongrasp_cli.geometry.distance import signed_distance
 from regiongrasp_cli.objects.sdf import build_sdf_grid
 
 RADIUS = 0.04

@@ -5,6 +5,7 @@ import pytest
 import torch
 import trimesh
 
+from regiongrasp_cli.geometry.normals import vertex_normals
 from regiongrasp_cli.hand import asset as asset_mod
 from regiongrasp_cli.hand import derive, load_hand
 from regiongrasp_cli.hand.asset import REQUIRED_SETS
@@ -48,13 +49,13 @@ def test_frame_fingers_x_palm_y_thumb_z(open_asset):
     assert j[13:16, 2].min() > 0.02  # the thumb is on +z
     assert all(j[a, 2] > j[b, 2] for a, b in ((1, 4), (4, 10), (10, 7)))  # index..little from +z to -z
     palm = open_asset.vertex_sets["palm"]
-    normals = derive.vertex_normals(open_asset.v_template, open_asset.faces)
+    normals = vertex_normals(open_asset.v_template, open_asset.faces)
     assert normals[palm, 1].mean() > 0.8  # the palm faces +y
 
 
 def test_tips_and_thumb_pulp_sit_on_distal_segments_palmar_side(open_asset):
     v, w = open_asset.v_template, open_asset.weights
-    normals = derive.vertex_normals(v, open_asset.faces)
+    normals = vertex_normals(v, open_asset.faces)
     dom = w.argmax(1)
     for k, name in enumerate(TIP_ORDER):
         distal = FINGER_JOINTS[name][2]

@@ -12,7 +12,8 @@ import pytest
 
 from regiongrasp_cli.metrics import evaluate as run_mod
 from regiongrasp_cli.metrics import shapes as shapes_mod
-from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
+from regiongrasp_cli.geometry.distance import signed_distance
+from regiongrasp_cli.metrics.geometry import ObjectGeometry
 from regiongrasp_cli.metrics.grasp import object_signed_distances
 from regiongrasp_cli.metrics.report import histogram_png
 from regiongrasp_cli.metrics.evaluate import evaluate_runs

@@ -10,6 +10,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.geometry.distance import signed_distance
 from regiongrasp_cli.metrics import (
     ObjectGeometry,
     ObjectOccupancy,
@@ -20,7 +21,6 @@ from regiongrasp_cli.metrics import (
     interpenetration_volume_naive,
     penetration_depth,
     region_contact,
-    signed_distance,
     vertex_areas,
 )
 
@@ -142,7 +142,7 @@ def test_mesh_distance_equals_libigl_signed_distance_bit_for_bit(shape):
     signed_distance (winding sign): meshes closed, self-overlapping (winding 2) and open."""
     import trimesh
 
-    from regiongrasp_cli.metrics.geometry import MeshDistance, signed_distance
+    from regiongrasp_cli.geometry.distance import MeshDistance, signed_distance
 
     if shape == "sphere":
         mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.03)

@@ -81,10 +81,10 @@ def test_many_grasps_survive_world_resets(cube):
 
 
 def test_capped_hull_keeps_the_extremes():
-    from regiongrasp_cli.metrics.shapes import capped_hull
+    from regiongrasp_cli.objects.convex import cap_hull
 
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
-    hull = capped_hull(ball.vertices, 64)
+    hull = cap_hull(ball.vertices, 64)
     assert len(hull.vertices) <= 64 and hull.is_watertight
     assert hull.volume == pytest.approx(ball.volume, rel=0.15)
 

@@ -17,6 +17,8 @@ import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
+from regiongrasp_cli.colors import OBJECT_RGB  # noqa: E402
+
 
 def draw(ax, mesh, title: str) -> None:
     # split big faces so matplotlib's per-face depth sort does not draw hidden faces on top
@@ -31,7 +33,8 @@ def draw(ax, mesh, title: str) -> None:
     light = np.array([0.4, -0.5, 0.8])
     light /= np.linalg.norm(light)
     shade = 0.35 + 0.65 * np.clip(mesh.face_normals @ light, 0, 1)
-    colors = np.column_stack([0.55 * shade, 0.7 * shade, 0.9 * shade, np.ones_like(shade)])
+    r, g, b = OBJECT_RGB
+    colors = np.column_stack([r * shade, g * shade, b * shade, np.ones_like(shade)])
     ax.add_collection3d(Poly3DCollection(tris, facecolors=colors, edgecolors="none"))
     lo, hi = mesh.bounds
     c, r = (lo + hi) / 2, (hi - lo).max() / 2

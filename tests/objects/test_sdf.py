@@ -4,7 +4,8 @@ import torch
 import trimesh
 
 from regiongrasp_cli.objects.families import make_object
-from regiongrasp_cli.objects.sdf import build_sdf_grid, exact_signed_distance, query_sdf
+from regiongrasp_cli.geometry.distance import signed_distance
+from regiongrasp_cli.objects.sdf import build_sdf_grid, query_sdf
 
 HALF = torch.tensor([0.03, 0.02, 0.01], dtype=torch.float64)  # box half extents
 
@@ -83,7 +84,7 @@ def test_grid_matches_exact_distance_near_a_mug():
     rng = np.random.default_rng(0)
     surface, _ = trimesh.sample.sample_surface(mug, 3000, seed=0)
     p = surface + rng.normal(scale=0.002, size=surface.shape)
-    exact = exact_signed_distance(mug, p)
+    exact = signed_distance(p, mug.vertices, mug.faces, "pseudonormal")
     d = query_sdf(grid, torch.as_tensor(p)).numpy()
     assert np.abs(d - exact).max() < 1e-3
     clear = np.abs(exact) > 1e-3

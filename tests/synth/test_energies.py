@@ -8,6 +8,9 @@ import torch
 import trimesh
 
 from regiongrasp_cli.fitting import energies as E
+from regiongrasp_cli.geometry.normals import vertex_normals_torch
+
+from tests.geometry.reference import vertex_normals_reference
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +20,7 @@ def sphere():
 
 def test_vertex_normals_point_outward_on_sphere(sphere):
     v = torch.tensor(sphere.vertices, dtype=torch.float32)[None]
-    n = E.vertex_normals(v, torch.tensor(sphere.faces))
+    n = vertex_normals_torch(v, torch.tensor(sphere.faces))
     cos = (n[0] * torch.nn.functional.normalize(v[0], dim=-1)).sum(-1)
     assert cos.min() > 0.99
 
@@ -31,7 +34,7 @@ def test_vertex_normals_match_the_reference_values_and_gradients():
         v0 = model(hand_pose=0.3 * torch.randn(3, 45, generator=g)).vertices.double()
     w = torch.randn(v0.shape, generator=g, dtype=torch.float64)
     grads = []
-    for fn in (E.vertex_normals, E.vertex_normals_reference):
+    for fn in (vertex_normals_torch, vertex_normals_reference):
         v = v0.clone().requires_grad_(True)
         out = fn(v, model.faces)
         (out * w).sum().backward()
@@ -60,7 +63,7 @@ def test_object_penetration_box_hand():
     box = trimesh.creation.box(extents=(0.04, 0.04, 0.04))
     hv = torch.tensor(trimesh.remesh.subdivide_to_size(box.vertices, box.faces, 0.005)[0], dtype=torch.float32)
     hf = torch.tensor(trimesh.remesh.subdivide_to_size(box.vertices, box.faces, 0.005)[1])
-    hn = E.vertex_normals(hv[None], hf)
+    hn = vertex_normals_torch(hv[None], hf)
     inside = torch.tensor([[0.0, 0.0, 0.015]])  # 5 mm under the top face
     outside = torch.tensor([[0.0, 0.0, 0.03]])
     d_in = E.object_penetration(inside, hv[None], hn, radius=0.02)

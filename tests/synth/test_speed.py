@@ -14,7 +14,8 @@ def _box():
 
 
 def test_normals_over_the_touching_faces_are_the_same_bits():
-    from regiongrasp_cli.fitting.energies import faces_touching, vertex_normals
+    from regiongrasp_cli.fitting.energies import faces_touching
+    from regiongrasp_cli.geometry.normals import vertex_normals_torch
     from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.hand import load_hand
 
@@ -27,7 +28,7 @@ def test_normals_over_the_touching_faces_are_the_same_bits():
     out = []
     for faces in (hand.faces, faces_touching(hand.faces, ids)):
         v = base.clone().requires_grad_(True)
-        n = vertex_normals(v, faces)[:, ids]
+        n = vertex_normals_torch(v, faces)[:, ids]
         (n * grads).sum().backward()
         out.append((n.detach(), v.grad))
     assert torch.equal(out[0][0], out[1][0]) and torch.equal(out[0][1], out[1][1])

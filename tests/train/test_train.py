@@ -78,7 +78,7 @@ def test_frozen_o_enc_stays_fixed_and_uses_cached_tokens(tiny_dataset, hand_spec
 
 def test_plain_frozen_o_enc_is_the_bundled_pretrained_one(tiny_dataset, hand_spec, tmp_path):
     """cpu.toml freezes O-Enc; with no train.o_enc_init / train.init it is the bundled weights' O-Enc."""
-    from regiongrasp_cli.grasps.sampler import default_weights_path
+    from regiongrasp_cli.resources import default_weights_path
 
     sizes = [o for o in tiny_overrides() if not o.startswith("model.o_enc.")]  # the cpu config's O-Enc
     cfg = load_config("cpu", sizes + ["train.freeze_o_enc=true"])

@@ -8,10 +8,8 @@ from typing import Annotated, Optional
 import typer
 
 from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
+from regiongrasp_cli.colors import ANCHOR_RGB8, OBJECT_RGB8, REGION_RGB8
 
-REGION_COLOR = (230, 80, 30)
-ANCHOR_COLOR = (20, 90, 230)
-OTHER_COLOR = (170, 170, 170)
 
 
 @guarded
@@ -54,9 +52,9 @@ def region(
     obj = prepare_object(mesh, units=units, num_points=num_points, seed=seed)
     reg = select_region(obj, center=centre, point_index=point_index, region_size=region_size)
 
-    colors = np.tile(np.array(OTHER_COLOR, dtype=np.uint8), (num_points, 1))
-    colors[reg.point_ids] = REGION_COLOR
-    colors[reg.anchor_index] = ANCHOR_COLOR
+    colors = np.tile(np.array(OBJECT_RGB8, dtype=np.uint8), (num_points, 1))
+    colors[reg.point_ids] = REGION_RGB8
+    colors[reg.anchor_index] = ANCHOR_RGB8
     points_file = obj.sample.points / obj.mesh.scale
     atomic_write_bytes(out, point_cloud_ply(points_file, obj.sample.normals, colors))
 

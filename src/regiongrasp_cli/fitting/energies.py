@@ -44,6 +44,7 @@ from functools import cached_property
 import torch
 
 from regiongrasp_cli.configs import toml_defaults
+from regiongrasp_cli.geometry.normals import vertex_normals_torch
 from regiongrasp_cli.objects.sdf import query_sdf_normals
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
@@ -111,38 +112,9 @@ class HandSets:
         return torch.searchsorted(self.query, ids)
 
 
-def vertex_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """Area-weighted outward vertex normals. vertices (B, V, 3), faces (F, 3) -> (B, V, 3).
-
-    Written for speed in the optimiser's inner loop (forward + backward at B = 32 measured
-    about 1.5x faster than gathering (B, F, 3, 3) triangles, `torch.cross` and three
-    scatters): the corners are gathered with `index_select` (its backward is one
-    `index_add`, not an accumulating `index_put`), the cross product is written out, and
-    the three corners are scattered in one `index_add`. `vertex_normals_reference` is the
-    plain version it is tested against."""
-    a = vertices.index_select(1, faces[:, 0])  # (B, F, 3)
-    e1 = vertices.index_select(1, faces[:, 1]) - a
-    e2 = vertices.index_select(1, faces[:, 2]) - a
-    x1, y1, z1 = e1.unbind(-1)
-    x2, y2, z2 = e2.unbind(-1)
-    fn = torch.stack([y1 * z2 - z1 * y2, z1 * x2 - x1 * z2, x1 * y2 - y1 * x2], dim=-1)  # (B, F, 3)
-    vn = torch.zeros_like(vertices).index_add(1, faces.T.reshape(-1), fn.repeat(1, 3, 1))
-    return torch.nn.functional.normalize(vn, dim=-1, eps=1e-12)
-
-
 def faces_touching(faces: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
     """The faces (F, 3) with a corner among vertex ids (n,), in their order -> (F', 3)."""
     return faces[torch.isin(faces, ids).any(1)]
-
-
-def vertex_normals_reference(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """The same as `vertex_normals`, written plainly: (B, V, 3), (F, 3) -> (B, V, 3)."""
-    tri = vertices[:, faces]  # (B, F, 3, 3)
-    fn = torch.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0], dim=-1)  # (B, F, 3)
-    vn = torch.zeros_like(vertices)
-    for k in range(3):
-        vn = vn.index_add(1, faces[:, k], fn)
-    return torch.nn.functional.normalize(vn, dim=-1, eps=1e-12)
 
 
 def softmin(x: torch.Tensor, temperature: float, dim: int = -1) -> torch.Tensor:
@@ -290,7 +262,7 @@ def grasp_energy(
     # Only the pulp's and the penetration subsample's normals are used: sum over the faces
     # touching those vertices alone. Every such vertex keeps all its faces, in the same order,
     # so its normal (and the gradient) is the same, bit for bit, as over all faces.
-    normals = vertex_normals(vertices, faces_touching(faces, torch.cat([sets.thumb_pulp, sets.sub])))
+    normals = vertex_normals_torch(vertices, faces_touching(faces, torch.cat([sets.thumb_pulp, sets.sub])))
     query = sets.query
     sd, sdn = query_sdf_normals(sdf, vertices[:, query])  # (B, Q), (B, Q, 3)
     pulp = sets.thumb_pulp

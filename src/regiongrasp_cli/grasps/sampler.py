@@ -16,20 +16,9 @@ import numpy as np
 
 from regiongrasp_cli.devices import resolve_device
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.resources import default_weights_path
 
-DEFAULT_WEIGHTS = "regiongrasp-open-cpu.safetensors"
 NUM_BETAS_OUT = 10  # the MANO layout writes 10 betas whatever the hand's shape space
-
-
-def default_weights_path() -> Path:
-    """The bundled weights file (package folder, else a source checkout's `weights/`)."""
-    from regiongrasp_cli.resources import weights_dirs
-
-    for folder in weights_dirs():
-        candidate = folder / DEFAULT_WEIGHTS
-        if candidate.is_file():
-            return candidate
-    raise InputError(f"no bundled weights ({DEFAULT_WEIGHTS}) found in this installation; pass --weights PATH")
 
 
 @dataclass(frozen=True)

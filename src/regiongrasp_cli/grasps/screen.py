@@ -43,6 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from regiongrasp_cli.configs import toml_defaults
+from regiongrasp_cli.geometry.normals import vertex_normals_at
+from regiongrasp_cli.geometry.tangent import tangent_plane_distance
 from regiongrasp_cli.metrics.contact import share_in_region
 
 
@@ -96,47 +98,18 @@ class ScreenResult:
     values: ScreenValues
 
 
-def plane_distance(vertices: np.ndarray, tree, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """vertices (M, V, 3); tree a scipy cKDTree over points (N, 3); normals (N, 3) -> the
-    signed distance of each vertex to the tangent plane of its nearest cloud point (M, V),
-    and that point's index (M, V)."""
-    flat = vertices.reshape(-1, 3)
-    nearest = tree.query(flat)[1]
-    signed = np.einsum("ij,ij->i", flat - points[nearest], normals[nearest])
-    return signed.reshape(vertices.shape[:2]), nearest.reshape(vertices.shape[:2])
-
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray, ids: np.ndarray) -> np.ndarray:
-    """(M, V, 3) posed hands, (F, 3) faces, (P,) vertex ids -> (M, P, 3) unit area-weighted
-    normals of those vertices (outward for the hand's outward-wound faces)."""
-    from scipy.sparse import csr_matrix
-
-    ids = np.asarray(ids, dtype=np.int64)
-    mine = np.zeros(vertices.shape[1], dtype=bool)
-    mine[ids] = True
-    faces = faces[mine[faces].any(axis=1)]  # only the faces round these vertices, in their order
-    rows = np.repeat(np.arange(len(faces)), 3)
-    incidence = csr_matrix((np.ones(len(rows)), (faces.reshape(-1), rows)), shape=(vertices.shape[1], len(faces)))[ids]
-    a, b, c = (vertices[:, faces[:, k]] for k in range(3))
-    face_n = np.cross(b - a, c - a)  # (M, F', 3), length = twice the area
-    count = len(vertices)
-    out = (incidence @ face_n.transpose(1, 0, 2).reshape(len(faces), count * 3))  # all hands in one product
-    out = out.reshape(len(ids), count, 3).transpose(1, 0, 2)  # (M, P, 3)
-    return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-12)
-
-
 def overlap_counts(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, probe: np.ndarray) -> np.ndarray:
     """(M,) how many cloud points (N, 3) lie more than OVERLAP_MARGIN_M inside each hand, judged
     against the tangent plane of their nearest probe vertex (M hands (M, V, 3), faces (F, 3))."""
     from scipy.spatial import cKDTree
 
-    normals = vertex_normals(vertices, faces, probe)
+    normals = vertex_normals_at(vertices, faces, probe)
     counts = np.zeros(len(vertices))
     for i, (hand, n) in enumerate(zip(vertices[:, probe], normals)):
         near = points[np.all((points >= hand.min(0) - 0.01) & (points <= hand.max(0) + 0.01), axis=1)]
         if len(near):
-            nearest = cKDTree(hand).query(near)[1]
-            counts[i] = (np.einsum("ij,ij->i", near - hand[nearest], n[nearest]) < -OVERLAP_MARGIN_M).sum()
+            signed = tangent_plane_distance(near[None], cKDTree(hand), hand, n)[0][0]
+            counts[i] = (signed < -OVERLAP_MARGIN_M).sum()
     return counts
 
 
@@ -161,8 +134,8 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     pulp = np.asarray(thumb_pulp, dtype=np.int64)
     probe = _probe(vertices, probe_ids)
     checked = np.unique(np.concatenate([pulp, probe]))
-    signed, nearest = plane_distance(np.asarray(vertices[:, checked], dtype=np.float64), tree, points,
-                                     np.asarray(normals, dtype=np.float64))
+    signed, nearest = tangent_plane_distance(np.asarray(vertices[:, checked], dtype=np.float64), tree, points,
+                                             np.asarray(normals, dtype=np.float64))
     pulp = np.searchsorted(checked, pulp)  # columns of the checked vertices
     in_region = np.zeros(len(points), dtype=bool)
     in_region[np.asarray(region_point_ids, dtype=np.int64)] = True

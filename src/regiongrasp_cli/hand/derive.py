@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.geometry.normals import vertex_normals
 from regiongrasp_cli.hand.skeleton import FINGER_JOINTS, TIP_ORDER
 
 PAD_NORMAL_COS = 0.5  # fingertip pads face within 60 degrees of the pad direction
@@ -27,16 +28,6 @@ PALM_SPAN = (0.1, 0.95)  # wrist -> knuckle line, fraction of the wrist-to-middl
 
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted vertex normals (V, 3) of an outward-wound mesh."""
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    out = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(out, faces[:, k], n)
-    return _unit(out + 1e-20)
 
 
 def hand_frame(joints: np.ndarray) -> np.ndarray:

@@ -24,7 +24,6 @@ Definitions (the same text is written into every report):
 """
 
 from regiongrasp_cli.metrics.contact import (
-    CONTACT_THRESHOLD_M,
     condition_ratio,
     contact_area,
     finger_contact,
@@ -32,7 +31,7 @@ from regiongrasp_cli.metrics.contact import (
     vertex_areas,
 )
 from regiongrasp_cli.metrics.diversity import ClusterDiversity, DivDist, cluster_diversity, div_dist
-from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
+from regiongrasp_cli.metrics.geometry import ObjectGeometry
 from regiongrasp_cli.metrics.penetration import (
     ObjectOccupancy,
     interpenetration_volume,
@@ -41,7 +40,6 @@ from regiongrasp_cli.metrics.penetration import (
 )
 
 __all__ = [
-    "CONTACT_THRESHOLD_M",
     "ClusterDiversity",
     "DivDist",
     "ObjectGeometry",
@@ -55,6 +53,5 @@ __all__ = [
     "interpenetration_volume_naive",
     "penetration_depth",
     "region_contact",
-    "signed_distance",
     "vertex_areas",
 ]

@@ -217,7 +217,8 @@ def run_benchmark(
     stage "generating" (runs) or "scoring" (grasps).
     """
     from regiongrasp_cli.grasps.generate import GenerateOptions, grasp_set_for, refiner
-    from regiongrasp_cli.grasps.sampler import GraspSampler, default_weights_path
+    from regiongrasp_cli.grasps.sampler import GraspSampler
+    from regiongrasp_cli.resources import default_weights_path
     from regiongrasp_cli.metrics.build import build_report
     from regiongrasp_cli.metrics.dataset import library_object, write_dataset_runs
     from regiongrasp_cli.metrics.evaluate import evaluate_runs

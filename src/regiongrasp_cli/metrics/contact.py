@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CONTACT_THRESHOLD_M = 0.005
-"""A hand vertex is in contact when its signed distance is at most 5 mm (inside counts)."""
+from regiongrasp_cli.tolerances import CONTACT_M
 
 
 def nearest_point_ids(query: np.ndarray, tree) -> np.ndarray:
@@ -46,7 +45,7 @@ def region_contact(
     thumb_pulp_sd: np.ndarray,
     tree,
     region_mask: np.ndarray,
-    threshold: float = CONTACT_THRESHOLD_M,
+    threshold: float = CONTACT_M,
 ) -> bool:
     """Strict region contact: some pulp vertex is in contact AND its nearest cloud point is in the region.
 
@@ -76,7 +75,7 @@ def vertex_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def contact_area(
-    hand_sd: np.ndarray, areas: np.ndarray, threshold: float = CONTACT_THRESHOLD_M
+    hand_sd: np.ndarray, areas: np.ndarray, threshold: float = CONTACT_M
 ) -> float:
     """Contact area in cm^2: the vertex areas (m^2, from `vertex_areas`) of vertices in contact.
 
@@ -87,7 +86,7 @@ def contact_area(
 
 
 def finger_contact(
-    hand_sd: np.ndarray, groups: dict[str, np.ndarray], threshold: float = CONTACT_THRESHOLD_M
+    hand_sd: np.ndarray, groups: dict[str, np.ndarray], threshold: float = CONTACT_M
 ) -> dict[str, bool]:
     """Per vertex group (e.g. finger_thumb ... finger_little, palm): any vertex in contact.
 

@@ -13,16 +13,17 @@ from typing import Sequence
 
 import numpy as np
 
+from regiongrasp_cli.geometry.distance import signed_distance
 from regiongrasp_cli.metrics.contact import (
-    CONTACT_THRESHOLD_M,
     condition_ratio,
     contact_area,
     finger_contact,
     region_contact,
     vertex_areas,
 )
-from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
+from regiongrasp_cli.metrics.geometry import ObjectGeometry
 from regiongrasp_cli.metrics.penetration import interpenetration_volume, penetration_depth
+from regiongrasp_cli.tolerances import CONTACT_M
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 
@@ -90,7 +91,7 @@ def evaluate_grasp(
     object_key: str = "object",
     strict: bool = False,
     joint_limit_violation: float | None = None,
-    threshold: float = CONTACT_THRESHOLD_M,
+    threshold: float = CONTACT_M,
     occupancy_cache: str | None = None,
     object_sd: np.ndarray | None = None,
     contact: bool = True,

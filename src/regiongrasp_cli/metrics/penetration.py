@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from regiongrasp_cli.metrics.geometry import MeshDistance, inside, signed_distance
+from regiongrasp_cli.geometry.distance import MeshDistance, inside, signed_distance
 
 _M3_TO_CM3 = 1e6
 _CHILDREN = np.stack(np.meshgrid(*[np.arange(2)] * 3, indexing="ij"), -1).reshape(-1, 3)

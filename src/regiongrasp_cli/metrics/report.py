@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from regiongrasp_cli.colors import HISTOGRAM_BAR_CSS, HISTOGRAM_MEAN_CSS, LEGEND_EDGE_CSS
 from regiongrasp_cli.errors import RegionGraspWarning
 from regiongrasp_cli.metrics.build import report_json
 from regiongrasp_cli.outputs import atomic_write_bytes
@@ -193,7 +194,7 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
 
     for c, a, b in zip(counts, edges[:-1], edges[1:]):
         if c > 0:
-            draw.rectangle((px(a), py(c), px(b), y1), fill="#4c72b0", outline="white")
+            draw.rectangle((px(a), py(c), px(b), y1), fill=HISTOGRAM_BAR_CSS, outline="white")
     draw.rectangle((x0, y0, x1, y1), outline="black")
     for t in _nice_ticks(xlo, xhi):
         x = px(t)
@@ -210,13 +211,13 @@ def _panel(image, draw, font, box: tuple[int, int, int, int], label: str, values
     median = float(np.median(values))
     xm = px(median)
     for ya in range(int(y0), int(y1), 8):
-        draw.line((xm, ya, xm, min(ya + 4, y1)), fill="#dd8452", width=2)
+        draw.line((xm, ya, xm, min(ya + 4, y1)), fill=HISTOGRAM_MEAN_CSS, width=2)
     legend = f"median {median:.3g}"
     lw = draw.textlength(legend, font=font)
     third = max(1, len(counts) // 3)  # the legend goes in the top corner over the lower bars
     lx = x1 - lw - 30 if counts[-third:].max() <= counts[:third].max() else x0 + 4
-    draw.rectangle((lx, y0 + 4, lx + lw + 26, y0 + 22), fill="white", outline="#bbbbbb")
-    draw.line((lx + 4, y0 + 13, lx + 18, y0 + 13), fill="#dd8452", width=2)
+    draw.rectangle((lx, y0 + 4, lx + lw + 26, y0 + 22), fill="white", outline=LEGEND_EDGE_CSS)
+    draw.line((lx + 4, y0 + 13, lx + 18, y0 + 13), fill=HISTOGRAM_MEAN_CSS, width=2)
     draw.text((lx + 22, y0 + 5), legend, fill="black", font=font)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import RegionGraspWarning
+from regiongrasp_cli.geometry.hull import capped_hull_points
 from regiongrasp_cli.metrics.options import MetricsOptions
 from regiongrasp_cli.outputs import save_cache_npz
 from regiongrasp_cli.rundir.read import RunInput
@@ -75,26 +76,9 @@ def _object_shape(run: RunInput, hull_only: bool):
             parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf],
                                          process=False))
             v0, f0 = v0 + nv, f0 + nf
-    shape = ObjectShape.from_parts(parts if parts else [capped_hull(mesh.vertices, 64)])
+    shape = ObjectShape.from_parts(parts if parts else [trimesh.convex.convex_hull(capped_hull_points(mesh.vertices, 64))])
     save_cache_npz(str(cache), shape.to_arrays())
     return shape
-
-
-def capped_hull(points: np.ndarray, max_vertices: int = 64):
-    """Convex hull of at most `max_vertices` of the hull's vertices, spread by farthest-point
-    sampling (pybullet's cost grows with hull size: 564 vertices cost 10x 64)."""
-    import trimesh
-
-    hull = trimesh.convex.convex_hull(np.asarray(points, dtype=np.float64))
-    v = np.asarray(hull.vertices)
-    if len(v) <= max_vertices:
-        return hull
-    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(0), axis=1)))]
-    dist = np.linalg.norm(v - v[chosen[0]], axis=1)
-    for _ in range(max_vertices - 1):
-        chosen.append(int(np.argmax(dist)))
-        dist = np.minimum(dist, np.linalg.norm(v - v[chosen[-1]], axis=1))
-    return trimesh.convex.convex_hull(v[chosen])
 
 
 def convex_decomposition_available() -> bool:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import torch
 
+from regiongrasp_cli.geometry.tangent import tangent_plane_distance_torch
+
 
 def chamfer_l2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Symmetric squared-L2 Chamfer distance per cloud (the paper's L_pretrain).
@@ -58,15 +60,11 @@ def point_penetration(vertices: torch.Tensor, points: torch.Tensor, normals: tor
     """How deep each hand point lies inside the object, judged against the object's cloud.
 
     vertices (B, V, 3), points (B, N, 3), normals (B, N, 3) outward unit -> (B, V) metres >= 0.
-    Each vertex is compared with its nearest cloud point p (normal n): depth = max(0, -(v - p).n).
-    The nearest point is picked without gradient; the depth is differentiable in the vertices.
+    Each vertex is compared with its nearest cloud point p (normal n): depth = max(0, -(v - p).n),
+    the tangent-plane distance of `geometry.tangent` (nearest point picked without gradient;
+    the depth is differentiable in the vertices).
     """
-    with torch.no_grad():
-        nearest = torch.cdist(vertices, points).argmin(dim=-1)  # (B, V)
-    index = nearest[..., None].expand(-1, -1, 3)
-    p = torch.gather(points, 1, index)
-    n = torch.gather(normals, 1, index)
-    return torch.relu(-((vertices - p) * n).sum(dim=-1))
+    return torch.relu(-tangent_plane_distance_torch(vertices, points, normals))
 
 
 def penetration_loss(vertices: torch.Tensor, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:

@@ -3,7 +3,7 @@
 Simulation cost grows with hull vertex count (an uncapped part costs about 10x more in
 pybullet's displacement test), so every part has at most `max_hull_vertices` vertices:
 V-HACD is asked for that, and any hull still over the cap is re-hulled from a farthest-point
-subset of its vertices. If V-HACD fails or returns nothing, the object's convex hull (capped
+subset of its vertices (`geometry.hull.capped_hull_points`). If V-HACD fails or returns nothing, the object's convex hull (capped
 the same way) is the single part.
 """
 
@@ -18,6 +18,7 @@ import numpy as np
 import trimesh
 
 from regiongrasp_cli.errors import RegionGraspWarning
+from regiongrasp_cli.geometry.hull import capped_hull_points
 
 
 def _run_vhacd(src: str, dst: str, log: str, **options) -> None:
@@ -54,20 +55,8 @@ def _run_vhacd(src: str, dst: str, log: str, **options) -> None:
 
 
 def cap_hull(points: np.ndarray, max_vertices: int) -> trimesh.Trimesh:
-    """Convex hull of `points` (P, 3) with at most `max_vertices` vertices (farthest-point subset)."""
-    hull = trimesh.convex.convex_hull(np.asarray(points, dtype=np.float64))
-    verts = np.asarray(hull.vertices)
-    keep = max_vertices
-    while len(hull.vertices) > max_vertices and keep >= 4:
-        chosen = [int(np.argmax(np.linalg.norm(verts - verts.mean(0), axis=1)))]
-        dist = np.linalg.norm(verts - verts[chosen[0]], axis=1)
-        for _ in range(keep - 1):
-            nxt = int(np.argmax(dist))
-            chosen.append(nxt)
-            dist = np.minimum(dist, np.linalg.norm(verts - verts[nxt], axis=1))
-        hull = trimesh.convex.convex_hull(verts[sorted(set(chosen))])
-        keep -= 2
-    return hull
+    """Convex hull of `points` (P, 3) with at most `max_vertices` vertices (`geometry.hull`)."""
+    return trimesh.convex.convex_hull(capped_hull_points(points, max_vertices))
 
 
 def _vhacd(mesh: trimesh.Trimesh, max_hull_vertices: int, resolution: int) -> list[trimesh.Trimesh]:

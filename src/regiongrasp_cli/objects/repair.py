@@ -21,6 +21,7 @@ import numpy as np
 import trimesh
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.geometry.distance import signed_distance
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,6 @@ def remesh(mesh: trimesh.Trimesh, step: float) -> trimesh.Trimesh:
     tetrahedra over its trilinear interpolation: manifold by construction, unlike plain
     marching cubes, whose ambiguous cells can leave edges shared by four faces.
     """
-    import igl
     import manifold3d
 
     lo, hi = mesh.bounds
@@ -78,8 +78,7 @@ def remesh(mesh: trimesh.Trimesh, step: float) -> trimesh.Trimesh:
     axes = [lo[i] + step * np.arange(counts[i]) for i in range(3)]
     gx, gy, gz = np.meshgrid(*axes, indexing="ij")
     grid = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
-    sdf = igl.signed_distance(grid, np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64),
-                              sign_type=igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_FAST_WINDING_NUMBER)[0]
+    sdf = signed_distance(grid, mesh.vertices, mesh.faces, "winding")
     values = (-sdf).tolist()  # manifold3d wants positive inside; x slowest, z fastest
     nx, ny, nz = (int(c) for c in counts)
     x0, y0, z0 = (float(v) for v in lo)

@@ -6,7 +6,8 @@ Sign convention (metres):
 - beyond the grid the value is the grid value at the nearest grid point plus the distance to
   that point (positive, continuous, an upper bound on the true distance).
 
-Grid values are exact point-to-mesh distances (libigl) at every grid node inside the object
+Grid values are exact point-to-mesh distances (`geometry.distance`, libigl; sign
+"pseudonormal" by default, for closed solids) at every grid node inside the object
 and within a band outside it (d below one coarse-cell diagonal, 4 * sqrt(3) * spacing);
 further out they are trilinear from a 4x coarser exact grid (positive, within that band of
 the truth), which keeps the build cheap where nothing touches the object.
@@ -25,6 +26,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from regiongrasp_cli.geometry.distance import signed_distance
 
 if TYPE_CHECKING:  # torch is imported where it is used, so cache builders need not load it
     import torch
@@ -151,24 +154,6 @@ def query_sdf_reference(grid: SDFGrid, points: "torch.Tensor") -> "torch.Tensor"
     return (d + gap).reshape(points.shape[:-1])
 
 
-def exact_signed_distance(mesh, points: np.ndarray, sign: str = "pseudonormal") -> np.ndarray:
-    """Exact signed distance (M,) from `points` (M, 3) to a trimesh, negative inside (libigl).
-
-    sign : "pseudonormal" (fast, for watertight meshes) or "winding" (robust for open ones).
-    """
-    import igl
-
-    kind = {
-        "pseudonormal": igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL,
-        "winding": igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_FAST_WINDING_NUMBER,
-    }[sign]
-    if len(points) == 0:
-        return np.zeros(0)
-    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
-    F = np.ascontiguousarray(mesh.faces, dtype=np.int64)
-    return np.asarray(igl.signed_distance(np.ascontiguousarray(points, dtype=np.float64), V, F, sign_type=kind)[0])
-
-
 def _trilinear_np(coarse: np.ndarray, fx: np.ndarray, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
     """Trilinear upsampling of a (x, y, z) array at fractional node coordinates (separable)."""
 
@@ -195,14 +180,14 @@ def build_sdf_values(mesh, spacing: float = 0.002, padding: float = 0.01, max_no
     origin = (lo + hi) / 2 - spacing * (nodes - 1) / 2
     coarse_axes = [origin[a] + spacing * COARSE * np.arange(coarse_cells[a] + 1) for a in range(3)]
     cg = np.stack(np.meshgrid(*coarse_axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    coarse = exact_signed_distance(mesh, cg, sign).reshape([len(a) for a in coarse_axes])
+    coarse = signed_distance(cg, mesh.vertices, mesh.faces, sign).reshape([len(a) for a in coarse_axes])
     f = [np.arange(n) / COARSE for n in nodes]
     values = _trilinear_np(coarse, *f)
     band = COARSE * spacing * np.sqrt(3.0)
     near = values < band  # inside (penetration depths matter) or close outside
     idx = np.nonzero(near)
     pts = origin + spacing * np.column_stack(idx)
-    values[idx] = exact_signed_distance(mesh, pts, sign)
+    values[idx] = signed_distance(pts, mesh.vertices, mesh.faces, sign)
     return values, origin, spacing
 
 

@@ -25,16 +25,13 @@ from typing import Callable
 
 import numpy as np
 
+from regiongrasp_cli.colors import ANCHOR_RGB8, HAND_RGB8, OBJECT_RGB8, REGION_RGB8
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply, scene_glb
 from regiongrasp_cli.rundir.content import RunContent
 from regiongrasp_cli.rundir.format import (BEFORE_REFINE, FORMAT, GRASPS_JSON, GRASPS_NPZ, HANDS, OBJECT_OBJ,
                                            REGION_PLY, SCENE_GLB, hand_name)
 
-REGION_RGB = (230, 80, 30)
-ANCHOR_RGB = (20, 90, 230)
-OBJECT_RGB = (170, 170, 170)
-HAND_RGB = (224, 172, 140)
 
 
 def check_output_dir(path: str | Path, overwrite: bool) -> Path:
@@ -54,9 +51,9 @@ def check_output_dir(path: str | Path, overwrite: bool) -> Path:
 
 def _region_colors(grasps: RunContent) -> np.ndarray:
     n = len(grasps.obj.sample.points)
-    colors = np.tile(np.array(OBJECT_RGB, dtype=np.uint8), (n, 1))
-    colors[grasps.region.point_ids] = REGION_RGB
-    colors[grasps.region.anchor_index] = ANCHOR_RGB
+    colors = np.tile(np.array(OBJECT_RGB8, dtype=np.uint8), (n, 1))
+    colors[grasps.region.point_ids] = REGION_RGB8
+    colors[grasps.region.anchor_index] = ANCHOR_RGB8
     return colors
 
 
@@ -149,12 +146,12 @@ def _write_all(grasps: RunContent, folder: Path) -> None:
     (folder / REGION_PLY).write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
     if obj.mesh.is_point_cloud:
         object_rgba = np.full((len(obj.mesh.vertices), 4), 255, dtype=np.uint8)
-        object_rgba[:, :3] = OBJECT_RGB
+        object_rgba[:, :3] = OBJECT_RGB8
         parts = [("object", obj.mesh.vertices, None, object_rgba)]
     else:
         (folder / OBJECT_OBJ).write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
         parts = [("object", obj.mesh.vertices, obj.mesh.faces, _mesh_vertex_colors(grasps))]
-    hand_rgba = np.tile(np.array([*HAND_RGB, 255], dtype=np.uint8), (hands_file.shape[1], 1))
+    hand_rgba = np.tile(np.array([*HAND_RGB8, 255], dtype=np.uint8), (hands_file.shape[1], 1))
     parts += [(hand_name(i), verts, grasps.faces, hand_rgba) for i, verts in enumerate(hands_file)]
     (folder / SCENE_GLB).write_bytes(scene_glb(parts))
 

@@ -29,6 +29,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from regiongrasp_cli.tolerances import CONTACT_M
+
 FILTER_NAMES = ("thumb", "fingers", "joints", "self", "depth", "volume", "stable")
 OTHER_FINGERS = ("index", "middle", "ring", "little")
 
@@ -39,7 +41,8 @@ class FilterConfig:
 
     max_depth_cm = 0.5: a fingertip pad is soft tissue that flattens by a few millimetres in
         a firm grip, so a rigid-hand model of a real grasp overlaps the object by about that
-        much; 5 mm is also the contact tolerance every contact measure here uses, so a grasp
+        much; 5 mm is also the contact tolerance every contact measure here uses
+        (`contact_m`, `tolerances.CONTACT_M`), so a grasp
         may be as far inside as it may be outside. Deeper overlap is visible as a finger
         sunk into the object, and makes pybullet's penalty forces pin the object, which
         would let the stability test pass grasps that do not hold.
@@ -67,7 +70,7 @@ class FilterConfig:
         has moved `max_displacement_cm` (it has fallen). DexGraspNet's 1.7 s costs 11x more.
     """
 
-    contact_m: float = 0.005
+    contact_m: float = CONTACT_M
     min_fingers: int = 2
     max_joint_violation_rad: float = 0.1
     max_self_pen_m: float = 0.005
@@ -141,9 +144,10 @@ def check_grasp(
     - `regiongrasp synth` always simulates).
     """
     from regiongrasp_cli import metrics
+    from regiongrasp_cli.geometry.distance import signed_distance
 
     q: dict = {}
-    sd = metrics.signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
+    sd = signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
     pulp = np.asarray(vertex_sets["thumb_pulp"])
     tree = scene.sample_tree
     mask = np.zeros(len(scene.sample_points), dtype=bool)
@@ -192,32 +196,16 @@ def segment_hulls(vertices: np.ndarray, segments: np.ndarray, max_vertices: int 
     """The hand as the union of its segments' convex hulls, as one triangle soup.
 
     vertices (V, 3); segments (V,) int labels -> (vertices (V', 3), faces (F', 3)). A hull
-    with more than `max_vertices` vertices is rebuilt from its FPS subset of that size.
+    with more than `max_vertices` vertices is capped (`geometry.hull.capped_hull_points`).
     """
-    from scipy.spatial import ConvexHull
+    from regiongrasp_cli.geometry.hull import capped_hull_points, outward_hull
 
     vs, fs, off = [], [], 0
     for label in np.unique(segments):
         pts = vertices[segments == label]
         if len(pts) < 4:
             continue
-        hull = ConvexHull(pts)
-        hv = pts[hull.vertices]
-        if len(hv) > max_vertices:
-            keep = [0]
-            d = np.linalg.norm(hv - hv[0], axis=1)
-            for _ in range(max_vertices - 1):
-                keep.append(int(d.argmax()))
-                d = np.minimum(d, np.linalg.norm(hv - hv[keep[-1]], axis=1))
-            hv = hv[keep]
-        hull = ConvexHull(hv)
-        faces = hull.simplices.copy()
-        # orient outward: normal away from the hull centroid
-        c = hv.mean(0)
-        tri = hv[faces]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        flip = (n * (tri.mean(1) - c)).sum(1) < 0
-        faces[flip] = faces[flip][:, ::-1]
+        hv, faces = outward_hull(capped_hull_points(pts, max_vertices))
         vs.append(hv)
         fs.append(faces + off)
         off += len(hv)

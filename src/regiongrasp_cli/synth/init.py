@@ -120,7 +120,7 @@ def initial_grasps(
     """
     bsz, k = target.shape[0], config.candidates
     dtype = target.dtype
-    from regiongrasp_cli.fitting.energies import vertex_normals
+    from regiongrasp_cli.geometry.normals import vertex_normals_torch
 
     base = hand.type_poses.to(dtype)[grasp_type]  # (B, 45)
     closure = config.min_closure + (1 - config.min_closure) * torch.rand((bsz, k, 1), generator=generator, dtype=dtype)
@@ -130,7 +130,7 @@ def initial_grasps(
         shape = None if betas is None else betas.to(dtype).repeat_interleave(k, 0)  # (B K, K')
         rest = hand.model(hand_pose=pose, betas=shape)  # unrotated, untranslated pre-shapes
         verts0 = rest.vertices  # (B K, V, 3)
-        vn = vertex_normals(verts0, hand.faces)
+        vn = vertex_normals_torch(verts0, hand.faces)
         pulp_c = verts0[:, hand.sets.thumb_pulp].mean(1)  # (B K, 3)
         pulp_n = torch.nn.functional.normalize(vn[:, hand.sets.thumb_pulp].mean(1), dim=-1)
         pads_c = torch.stack([verts0[:, ids].mean(1) for ids in hand.sets.tips[1:]], 1).mean(1)  # (B K, 3)

@@ -30,9 +30,10 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.hand.mano import ManoUnpickler, _ArrayStub, _SparseStub
+from regiongrasp_cli.tolerances import CONTACT_INSIDE_M, CONTACT_M
 
 IMPORT_VERSION = 1  # bump when the conversion changes: old imports are then not reused
-CONTACT_WINDOW_M = (-0.002, 0.005)  # thumb-pulp signed distance kept: 2 mm inside .. 5 mm outside
+CONTACT_WINDOW_M = (-CONTACT_INSIDE_M, CONTACT_M)  # thumb-pulp signed distance kept: 2 mm inside .. 5 mm outside
 
 
 class SafeUnpickler(ManoUnpickler):

@@ -145,7 +145,7 @@ class Trainer:
     def _load_bundled_o_enc(self) -> str:
         """A frozen O-Enc with no train.o_enc_init / train.init: the pretrained O-Enc inside the
         bundled weights; refused (one line) when they are missing or do not fit model.o_enc."""
-        from regiongrasp_cli.grasps.sampler import default_weights_path
+        from regiongrasp_cli.resources import default_weights_path
 
         try:
             return load_o_enc_into(self.model.o_enc, default_weights_path())

@@ -17,7 +17,7 @@ from string import Template
 
 import numpy as np
 
-from regiongrasp_cli.view import colors
+from regiongrasp_cli import colors
 from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 
 VIEWER_FORMAT = "regiongrasp-viewer/1"

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.view.colors import ANCHOR_RGB, BACKGROUND_RGB, HAND_RGB, OBJECT_RGB, REGION_RGB
+from regiongrasp_cli.colors import ANCHOR_RGB, BACKGROUND_RGB, HAND_RGB, OBJECT_RGB, REGION_RGB
 from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 
 # The camera sits this far (degrees) off the region normal, tilted towards world up.

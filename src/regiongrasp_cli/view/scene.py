@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.geometry.normals import vertex_normals
 from regiongrasp_cli.rundir.format import GRASPS_NPZ, OBJECT_OBJ
 from regiongrasp_cli.rundir.read import read_arrays, read_doc, read_object_mesh
 
@@ -152,17 +153,6 @@ def _weight_of_neighbours(dist: np.ndarray, idx: np.ndarray, in_region: np.ndarr
         facing[~facing.any(axis=1)] = True
         w = w * facing
     return ((w * in_region[idx]).sum(axis=1) / w.sum(axis=1)).astype(np.float32)
-
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(V, 3) area-weighted unit vertex normals of a triangle mesh (zero where undefined)."""
-    tri = vertices[faces]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # (F, 3), length = 2 area
-    vn = np.zeros_like(vertices, dtype=np.float64)
-    for corner in range(3):
-        np.add.at(vn, faces[:, corner], fn)
-    length = np.linalg.norm(vn, axis=1, keepdims=True)
-    return np.divide(vn, length, out=np.zeros_like(vn), where=length > 0)
 
 
 def region_patch(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, in_region: np.ndarray,
