@@ -70,7 +70,8 @@ def _slug(text: str) -> str:
 def load_samplers(options: BenchmarkOptions) -> tuple[list[Path], list]:
     """The weights files (None: the bundled ones) and their samplers on the CPU; InputError when
     two sample the object differently (their rows could not share the objects)."""
-    from regiongrasp_cli.grasps.sampler import GraspSampler, default_weights_path
+    from regiongrasp_cli.grasps.sampler import GraspSampler
+    from regiongrasp_cli.resources import default_weights_path
 
     weights = [Path(w) if w is not None else default_weights_path() for w in options.weights]
     samplers = [GraspSampler.load(w, device="cpu") for w in weights]

@@ -5,7 +5,7 @@ Definitions (Ferrari & Canny 1992, "Planning optimal grasps", ICRA; the L1 quali
 - Contacts: the hand vertices within `threshold` (3 mm) of the object's surface or inside it,
   at most `max_contacts` (64) of them, picked by farthest point sampling from the first (in
   vertex order: deterministic). Each contact acts at the closest point of the object's
-  surface with the object's inward unit normal there (libigl, `objects.sdf.closest_surface`).
+  surface with the object's inward unit normal there (libigl, `geometry.distance.closest_surface`).
 - Friction cone: Coulomb, coefficient mu (0.5), approximated by a pyramid of `sides` (8)
   edges f_k = n + mu (cos(a_k) t1 + sin(a_k) t2), a_k = 2 pi k / sides, t1, t2 a tangent
   basis. The edges are NOT normalised: each has unit normal component, so a unit of grip
@@ -163,7 +163,7 @@ def find_contacts(hand_vertices: np.ndarray, mesh, threshold: float = THRESHOLD,
     sdf: the object's `objects.sdf.SDFGrid` (its cache has one), to skip the exact query for
     vertices the grid puts farther than threshold + 2 grid steps away (the same contacts,
     4-10x faster)."""
-    from regiongrasp_cli.objects.sdf import closest_surface
+    from regiongrasp_cli.geometry.distance import closest_surface
 
     v = np.asarray(hand_vertices, dtype=np.float64).reshape(-1, 3)
     cand = np.arange(len(v))

@@ -33,6 +33,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from regiongrasp_cli.tolerances import CONTACT_M
+
 FILTER_NAMES = ("thumb", "fingers", "joints", "self", "depth", "volume", "closure", "grip")
 OTHER_FINGERS = ("index", "middle", "ring", "little")
 
@@ -43,7 +45,8 @@ class FilterConfig:
 
     max_depth_cm = 0.5: a fingertip pad is soft tissue that flattens by a few millimetres in
         a firm grip, so a rigid-hand model of a real grasp overlaps the object by about that
-        much; 5 mm is also the contact tolerance every contact measure here uses, so a grasp
+        much; 5 mm is also the contact tolerance every contact measure here uses
+        (`contact_m`, `tolerances.CONTACT_M`), so a grasp
         may be as far inside as it may be outside. Deeper overlap is visible as a finger
         sunk into the object, and makes pybullet's penalty forces pin the object, which
         would let a physics test pass grasps that do not hold.
@@ -67,7 +70,7 @@ class FilterConfig:
         `physics.grip` (effective friction 0.8: skin on household materials).
     """
 
-    contact_m: float = 0.005
+    contact_m: float = CONTACT_M
     min_fingers: int = 2
     max_joint_violation_rad: float = 0.1
     max_self_pen_m: float = 0.005
@@ -142,9 +145,10 @@ def check_grasp(
     `regiongrasp synth` always simulates).
     """
     from regiongrasp_cli import metrics
+    from regiongrasp_cli.geometry.distance import signed_distance
 
     q: dict = {}
-    sd = metrics.signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
+    sd = signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
     pulp = np.asarray(vertex_sets["thumb_pulp"])
     tree = scene.sample_tree
     mask = np.zeros(len(scene.sample_points), dtype=bool)
