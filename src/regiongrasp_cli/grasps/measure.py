@@ -18,7 +18,8 @@ from regiongrasp_cli.rundir.format import BEFORE_REFINE
 
 # Per-grasp values copied into grasps.json (the full rows stay in report.json).
 GRASP_KEYS = ("cr", "region_contact", "in_contact", "contact_area_cm2", "iv_cm3", "depth_cm", "gd_cm",
-              "sim_failed", "joint_limit_violation", "num_fingers_in_contact", "finger_contact")
+              "sim_failed", "epsilon", "force_closure", "grip_held", "grip_success", "grip_max_cm",
+              "joint_limit_violation", "num_fingers_in_contact", "finger_contact")
 
 
 def grasp_metrics(row: dict, old: dict | None, missing: Sequence[str]) -> dict:

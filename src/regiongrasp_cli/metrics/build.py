@@ -37,6 +37,16 @@ DEFINITIONS = {
              "when the simulation fails. gd_stable: GD < 3 cm. Unheld, an object falls 10.7 cm.",
     "strict_gd_cm": "Largest displacement over gravity along +-x, +-y, +-z, 400 steps (1.67 s) each, object reset "
                     "between directions; a direction stops once the object has moved 10 cm. strict_stable: < 3 cm.",
+    "epsilon": "Ferrari-Canny epsilon (physics.closure): contacts = hand vertices within 3 mm of the object "
+               "surface or inside (at most 64, farthest-point subset), at the closest surface point with the inward "
+               "normal; friction mu 0.5 as an 8-sided pyramid; wrenches (f, (p - c) x f / r), c the centre of mass, r "
+               "the largest radius; distance from the origin to the nearest facet of their convex hull, 0 when the "
+               "origin is not strictly inside. force_closure: epsilon > 0.001.",
+    "grip_held": "Grip test (physics.grip): the hand articulated (one convex link per joint), each hinge driven "
+                 "0.15 rad further closed than the grasp at <= 0.3 N m, 0.1 s to settle; then gravity along +-x, "
+                 "+-y, +-z in turn, 0.5 s each from the settled state; effective friction 0.8, object 500 kg/m^3. "
+                 "grip_held: directions in which the object moved < 2 cm (0-6); grip_success: all six; "
+                 "grip_max_cm: the largest displacement (a direction stops once past 2 cm).",
     "joint_limit_violation": "Sum over joints and axes of the angle beyond the hand's anatomical limits, radians "
                              "(computed by the hand layer).",
     "cca_iv": "CCA/IV (paper) = mean CR x mean CA / mean IV over all grasps, cm^-1; null when mean IV is 0.",
@@ -91,11 +101,13 @@ def build_report(
         "inputs": [{"folder": str(r.folder), "name": r.name, "num_grasps": r.num_grasps, "hand_id": r.hand_id,
                     "object_sha256": r.object_key, "point_cloud": r.is_point_cloud} for r in runs],
         "settings": {"simulate": options.simulate, "contact": options.contact, "iv": options.iv,
-                     "strict": options.strict, "seed": options.seed,
+                     "strict": options.strict, "closure": options.closure, "grip": options.grip,
+                     "seed": options.seed,
                      "kmeans_k": options.kmeans_k, "cloud_only": options.cloud_only,
                      "convex_parts": "convex hull, 64 vertices" if options.convex_hull_only or not convex_decomposition_available()
                      else "objects.cache (V-HACD, <= 64 vertices a part)",
-                     "sim": asdict(options.sim), "contact_threshold_mm": 5.0, "grid_pitch_mm": 1.0},
+                     "sim": asdict(options.sim), "grip_settings": asdict(options.grip_settings),
+                     "contact_threshold_mm": 5.0, "grid_pitch_mm": 1.0},
         "notes": list(notes),
         "definitions": DEFINITIONS,
         "summary": summary,

@@ -14,6 +14,7 @@ import numpy as np
 
 from regiongrasp_cli.metrics.geometry import ObjectGeometry
 from regiongrasp_cli.metrics.grasp import evaluate_grasp, object_signed_distances
+from regiongrasp_cli.metrics.holding import GripSetup, hand_transforms, holding_object, open_hand_joints
 from regiongrasp_cli.metrics.options import MetricsOptions
 from regiongrasp_cli.metrics.shapes import convex_parts, occupancy_cache_file
 from regiongrasp_cli.rundir.format import GRASPS_NPZ
@@ -83,9 +84,11 @@ def _state(folder: str, cloud_only: bool, variant: str = "") -> tuple[RunInput, 
 
 
 def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOptions,
-                     jlv: Sequence[float | None] | None = None, variant: str = "") -> list[dict]:
+                     jlv: Sequence[float | None] | None = None, variant: str = "",
+                     transforms: np.ndarray | None = None) -> list[dict]:
     """Metrics of some grasps of one run folder, as dicts (runs in a worker or in-process);
-    `variant` as in `load_run`."""
+    `variant` as in `load_run`; `transforms` (n, 16, 4, 4) the grasps' joint transforms
+    (`holding.hand_transforms`), without which there is no grip test."""
     from scipy.spatial import cKDTree
 
     from regiongrasp_cli.physics.simulate import get_simulator
@@ -100,6 +103,12 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
         tree = cKDTree(run.points)
         mask = np.zeros(len(run.points), bool)
         mask[run.region_point_ids] = True
+    holding = grip = None
+    if geom is not None and (options.closure or options.grip):
+        shape = convex_parts(run, options.convex_hull_only)
+        holding = holding_object(run.object_key, run.object_vertices, run.object_faces, shape)
+        if options.grip and transforms is not None:
+            grip = GripSetup(open_hand_joints(), shape, options.grip_settings)
     cache = occupancy_cache_file(run) if geom is not None else None
     object_sd, sd_share = None, 0.0
     if geom is not None and len(indices):
@@ -117,6 +126,7 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
             object_key=run.object_key, strict=options.strict,
             joint_limit_violation=None if jlv is None else jlv[n], occupancy_cache=cache,
             object_sd=None if object_sd is None else object_sd[n], contact=options.contact, iv=options.iv,
+            holding=holding, grip=grip, joint_transforms=None if grip is None else transforms[n],
         )
         if object_sd is not None:  # the shared query's time, split evenly
             g.timings["contact"] = g.timings.get("contact", 0.0) + sd_share
@@ -139,29 +149,33 @@ def evaluate_runs(
     tasks = []
     for run in runs:
         jlv, _ = joint_limit_violations(run)
+        tf = hand_transforms(run)[0] if options.grip and not run.is_point_cloud else None
         for start in range(0, run.num_grasps, CHUNK):
             idx = list(range(start, min(start + CHUNK, run.num_grasps)))
-            tasks.append((str(run.folder), idx, None if jlv is None else [float(jlv[i]) for i in idx], run.variant))
+            tasks.append((str(run.folder), idx, None if jlv is None else [float(jlv[i]) for i in idx], run.variant,
+                          None if tf is None else tf[idx]))
     results: dict[int, list[dict]] = {}
     if (workers <= 1 or len(tasks) <= 1) and progress is None:
         # In-process without a progress bar: each run's grasps as one task (one signed-distance
         # query for all of them); the same rows as chunk by chunk.
-        merged: dict[tuple[str, str], tuple[str, list, list | None, str]] = {}
-        for folder, idx, jl, variant in tasks:
+        merged: dict[tuple[str, str], tuple[str, list, list | None, str, list | None]] = {}
+        for folder, idx, jl, variant, tf in tasks:
             if (folder, variant) not in merged:
-                merged[(folder, variant)] = (folder, [], None if jl is None else [], variant)
+                merged[(folder, variant)] = (folder, [], None if jl is None else [], variant, None if tf is None else [])
             m = merged[(folder, variant)]
             m[1].extend(idx)
             if m[2] is not None:
                 m[2].extend(jl)
-        tasks = list(merged.values())
+            if m[4] is not None:
+                m[4].append(tf)
+        tasks = [(f, i, j, v, None if tf is None else np.concatenate(tf)) for f, i, j, v, tf in merged.values()]
         for run in runs:
             _remember(run, options.cloud_only)
-        for t, (folder, idx, jl, variant) in enumerate(tasks):
-            results[t] = evaluate_indices(folder, idx, options, jl, variant)
+        for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
+            results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
     elif workers <= 1 or len(tasks) <= 1:
-        for t, (folder, idx, jl, variant) in enumerate(tasks):
-            results[t] = evaluate_indices(folder, idx, options, jl, variant)
+        for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
+            results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
             if progress:
                 progress(len(idx))
     else:
@@ -173,7 +187,7 @@ def evaluate_runs(
             _, geom = _state(str(run.folder), options.cloud_only, run.variant)
             if geom is not None and options.iv:
                 geom.occupancy(cache_file=occupancy_cache_file(run))
-                if options.simulate:
+                if options.simulate or options.closure or options.grip:
                     convex_parts(run, options.convex_hull_only)
 
         ctx = multiprocessing.get_context("spawn")
@@ -183,8 +197,8 @@ def evaluate_runs(
         round_size = workers * TASKS_PER_WORKER
         for first in range(0, len(tasks), round_size):
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = {pool.submit(evaluate_indices, folder, idx, options, jl, variant): t
-                           for t, (folder, idx, jl, variant) in enumerate(tasks) if first <= t < first + round_size}
+                futures = {pool.submit(evaluate_indices, folder, idx, options, jl, variant, tf): t
+                           for t, (folder, idx, jl, variant, tf) in enumerate(tasks) if first <= t < first + round_size}
                 for fut in as_completed(futures):
                     results[futures[fut]] = fut.result()
                     if progress:

@@ -1,7 +1,8 @@
 """The full per-grasp metric set, from one grasp's hand mesh and one object.
 
 `evaluate_grasp` computes the hand vertices' signed distance to the object once and derives
-every contact metric from it, then IV on the 1 mm grid and, when asked, the simulations.
+every contact metric from it, then IV on the 1 mm grid and, when asked, the simulations and
+the holding measures (`metrics.holding`).
 Per-part wall times (seconds) come back in `timings` for the benchmark.
 """
 
@@ -22,6 +23,7 @@ from regiongrasp_cli.metrics.contact import (
     vertex_areas,
 )
 from regiongrasp_cli.metrics.geometry import ObjectGeometry, signed_distance
+from regiongrasp_cli.metrics.holding import GripSetup, HoldingObject, closure_values, grip_values
 from regiongrasp_cli.metrics.penetration import interpenetration_volume, penetration_depth
 
 FINGERS = ("thumb", "index", "middle", "ring", "little")
@@ -33,7 +35,8 @@ class GraspMetrics:
 
     cr: fraction in [0, 1]; region_contact, in_contact: bools; finger_contact: finger ->
     bool (and "palm"); num_fingers_in_contact: 0-5; gd_cm: ObMan displacement; strict_*: the
-    six-direction test; joint_limit_violation: radians beyond the hand's limits (given by the
+    six-direction test; epsilon, force_closure: Ferrari-Canny; grip_*: the grip test
+    (`metrics.holding`); joint_limit_violation: radians beyond the hand's limits (given by the
     hand layer, not computed here).
     """
 
@@ -49,6 +52,11 @@ class GraspMetrics:
     sim_failed: bool | None = None
     strict_gd_cm: float | None = None
     strict_stable: bool | None = None
+    epsilon: float | None = None
+    force_closure: bool | None = None
+    grip_held: int | None = None
+    grip_success: bool | None = None
+    grip_max_cm: float | None = None
     joint_limit_violation: float | None = None
     timings: dict = field(default_factory=dict)
 
@@ -95,6 +103,9 @@ def evaluate_grasp(
     object_sd: np.ndarray | None = None,
     contact: bool = True,
     iv: bool = True,
+    holding: HoldingObject | None = None,
+    grip: GripSetup | None = None,
+    joint_transforms: np.ndarray | None = None,
 ) -> GraspMetrics:
     """All metrics of one grasp.
 
@@ -111,7 +122,9 @@ def evaluate_grasp(
     report of `generate` (metrics.options.TIERS) leaves parts out, as None, every other value the
     same as without them: `contact` False queries the thumb-pulp vertices alone (`object_sd`
     then (P,), theirs), enough for region contact, and leaves out in_contact, contact area,
-    finger contact and depth, which need every vertex; `iv` False leaves out IV.
+    finger contact and depth, which need every vertex; `iv` False leaves out IV. `holding`
+    (`metrics.holding.holding_object`) adds epsilon and force closure; `grip` with
+    `joint_transforms` (16, 4, 4), the hand's posed joints, adds the grip test.
     """
     t = {}
     t0 = time.perf_counter()
@@ -165,4 +178,12 @@ def evaluate_grasp(
             res = simulator.strict_displacement(verts, faces, object_key, parts)
             metrics.update(strict_gd_cm=res.max_displacement_cm, strict_stable=res.stable)
             t["strict_sim"] = time.perf_counter() - t0
+    if holding is not None:
+        t0 = time.perf_counter()
+        metrics.update(closure_values(verts, holding))
+        t["closure"] = time.perf_counter() - t0
+        if grip is not None and joint_transforms is not None:
+            t0 = time.perf_counter()
+            metrics.update(grip_values(verts, joint_transforms, grip, object_key, holding))
+            t["grip"] = time.perf_counter() - t0
     return GraspMetrics(cr=cr, joint_limit_violation=joint_limit_violation, timings=t, **metrics)

@@ -7,6 +7,7 @@ import os
 from dataclasses import dataclass, field
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.physics.grip import GripSettings
 from regiongrasp_cli.physics.simulate import SimSettings
 
 
@@ -16,7 +17,9 @@ class MetricsOptions:
     False leaves out IV (and with it CCA/IV), `simulate` False the displacement test: the
     other values are computed by the same code either way (`tier_options` names the two tiers).
     `contact` False measures the thumb pulp's signed distances only (region contact) and leaves
-    out in_contact, contact area, finger contact and depth, which need every hand vertex's."""
+    out in_contact, contact area, finger contact and depth, which need every hand vertex's.
+    `closure` False leaves out epsilon and force closure, `grip` False the grip test (the slow
+    part: about 0.8 s a grasp, 2 s for one that holds; `metrics.holding`)."""
 
     simulate: bool = True
     strict: bool = False
@@ -27,11 +30,14 @@ class MetricsOptions:
     convex_hull_only: bool = False
     contact: bool = True
     iv: bool = True
+    closure: bool = True
+    grip: bool = True
+    grip_settings: GripSettings = field(default_factory=GripSettings)
 
     @property
     def tier(self) -> str:
         """"full" (every value), "quick" (`tier_options("quick")`) or "partial" (other subsets)."""
-        parts = (self.contact, self.iv, self.simulate)
+        parts = (self.contact, self.iv, self.simulate, self.closure, self.grip)
         return "full" if all(parts) else "quick" if not any(parts) else "partial"
 
 
@@ -42,23 +48,28 @@ and its ~50 vertices' signed distances), joint limits, DivDist and the cluster e
 0.1 s for 20 grasps on the mug. full (`--metrics full`, `regiongrasp metrics OUTDIR`): also
 in contact, contact area, finger contact and depth (every hand vertex's signed distance,
 0.2-0.4 s for 20 grasps), IV with CCA/IV (0.3 s) and the pybullet displacement test (GD,
-sim_failed, gd_stable; 35 steps with the hand a static concave mesh, about 1.8 s)."""
+sim_failed, gd_stable; 35 steps with the hand a static concave mesh, about 1.8 s), the
+Ferrari-Canny epsilon and force closure (about 35 ms a grasp) and the grip test (grip_held,
+grip_success, grip_max_cm; about 0.8 s a grasp, 2 s for one that holds)."""
 
 
-def tier_options(tier: str, *, simulate: bool = True, seed: int = 0) -> MetricsOptions:
+def tier_options(tier: str, *, simulate: bool = True, grip: bool = True, seed: int = 0) -> MetricsOptions:
     """MetricsOptions of a tier: "quick" (CR, region contact, joint limits, diversity) or
-    "full" (everything; the simulation unless `simulate` is False)."""
+    "full" (everything; the simulation unless `simulate` is False, the grip test unless
+    `grip` is False)."""
     if tier not in TIERS:
         raise InputError(f"metrics tier must be one of {', '.join(TIERS)}, got {tier!r}")
     if tier == "quick":
-        return MetricsOptions(simulate=False, contact=False, iv=False, seed=seed)
-    return MetricsOptions(simulate=simulate, seed=seed)
+        return MetricsOptions(simulate=False, contact=False, iv=False, closure=False, grip=False, seed=seed)
+    return MetricsOptions(simulate=simulate, grip=grip, seed=seed)
 
 
 LEFT_OUT = {  # option -> the report's values it adds
     "contact": ("in_contact", "contact_area_cm2", "finger_contact", "num_fingers_in_contact", "depth_cm"),
     "iv": ("iv_cm3", "cca_iv"),
     "simulate": ("gd_cm", "sim_failed", "gd_stable"),
+    "closure": ("epsilon", "force_closure"),
+    "grip": ("grip_held", "grip_success", "grip_max_cm"),
 }
 
 

@@ -49,11 +49,17 @@ def headline(summary: dict) -> dict:
         "region contact (%)": None if r["region_contact"]["rate"] is None else 100 * r["region_contact"]["rate"],
         "IV mean (cm^3)": n["iv_cm3"]["mean"],
         "GD median (cm)": n["gd_cm"]["median"],
+        "force closure (%)": _percent(r.get("force_closure")),
+        "grip success (%)": _percent(r.get("grip_success")),
     }
 
 
+def _percent(rate: dict | None) -> float | None:
+    return None if not rate or rate["rate"] is None else 100 * rate["rate"]
+
+
 REFINE_KEYS = (("iv_cm3", "mean"), ("depth_cm", "mean"), ("contact_area_cm2", "mean"), ("gd_cm", "median"),
-               ("joint_limit_violation", "mean"))
+               ("epsilon", "mean"), ("grip_held", "mean"), ("joint_limit_violation", "mean"))
 
 
 def refinement_lines(report: dict) -> list[str]:
@@ -77,7 +83,9 @@ def refinement_lines(report: dict) -> list[str]:
 VALUE_NAMES = {"in_contact": "in contact", "contact_area_cm2": "contact area", "finger_contact": "finger contact",
                "num_fingers_in_contact": "fingers in contact", "depth_cm": "penetration depth",
                "iv_cm3": "IV (interpenetration volume)", "cca_iv": "CCA/IV", "gd_cm": "GD (simulated displacement)",
-               "sim_failed": "sim_failed", "gd_stable": "gd_stable"}
+               "sim_failed": "sim_failed", "gd_stable": "gd_stable",
+               "epsilon": "epsilon (Ferrari-Canny)", "force_closure": "force closure", "grip_held": "grip directions held",
+               "grip_success": "grip success", "grip_max_cm": "grip displacement"}
 
 
 def left_out_lines(report: dict) -> list[str]:

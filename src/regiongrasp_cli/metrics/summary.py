@@ -3,6 +3,8 @@
 - CCA/IV (cm^-1) = mean CR (fraction) x mean CA (cm^2) / mean IV (cm^3), the means over every
   grasp of the run, as the paper; None when mean IV is 0 (no interpenetration at all).
 - GDR = mean GD of the generated grasps / mean GD of the ground-truth grasps (when given).
+- Holding: the force-closure rate and mean epsilon, the grip success rate (and mean
+  directions held), from the rows' `force_closure`, `epsilon`, `grip_success`, `grip_held`.
 - Booleans become rates (share of grasps where true); None values are left out of a figure,
   and the figure says how many grasps it is over.
 """
@@ -54,8 +56,8 @@ def displacement_ratio(gd_generated: Sequence[float], gd_ground_truth: Sequence[
 
 
 NUMBER_KEYS = ("cr", "contact_area_cm2", "num_fingers_in_contact", "iv_cm3", "depth_cm", "gd_cm",
-               "strict_gd_cm", "joint_limit_violation")
-BOOL_KEYS = ("region_contact", "in_contact", "sim_failed", "strict_stable")
+               "strict_gd_cm", "epsilon", "grip_held", "grip_max_cm", "joint_limit_violation")
+BOOL_KEYS = ("region_contact", "in_contact", "sim_failed", "strict_stable", "force_closure", "grip_success")
 
 
 def summarise(rows: Sequence[dict], gd_ground_truth: Sequence[float] | None = None) -> dict:

@@ -91,7 +91,8 @@ class RunInput:
     vertices : (K, V, 3); faces : (F, 3); sealed_faces : (F', 3); vertex_sets : name -> ids;
     points : (N, 3); region_point_ids : (P,); object_vertices : (Vo, 3) or None (point cloud);
     object_faces : (Fo, 3) or None; hand_pose : (K, 45) or None; joint_limit_violation : (K,)
-    or None; object_key : sha256 of the object file and its unit scale (or of the cloud);
+    or None; global_orient (K, 3), betas (K, B), transl (K, 3) metres: the other hand
+    parameters, or None (the grip test poses the hand's joints from them); object_key : sha256 of the object file and its unit scale (or of the cloud);
     variant : "" for the folder's grasps, or the npz prefix of another set of hands of the
     same run (`before_refine`: the sampled hands of a `generate --refine` run).
     """
@@ -111,6 +112,9 @@ class RunInput:
     joint_limit_violation: np.ndarray | None
     object_key: str
     variant: str = ""
+    global_orient: np.ndarray | None = None
+    betas: np.ndarray | None = None
+    transl: np.ndarray | None = None
 
     @property
     def num_grasps(self) -> int:
@@ -174,8 +178,12 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
     jkey = f"{variant}_joint_limit_violation" if variant else "joint_limit_violation"
     jlv = np.asarray(data[jkey], dtype=np.float64) if jkey in data else None
     hand_id = str(meta.get("hand", {}).get("id", data.get("hand_id", "unknown")))
+    params = {name: (np.asarray(data[k], dtype=np.float64) if k in data else None)
+              for name, k in (("global_orient", f"{variant}_global_orient" if variant else "global_orient"),
+                              ("betas", "betas"),  # the hand's shape: shared by a run's variants
+                              ("transl", f"{variant}_transl" if variant else "transl"))}
     return RunInput(folder, folder.name, verts, faces.astype(np.int64), sealed.astype(np.int64), sets, points,
-                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key, variant)
+                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key, variant, **params)
 
 
 def find_runs(paths: Sequence[str | Path]) -> list[Path]:

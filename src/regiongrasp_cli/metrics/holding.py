@@ -1,0 +1,136 @@
+"""Does each grasp hold: the Ferrari-Canny epsilon (`physics.closure`) and the grip test
+(`physics.grip`) as per-grasp metric values.
+
+- `epsilon`: contacts of the posed hand (vertices within 3 mm of the object's surface or
+  inside it, at most 64), friction mu 0.5 as an 8-sided pyramid, torques over the object's
+  largest radius from its centre of mass; `force_closure`: epsilon > 0.001.
+- `grip_held`: of gravity along +-x, +-y, +-z, the directions in which the articulated,
+  squeezing hand keeps the object within 2 cm (0-6); `grip_success`: all six; `grip_max_cm`:
+  the largest displacement over the six (cm; a direction stops once the object has moved 2 cm).
+
+The object is the run's object.obj (centre of mass and volume by trimesh when it is closed;
+otherwise its vertices' mean and its convex parts' volume); the grip test's hand is posed by
+the hand layer from the run's hand parameters (`hand_transforms`, in the calling process).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from regiongrasp_cli.physics.grip import GripSettings, GripTester
+
+CLOSURE_KEYS = ("epsilon", "force_closure")
+GRIP_KEYS = ("grip_held", "grip_success", "grip_max_cm")
+
+
+@dataclass(frozen=True, eq=False)
+class HoldingObject:
+    """What the two measures need of one object: its mesh (vertices (V, 3), faces (F, 3),
+    metres), centre of mass (3,), largest radius from it (m) and volume (m^3)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    centre: np.ndarray
+    radius: float
+    volume: float
+
+
+_OBJECTS: dict[str, HoldingObject] = {}
+_TESTERS: dict[GripSettings, GripTester] = {}
+
+
+def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None) -> HoldingObject:
+    """The object under `key` (cached per process); `shape` (physics.simulate.ObjectShape, its
+    convex parts) gives the volume of a mesh that is not closed."""
+    if key not in _OBJECTS:
+        import trimesh
+
+        from regiongrasp_cli.physics.closure import object_frame
+
+        mesh = trimesh.Trimesh(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64),
+                               process=False)
+        centre, radius = object_frame(mesh)
+        if mesh.is_volume:
+            volume = float(abs(mesh.volume))
+        elif shape is not None:
+            volume = float(sum(trimesh.Trimesh(v, f, process=False).volume for v, f in shape.hulls))
+        else:
+            volume = float(mesh.convex_hull.volume)
+        _OBJECTS[key] = HoldingObject(mesh.vertices.view(np.ndarray), mesh.faces.view(np.ndarray),
+                                      centre, radius, volume)
+    return _OBJECTS[key]
+
+
+def closure_values(vertices: np.ndarray, obj: HoldingObject) -> dict:
+    """epsilon and force_closure of one posed hand (V, 3) on the object."""
+    from regiongrasp_cli.physics.closure import find_contacts, force_closure, grasp_epsilon
+
+    con = find_contacts(vertices, obj)
+    eps = grasp_epsilon(con.points, con.normals, obj.centre, obj.radius)
+    return {"epsilon": float(eps), "force_closure": bool(force_closure(eps))}
+
+
+@dataclass(frozen=True, eq=False)
+class GripSetup:
+    """What the grip test needs of a run besides each grasp's hand: the open hand's joints
+    (`open_hand_joints()`), the object's convex parts (physics.simulate.ObjectShape) and the
+    test's settings."""
+
+    joints: tuple
+    shape: object
+    settings: GripSettings = GripSettings()
+
+
+def hand_transforms(run) -> tuple[np.ndarray | None, str]:
+    """(K, 16, 4, 4) joint transforms of a run's hands (`rundir.read.RunInput`), posed by the
+    hand layer from the stored parameters, and where they came from; None (and why) when the
+    hand is not the bundled open hand or the parameters are missing."""
+    if not run.hand_id.startswith("open-hand"):
+        return None, f"not available for hand '{run.hand_id}'"
+    if run.hand_pose is None or run.global_orient is None or run.transl is None:
+        return None, "grasps.npz lacks the hand parameters"
+    try:
+        import torch
+
+        from regiongrasp_cli.hand import HandModel, load_hand
+    except ImportError:
+        return None, "hand layer not installed"
+    model = HandModel(load_hand("open"))
+    with torch.no_grad():
+        out = model(torch.as_tensor(run.global_orient, dtype=torch.float32),
+                    torch.as_tensor(run.hand_pose, dtype=torch.float32),
+                    None if run.betas is None else torch.as_tensor(run.betas, dtype=torch.float32),
+                    torch.as_tensor(run.transl, dtype=torch.float32))
+    return out.transforms.numpy().astype(np.float64), "hand layer (open hand)"
+
+
+def open_hand_joints() -> tuple[np.ndarray, np.ndarray, tuple]:
+    """The bundled open hand's skinning weights, joint axes and parents (numpy)."""
+    from regiongrasp_cli.hand import load_hand
+
+    asset = load_hand("open")
+    return (np.asarray(asset.weights), np.asarray(asset.joint_axes), tuple(int(p) for p in asset.parents))
+
+
+def grip_tester(settings: GripSettings) -> GripTester:
+    """The process's grip tester for these settings (created on first use, then reused)."""
+    tester = _TESTERS.get(settings)
+    if tester is None or tester.client is None:
+        tester = _TESTERS[settings] = GripTester(settings)
+    return tester
+
+
+def grip_values(vertices: np.ndarray, transforms: np.ndarray, setup: GripSetup, key: str,
+                obj: HoldingObject) -> dict:
+    """grip_held, grip_success and grip_max_cm of one posed hand: vertices (V, 3), its joint
+    transforms (16, 4, 4); the object's shape is cached by the tester under `key`."""
+    from regiongrasp_cli.physics.grip import hand_rig
+
+    weights, axes, parents = setup.joints
+    rig = hand_rig(vertices, weights, transforms, axes, parents, setup.settings.squeeze_rad)
+    res = grip_tester(setup.settings).test(rig, key, setup.shape, obj.volume)
+    worst = max(res.displacement_cm.values())
+    return {"grip_held": int(sum(res.held.values())), "grip_success": bool(res.success),
+            "grip_max_cm": float(worst) if np.isfinite(worst) else None}
