@@ -18,6 +18,7 @@ def metrics(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for report.json / report.md (default: OUTDIR when there is one). With --benchmark: a new folder that keeps the per-run outputs (generate folders and a report per row, table.md, benchmark.json); by default they are removed.")] = None,
     workers: Annotated[Optional[int], typer.Option("--workers", "-w", help="Parallel processes (1: run in this process) [default: 1; with --benchmark: the cores, at most 4].", show_default=False)] = None,
     simulate: Annotated[bool, typer.Option("--sim/--no-sim", help="Run the pybullet displacement test.")] = True,
+    grip: Annotated[bool, typer.Option("--grip/--no-grip", help="Run the grip test (articulated squeezing hand, gravity from six directions; about 0.8 s a grasp, 2 s for one that holds). Force closure is computed either way.")] = True,
     strict: Annotated[bool, typer.Option("--strict", help="Also the six-direction 1.7 s stability test (about 10x the time).")] = False,
     gravity_axis: Annotated[str, typer.Option("--gravity-axis", help="Gravity direction in the object frame: -z, +z, -y, +y, -x or +x.")] = "-z",
     ground_truth: Annotated[Optional[list[Path]], typer.Option("--ground-truth", "--gt", help="Ground-truth grasps: run folder(s) in the same format or a grasp dataset folder (e.g. data/synth-test-v0); gives GDR. With --benchmark: one grasp dataset folder, whose grasps on the benchmark's objects make the ground-truth row.")] = None,
@@ -35,7 +36,7 @@ def metrics(
     oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept); --refine then refines these. 1: no such row [default: generate's, oversample in configs/screen.toml].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
-    depth, simulated displacement, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
+    depth, simulated displacement, force closure (Ferrari-Canny epsilon), the grip test, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
     Writes report.json (every value) and report.md (tables, histograms); on one `generate`
     folder, in place, also each grasp's metrics in grasps.json and viewer.html: the full report
     replacing the quick one of `generate`.
@@ -58,7 +59,7 @@ def metrics(
         options = benchmark_options(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
                                     baselines=baseline, refine=refine, refine_steps=refine_steps,
                                     ground_truth=ground_truth, workers=workers, seed=seed or 0, oversample=oversample,
-                                    simulate=simulate, strict=strict, gravity_axis=gravity_axis)
+                                    simulate=simulate, grip=grip, strict=strict, gravity_axis=gravity_axis)
         # One torch thread, as generate: with torch's default threads the test benchmark's
         # sampling and refinement took 308 and 289 s on the busy 2 cores (v4), with one
         # thread 29 and 24 s (v5, OMP_NUM_THREADS=1).
@@ -70,7 +71,7 @@ def metrics(
             raise InputError(f"{name} goes with --benchmark SPLIT")
     if not outdirs:
         raise InputError("give OUTDIR (a generate output or grasp dataset folder) or --benchmark SPLIT")
-    _score(outdirs, out=out, workers=1 if workers is None else workers, simulate=simulate, strict=strict,
+    _score(outdirs, out=out, workers=1 if workers is None else workers, simulate=simulate, grip=grip, strict=strict,
            gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed, json_out=json_out)
 
 

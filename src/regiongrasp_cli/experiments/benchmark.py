@@ -58,9 +58,11 @@ SEED_STRIDE = 1000
 """Seed of object i, region j: seed + SEED_STRIDE * i + j (stable when K or R change)."""
 
 COLUMNS = ("CR (%)", "CCA/IV (cm^-1)", "IV (cm^3)", "GD (cm)", "GDR", "DivDist (mm)", "region contact (%)",
-           "CA (cm^2)")
+           "CA (cm^2)", "force closure (%)", "grip success (%)")
 """Table columns after method, split and grasps. IV, GD and CA are means over the grasps
-(the paper's CCA/IV and GDR are built from means); GDR only with a ground truth."""
+(the paper's CCA/IV and GDR are built from means); GDR only with a ground truth. Force
+closure (epsilon > 0.001) and grip success (held in all six directions) are shares of the
+row's grasps (`metrics.holding`); grip success is "-" with --no-grip."""
 
 
 @dataclass(frozen=True)
@@ -164,6 +166,7 @@ def benchmark_options(
     seed: int = 0,
     oversample: int | None = None,
     simulate: bool = True,
+    grip: bool = True,
     strict: bool = False,
     gravity_axis: str = "-z",
 ) -> BenchmarkOptions:
@@ -197,7 +200,8 @@ def benchmark_options(
         ground_truth=ground_truth[0] if ground_truth else None,
         seed=seed,
         workers=default_workers() if workers is None else workers,
-        metrics=MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis), seed=seed),
+        metrics=MetricsOptions(simulate=simulate, grip=grip, strict=strict, sim=SimSettings(gravity_axis=gravity_axis),
+                               seed=seed),
         refine=refine_config,
         oversample=OVERSAMPLE if oversample is None else oversample,
     )

@@ -84,7 +84,7 @@ def run_benchmark(
                     "refine_steps": None if options.refine is None else options.refine.steps,
                     "oversample": options.oversample,
                     "ground_truth": None if options.ground_truth is None else str(options.ground_truth),
-                    "simulate": metrics.simulate, "strict": metrics.strict, "gravity_axis": metrics.sim.gravity_axis}
+                    "simulate": metrics.simulate, "grip": metrics.grip, "strict": metrics.strict, "gravity_axis": metrics.sim.gravity_axis}
         result = BenchmarkResult(options.split, tuple(object_ids), generated.regions, tuple(rows), settings, seconds,
                                  tuple(notes))
         if out is not None:

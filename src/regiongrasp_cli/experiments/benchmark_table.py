@@ -15,6 +15,11 @@ def row_values(summary: dict, ground_truth: bool) -> dict:
     """The table's values from a run summary (`metrics.build.build_report(...)["summary"]`)."""
     n, r = summary["numbers"], summary["rates"]
     rc = r["region_contact"]["rate"]
+
+    def percent(key: str) -> float | None:
+        share = r.get(key, {}).get("rate")
+        return None if share is None else 100.0 * share
+
     return {
         "CR (%)": summary["cr_percent"],
         "CCA/IV (cm^-1)": summary["cca_iv"],
@@ -25,6 +30,8 @@ def row_values(summary: dict, ground_truth: bool) -> dict:
         "DivDist (mm)": None if ground_truth else summary["divdist"]["rms_mm"],
         "region contact (%)": None if rc is None else 100.0 * rc,
         "CA (cm^2)": n["contact_area_cm2"]["mean"],
+        "force closure (%)": percent("force_closure"),
+        "grip success (%)": percent("grip_success"),
     }
 
 
@@ -57,7 +64,8 @@ def result_json(result: BenchmarkResult) -> dict:
         "rows": [{"method": r.label, "kind": r.kind, "weights": r.weights, "grasps": r.num_grasps,
                   **{c: clean(r.values[c]) for c in result.columns},
                   "GD median (cm)": clean(r.summary["numbers"]["gd_cm"]["median"]),
-                  "IV median (cm^3)": clean(r.summary["numbers"]["iv_cm3"]["median"])}
+                  "IV median (cm^3)": clean(r.summary["numbers"]["iv_cm3"]["median"]),
+                  "epsilon mean": clean(r.summary["numbers"].get("epsilon", {}).get("mean"))}
                  for r in result.rows],
         "seconds": {k: round(v, 3) for k, v in result.seconds.items()},
         "notes": list(result.notes),

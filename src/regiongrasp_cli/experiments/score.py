@@ -58,6 +58,7 @@ def score_folders(
     *,
     workers: int = 1,
     simulate: bool = True,
+    grip: bool = True,
     strict: bool = False,
     gravity_axis: str = "-z",
     ground_truth: Sequence[Path] | None = None,
@@ -89,12 +90,12 @@ def score_folders(
     with tempfile.TemporaryDirectory(prefix="regiongrasp-metrics-") as tmp:
         (Path(tmp) / "runs").mkdir()
         (Path(tmp) / "gt").mkdir()
-        return _score(outdirs, Path(tmp), out, workers=workers, simulate=simulate, strict=strict,
+        return _score(outdirs, Path(tmp), out, workers=workers, simulate=simulate, grip=grip, strict=strict,
                       gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed,
                       progress=progress)
 
 
-def _score(outdirs, tmp, out, *, workers, simulate, strict, gravity_axis, ground_truth, cloud_only, seed,
+def _score(outdirs, tmp, out, *, workers, simulate, grip, strict, gravity_axis, ground_truth, cloud_only, seed,
            progress) -> ScoreResult:
     import json
     import shlex
@@ -123,7 +124,7 @@ def _score(outdirs, tmp, out, *, workers, simulate, strict, gravity_axis, ground
     refined = in_place and "refine" in doc
     if seed is None:
         seed = report_seed(out) if in_place else 0
-    options = MetricsOptions(simulate=simulate, strict=strict, sim=SimSettings(gravity_axis=gravity_axis),
+    options = MetricsOptions(simulate=simulate, grip=grip, strict=strict, sim=SimSettings(gravity_axis=gravity_axis),
                              seed=seed, cloud_only=cloud_only)
     notes = [n for n in [warn_once_about_parts(options)] if n]
     total = sum(r.num_grasps for r in runs) * (2 if refined else 1) + sum(r.num_grasps for r in gt_runs)
@@ -147,7 +148,7 @@ def _score(outdirs, tmp, out, *, workers, simulate, strict, gravity_axis, ground
     rows = evaluate_runs(runs, options, workers=workers, progress=advance)
     gd_gt = None
     if gt_runs:
-        gt_options = MetricsOptions(simulate=True, sim=options.sim, seed=seed)
+        gt_options = MetricsOptions(simulate=True, sim=options.sim, seed=seed, closure=False, grip=False)  # GD only
         gt_rows = evaluate_runs(gt_runs, gt_options, workers=workers, progress=advance)
         gd_gt = [r["gd_cm"] for r in gt_rows if r.get("gd_cm") is not None]
     report = build_report(runs, rows, options, gd_ground_truth=gd_gt, notes=notes, full_command=full_command)

@@ -54,7 +54,7 @@ def mesh_paths(meshes: Sequence[Path], mesh_list: Path | None = None) -> list[Pa
 class BatchOptions:
     """What `run_batch` does: generate's options. metrics: the report's tier (quick, full or
     none; None: full with top_k, else quick); simulate: whether the full metrics simulate
-    (None: they do; True needs the full tier or top_k); refine_steps: None, the refinement's
+    (None: they do; True needs the full tier or top_k); grip: the same for the grip test; refine_steps: None, the refinement's
     default; threads: torch's intra-op threads for the run (None leaves torch's setting);
     command: the command line recorded in grasps.json."""
 
@@ -71,6 +71,7 @@ class BatchOptions:
     threads: int | None = None
     metrics: str | None = None
     simulate: bool | None = None
+    grip: bool | None = None
     refine: bool = False
     refine_steps: int | None = None
     top_k: int | None = None
@@ -104,6 +105,8 @@ class BatchOptions:
             raise InputError(f"--metrics must be quick, full or none, got {tier!r}")
         if self.simulate and tier != "full" and self.top_k is None:
             raise InputError(f"--simulate goes with --metrics full or --top-k: the {tier} report has no simulation")
+        if self.grip and tier != "full" and self.top_k is None:
+            raise InputError(f"--grip goes with --metrics full or --top-k: the {tier} report has no grip test")
         if self.threads is not None and self.threads <= 0:
             raise InputError(f"--threads must be positive, got {self.threads}")
         check_top_k(self.top_k, self.num_grasps)
@@ -174,11 +177,11 @@ def run_batch(
 
     mano = str(options.mano_model) if options.mano_model else None
     sampler = GraspSampler.load(options.weights, hand=options.hand, mano_model=mano, device=options.device)
-    tier, simulate, seed = options.tier, options.simulate is not False, options.seed
+    tier, simulate, grip, seed = options.tier, options.simulate is not False, options.grip is not False, options.seed
     generate_options = GenerateOptions(
         num_grasps=options.num_grasps, seed=seed, region_size=options.region_size, units=options.units,
         command=options.command, refine=options.refine_config() if options.refine else None,
-        top_k=options.top_k, rank_metrics=MetricsOptions(simulate=simulate, seed=seed),
+        top_k=options.top_k, rank_metrics=MetricsOptions(simulate=simulate, grip=grip, seed=seed),
         **({} if options.oversample is None else {"oversample": options.oversample}),
     )
     if not (len(meshes) == 1 and len(regions) == 1):  # a batch: the root holds the run folders
@@ -190,7 +193,7 @@ def run_batch(
         from regiongrasp_cli.grasps.measure import measure_folder
         from regiongrasp_cli.metrics.options import tier_options
 
-        metric_options = tier_options(tier, simulate=simulate, seed=seed)
+        metric_options = tier_options(tier, simulate=simulate, grip=grip, seed=seed)
 
     def write(mesh: Path, request, grasps) -> None:
         target = targets[(str(mesh), region_index[id(request)])]

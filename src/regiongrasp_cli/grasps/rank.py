@@ -67,5 +67,5 @@ def select_top_k(grasps: GraspSet, top_k: int, options: MetricsOptions = Metrics
     kept = ranked.subset(order)
     meta = dict(kept.meta)
     meta["top_k"] = {"k": int(top_k), "of": len(grasps), "score": "metrics.score.quality_score (see metrics/README.md)",
-                     "simulated": bool(options.simulate)}
+                     "simulated": bool(options.simulate), "grip_tested": bool(options.grip)}
     return replace(kept, meta=meta)

@@ -103,6 +103,9 @@ def hand_transforms(run) -> tuple[np.ndarray | None, str]:
                     torch.as_tensor(run.hand_pose, dtype=torch.float32),
                     None if run.betas is None else torch.as_tensor(run.betas, dtype=torch.float32),
                     torch.as_tensor(run.transl, dtype=torch.float32))
+    gap = float(np.abs(out.vertices.numpy() - run.vertices).max()) if run.num_grasps else 0.0
+    if not np.isfinite(gap) or gap > 1e-3:  # float32 parameters: 1e-7 m when they match
+        return None, f"the hand parameters do not give the stored vertices (off by {gap * 100:.2g} cm)"
     return out.transforms.numpy().astype(np.float64), "hand layer (open hand)"
 
 
