@@ -13,7 +13,7 @@ from regiongrasp_cli.metrics.options import LEFT_OUT
 
 MUG = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
 runner = CliRunner()
-QUICK_LEFT_OUT = [*LEFT_OUT["contact"], *LEFT_OUT["iv"], *LEFT_OUT["simulate"]]
+QUICK_LEFT_OUT = [*LEFT_OUT["contact"], *LEFT_OUT["iv"], *LEFT_OUT["simulate"], *LEFT_OUT["closure"], *LEFT_OUT["grip"]]
 
 
 def _generate(out: Path, weights, *extra) -> Path:
@@ -78,7 +78,7 @@ def test_quick_report_says_what_it_left_out_and_how_to_add_it(runs):
     doc = json.loads((folder / "grasps.json").read_text())
     assert doc["metrics_report"] == {"tier": "quick", "left_out": QUICK_LEFT_OUT, "command": command}
     viewer = (folder / "viewer.html").read_text()  # and so does the viewer, beside the metrics
-    assert f"quick report, no contact, depth, IV or GD; {command} adds them" in viewer
+    assert f"quick report, no contact, depth, IV, GD, force closure or grip test; {command} adds them" in viewer
     full = json.loads((runs["full"] / "report.json").read_text())
     assert full["tier"] == "full" and full["left_out"] is None
     assert "Left out" not in (runs["full"] / "report.md").read_text()
@@ -130,6 +130,7 @@ def test_no_metrics_is_metrics_none(tmp_path, random_weights):
     (["--metrics", "fast"], "--metrics must be quick, full or none"),
     (["--simulate"], "--simulate goes with --metrics full or --top-k"),
     (["--metrics", "none", "--simulate"], "--simulate goes with --metrics full or --top-k"),
+    (["--grip"], "--grip goes with --metrics full or --top-k"),
 ])
 def test_contradictory_metrics_options_are_refused_before_writing(tmp_path, random_weights, flags, message):
     out = tmp_path / "run"

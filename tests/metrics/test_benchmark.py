@@ -58,7 +58,7 @@ def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch)
     table = json.loads(result.stdout)
     assert table["objects"] == [OBJECT] and table["region_anchors"][OBJECT] == [0, 1]
     assert table["columns"] == ["CR (%)", "CCA/IV (cm^-1)", "IV (cm^3)", "GD (cm)", "GDR", "DivDist (mm)",
-                                "region contact (%)", "CA (cm^2)"]
+                                "region contact (%)", "CA (cm^2)", "force closure (%)", "grip success (%)"]
     kinds = [r["kind"] for r in table["rows"]]
     assert kinds == ["model", "screened", "baseline", "ground truth"]  # screened: generate's default --oversample
     model, screened, baseline, gt = table["rows"]
@@ -74,6 +74,9 @@ def test_benchmark_rows_columns_and_ground_truth(tiny_gt, tmp_path, monkeypatch)
         # GDR is the row's mean GD over the ground truth's mean GD.
         assert row["GDR"] == pytest.approx(row["GD (cm)"] / gt["GD (cm)"])
     assert gt["GDR"] is None and gt["DivDist (mm)"] is None and _finite(gt["CR (%)"])
+    for row in table["rows"]:  # the holding columns: shares of each row's grasps, the ground truth's too
+        for col in ("force closure (%)", "grip success (%)"):
+            assert _finite(row[col]) and 0.0 <= row[col] <= 100.0, (row["method"], col, row[col])
     # The per-run outputs: a generate folder per object and region, a report per row.
     assert (out / "table.md").is_file() and json.loads((out / "benchmark.json").read_text())["rows"]
     row_dirs = sorted(p.name for p in out.iterdir() if p.is_dir())

@@ -73,7 +73,8 @@ def _info_rows(scene: ViewScene) -> list[list]:
     missing = set(report.get("left_out") or ())
     if missing:  # a quick report: say what the grasps' metrics lack and how to add it
         names = [name for key, name in (("contact_area_cm2", "contact"), ("depth_cm", "depth"), ("iv_cm3", "IV"),
-                                        ("gd_cm", "GD")) if key in missing]
+                                        ("gd_cm", "GD"), ("force_closure", "force closure"),
+                                        ("grip_success", "grip test")) if key in missing]
         lacking = ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else (names[0] if names else "some values")
         more = f"; {report['command']} adds them" if report.get("command") else ""
         rows.append(["metrics", f"{report.get('tier', 'partial')} report, no {lacking}{more}"])

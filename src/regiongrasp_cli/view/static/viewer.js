@@ -439,6 +439,15 @@
     if (!data.grasps.length) document.getElementById("rg-metrics-title").textContent = "No grasps in this folder";
   }
 
+  // Holding values (metrics/holding.py) with readable names; every other key is shown as it is.
+  var HOLD_LABELS = { epsilon: "epsilon (Ferrari-Canny)", force_closure: "force closure",
+    grip_held: "grip: directions held", grip_success: "grip test passed", grip_max_cm: "grip: max displacement (cm)" };
+
+  function metricText(k, value) {
+    if (k === "grip_held" && typeof value === "number") return value + " / 6";
+    return fmt(value);
+  }
+
   function showGrasp(data, i) {
     var g = data.grasps[i];
     document.getElementById("rg-metrics-title").textContent = "Grasp " + i + " (" + g.name + ")";
@@ -450,8 +459,8 @@
     }
     keys.forEach(function (k) {
       var tr = el("tr");
-      tr.appendChild(el("th", {}, k));
-      tr.appendChild(el("td", {}, fmt(g.metrics[k])));
+      tr.appendChild(el("th", { title: k }, HOLD_LABELS[k] || k));
+      tr.appendChild(el("td", {}, metricText(k, g.metrics[k])));
       table.appendChild(tr);
     });
     var buttons = document.querySelectorAll("#rg-list button");
