@@ -173,12 +173,13 @@ def test_generate_without_metrics_does_not_import_trimesh(tmp_path, random_weigh
     assert (tmp_path / "run" / "scene.glb").is_file() and (tmp_path / "run" / "viewer.html").is_file()
 
 
-@pytest.mark.parametrize("flags", [(), ("--metrics", "full", "--no-simulate")], ids=["quick", "full-no-sim"])
+@pytest.mark.parametrize("flags", [(), ("--metrics", "full", "--no-simulate", "--no-grip")], ids=["quick", "full-no-sim"])
 def test_generate_metrics_import_neither_trimesh_nor_matplotlib(tmp_path, random_weights, flags):
     """The metrics (the default quick report, and the full one) read generate's own object.obj
     with numpy and draw the histograms with Pillow: trimesh (~0.3 s) and matplotlib (~1 s) stay
-    out (with the simulation, trimesh stays out once the object's shape is in the user cache:
-    tests/metrics/test_fast_paths.py); the quick report imports no pybullet either."""
+    out (with the simulations, the displacement and the grip test, trimesh stays out once the
+    object's shape is in the user cache: tests/metrics/test_fast_paths.py); the quick report
+    imports no pybullet either."""
     modules = ("trimesh", "networkx", "matplotlib") + (("pybullet",) if not flags else ())
     assert _heavy_modules_after_generate(tmp_path, random_weights, flags, modules,
                                          {"REGIONGRASP_CACHE": str(tmp_path / "cache")}) == []

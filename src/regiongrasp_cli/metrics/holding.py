@@ -8,8 +8,8 @@
   squeezing hand keeps the object within 2 cm (0-6); `grip_success`: all six; `grip_max_cm`:
   the largest displacement over the six (cm; a direction stops once the object has moved 2 cm).
 
-The object is the run's object.obj (centre of mass and volume by trimesh when it is closed;
-otherwise its vertices' mean and its convex parts' volume); the grip test's hand is posed by
+The object is the run's object.obj (centre of mass and volume when it is closed; otherwise its
+vertices' mean and its convex parts' volume); the grip test's hand is posed by
 the hand layer from the run's hand parameters (`hand_transforms`, in the calling process).
 """
 
@@ -41,25 +41,44 @@ _OBJECTS: dict[str, HoldingObject] = {}
 _TESTERS: dict[GripSettings, GripTester] = {}
 
 
+def _closed(faces: np.ndarray) -> bool:
+    """Every edge shared by exactly two faces, once each way (a closed, consistently oriented mesh)."""
+    f = np.asarray(faces, dtype=np.int64)
+    if len(f) == 0:
+        return False
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    key = directed[:, 0] * (int(f.max()) + 1) + directed[:, 1]
+    rev = directed[:, 1] * (int(f.max()) + 1) + directed[:, 0]
+    return len(np.unique(key)) == len(key) and bool(np.isin(rev, key).all())
+
+
+def mass_properties(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.ndarray]:
+    """Signed volume (m^3) and centre of mass (3,) of a closed triangle mesh of uniform
+    density (the tetrahedra from the origin; the values trimesh gives, without importing it)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    a, b, c = (v[np.asarray(faces, dtype=np.int64)[:, k]] for k in range(3))
+    six = np.einsum("ij,ij->i", a, np.cross(b, c))  # 6 x each tetrahedron's signed volume
+    volume = float(six.sum() / 6.0)
+    centre = (six[:, None] * (a + b + c)).sum(0) / (24.0 * volume) if volume != 0 else v.mean(0)
+    return volume, centre
+
+
 def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None) -> HoldingObject:
-    """The object under `key` (cached per process); `shape` (physics.simulate.ObjectShape, its
-    convex parts) gives the volume of a mesh that is not closed."""
+    """The object under `key` (cached per process). Closed: its volume and centre of mass;
+    otherwise the vertices' mean as centre (as `physics.closure.object_frame`) and the volume
+    of `shape`'s convex parts (physics.simulate.ObjectShape; of the vertices' hull without it)."""
     if key not in _OBJECTS:
-        import trimesh
+        from scipy.spatial import ConvexHull
 
-        from regiongrasp_cli.physics.closure import object_frame
-
-        mesh = trimesh.Trimesh(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64),
-                               process=False)
-        centre, radius = object_frame(mesh)
-        if mesh.is_volume:
-            volume = float(abs(mesh.volume))
-        elif shape is not None:
-            volume = float(sum(trimesh.Trimesh(v, f, process=False).volume for v, f in shape.hulls))
-        else:
-            volume = float(mesh.convex_hull.volume)
-        _OBJECTS[key] = HoldingObject(mesh.vertices.view(np.ndarray), mesh.faces.view(np.ndarray),
-                                      centre, radius, volume)
+        v = np.ascontiguousarray(vertices, dtype=np.float64)
+        f = np.ascontiguousarray(faces, dtype=np.int64)
+        volume, centre = mass_properties(v, f) if _closed(f) else (0.0, v.mean(0))
+        if volume <= 0:
+            centre = v.mean(0)
+            hulls = [h for h, _ in shape.hulls] if shape is not None else [v]
+            volume = float(sum(ConvexHull(h).volume for h in hulls))
+        radius = float(np.linalg.norm(v - centre, axis=1).max())
+        _OBJECTS[key] = HoldingObject(v, f, np.asarray(centre), radius, volume)
     return _OBJECTS[key]
 
 
