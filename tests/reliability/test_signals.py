@@ -15,8 +15,9 @@ MUG = ROOT / "examples" / "mug.obj"
 
 def _start(tmp_path, out):
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
-    cmd = [sys.executable, "-m", "regiongrasp_cli", "generate", str(MUG), "--center", "0,-0.04,0.045",
-           "--center", "0.04,0,0.05", "--center", "0,0.04,0.05", "-n", "20", "--metrics", "full", "-o", str(out)]
+    centres = ["0,-0.04,0.045", "0.04,0,0.05", "0,0.04,0.05", "-0.04,0,0.05", "0,-0.04,0.02", "0.04,0,0.02"]
+    cmd = [sys.executable, "-m", "regiongrasp_cli", "generate", str(MUG), *[a for c in centres for a in ("--center", c)],
+           "-n", "200", "-o", str(out)]  # long enough to be stopped while it samples and writes
     return subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -34,7 +35,7 @@ def test_a_caught_signal_leaves_no_partial_folder(tmp_path, sig):
     out = tmp_path / "runs"
     proc = _start(tmp_path, out)
     _wait_for_work(proc, out)
-    time.sleep(1.0)  # into the first run's metrics
+    time.sleep(0.5)  # into the batch
     if proc.poll() is None:
         proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=120)
@@ -48,6 +49,8 @@ def test_a_caught_signal_leaves_no_partial_folder(tmp_path, sig):
     assert leftovers == []
     for run in out.iterdir() if out.is_dir() else []:
         assert (run / "grasps.json").is_file() and (run / "report.json").is_file()  # complete or absent
+    if out.is_dir() and not any(out.iterdir()):
+        pytest.fail("an empty batch root was left behind")
 
 
 def test_hidden_partial_folders_are_never_read_as_runs(tmp_path):
