@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Select regions on several meshes and centres from a shell loop; one JSON summary per run.
+# Regions and grasps for several meshes and centres from a shell loop: for each line, the
+# region alone (a coloured PLY) and 10 grasps (a run folder); one JSON summary per step.
 # Usage: examples/batch.sh [OUTDIR]   (from any folder)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -7,7 +8,8 @@ out=${1:-batch-out}
 mkdir -p "$out"
 while read -r mesh centre; do
   name=$(basename "$mesh" .obj)_$(echo "$centre" | tr ',.-' '_pm')
-  if regiongrasp region "$here/$mesh" --center "$centre" --out "$out/$name.ply" --overwrite --json > "$out/$name.json"; then
+  if regiongrasp region "$here/$mesh" --center "$centre" --out "$out/$name.ply" --overwrite --json > "$out/$name.json" &&
+     regiongrasp generate "$here/$mesh" --center "$centre" -n 10 --out "$out/$name" --overwrite --json > "$out/$name.grasps.json"; then
     echo "ok   $mesh $centre" >&2
   else
     echo "FAIL $mesh $centre (exit $?)" >&2

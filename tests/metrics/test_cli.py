@@ -128,3 +128,13 @@ def test_strict_simulation_in_the_report(tmp_path):
     assert report["settings"]["sim"]["gravity_axis"] == "+y"
     bad = CliRunner().invoke(app, ["metrics", str(folder), "--gravity-axis", "down"])
     assert bad.exit_code == 2 and "--gravity-axis" in bad.output
+
+
+def test_out_may_be_a_new_folder_and_is_removed_on_failure(run_dir, tmp_path):
+    new = tmp_path / "new-report"
+    result = CliRunner().invoke(app, ["metrics", str(run_dir), "--no-sim", "--no-grip", "--out", str(new)])
+    assert result.exit_code == 0, result.output
+    assert (new / "report.json").is_file()
+    bad = tmp_path / "never"
+    failed = CliRunner().invoke(app, ["metrics", str(tmp_path / "missing-run"), "--out", str(bad)])
+    assert failed.exit_code == 2 and not bad.exists()

@@ -57,8 +57,11 @@ def test_far_centre_is_an_error_and_near_one_warns(box_obj):
     obj = prepare_object(box_obj)
     with pytest.raises(InputError, match="from the surface"):
         select_region(obj, center=(0.3, 0.2, 0.3))
-    with pytest.warns(RegionGraspWarning, match="off the surface"):
+    with pytest.warns(RegionGraspWarning, match="off the surface") as caught:
         select_region(obj, center=(0.16, 0.2, 0.3))  # 2 cm off the +x face
+    # a batch user learns which mesh and centre: the warning names both
+    message = str(caught[0].message)
+    assert obj.mesh.path.name in message and "--center 0.16,0.2,0.3" in message
 
 
 @pytest.mark.parametrize(

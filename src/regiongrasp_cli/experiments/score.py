@@ -79,20 +79,30 @@ def score_folders(
             raise InputError("give --out for the report when scoring several folders")
         out = outdirs[0]
     out = Path(out)
-    if not out.is_dir():
-        raise InputError(f"--out {out} is not an existing folder")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a folder")
     import os
 
-    if not os.access(out, os.W_OK):
+    made = not out.exists()  # as generate --out does, a new report folder is made (and removed on failure)
+    if made and not out.resolve().parent.is_dir():
+        raise InputError(f"--out parent folder {out.resolve().parent} does not exist")
+    if not os.access(out if not made else out.resolve().parent, os.W_OK):
         raise InputError(f"--out {out} is not writable")
     if ground_truth and not simulate:
         raise InputError("--ground-truth needs the simulation (GDR compares displacements); drop --no-sim")
-    with tempfile.TemporaryDirectory(prefix="regiongrasp-metrics-") as tmp:
-        (Path(tmp) / "runs").mkdir()
-        (Path(tmp) / "gt").mkdir()
-        return _score(outdirs, Path(tmp), out, workers=workers, simulate=simulate, grip=grip, strict=strict,
-                      gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed,
-                      progress=progress)
+    if made:
+        out.mkdir()
+    try:
+        with tempfile.TemporaryDirectory(prefix="regiongrasp-metrics-") as tmp:
+            (Path(tmp) / "runs").mkdir()
+            (Path(tmp) / "gt").mkdir()
+            return _score(outdirs, Path(tmp), out, workers=workers, simulate=simulate, grip=grip, strict=strict,
+                          gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed,
+                          progress=progress)
+    except BaseException:
+        if made and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
 
 
 def _score(outdirs, tmp, out, *, workers, simulate, grip, strict, gravity_axis, ground_truth, cloud_only, seed,

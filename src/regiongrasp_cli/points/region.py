@@ -204,7 +204,8 @@ def select_region(
             )
         if off > WARN_OFF_SURFACE_M:
             warnings.warn(
-                f"--center is {shown} off the surface; snapped to the nearest surface point",
+                f"{loaded.path.name}, --center {','.join(f'{c:g}' for c in center)}: {shown} off the surface; "
+                "snapped to the nearest surface point",
                 RegionGraspWarning,
                 stacklevel=2,
             )
