@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS, ObjectShape, _write_parts_obj, import_pybullet
+from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS, ObjectShape, write_parts_obj, import_pybullet
 
 
 @dataclass(frozen=True)
@@ -173,7 +173,7 @@ class GripTester:
         p, c = self.p, self.client
         if key not in self._files:
             path = os.path.join(self._tmp.name, f"object-{len(self._files)}.obj")
-            _write_parts_obj(shape.hulls, path)
+            write_parts_obj(shape.hulls, path)
             self._files[key] = path
         sid = p.createCollisionShape(p.GEOM_MESH, fileName=self._files[key], physicsClientId=c)
         if sid < 0:

@@ -90,7 +90,7 @@ def free_fall_distance(settings: SimSettings = SimSettings(), steps: int | None 
     return settings.gravity * settings.time_step**2 * n * (n + 1) / 2.0 * 100.0
 
 
-def _write_parts_obj(parts: Sequence[tuple[np.ndarray, np.ndarray]], path: str) -> None:
+def write_parts_obj(parts: Sequence[tuple[np.ndarray, np.ndarray]], path: str) -> None:
     """One OBJ with an `o` object per convex part; pybullet loads it as a compound of hulls."""
     lines = []
     offset = 1
@@ -214,7 +214,7 @@ class Simulator:
         if key not in self._files:
             shape = parts if isinstance(parts, ObjectShape) else ObjectShape.from_parts(parts)
             path = os.path.join(self._tmp.name, f"object-{len(self._files)}.obj")
-            _write_parts_obj(shape.hulls, path)
+            write_parts_obj(shape.hulls, path)
             self._files[key] = (path, shape.com)
         path, com = self._files[key]
         sid = self.p.createCollisionShape(self.p.GEOM_MESH, fileName=path, physicsClientId=self.client)
