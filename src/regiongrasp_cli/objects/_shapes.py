@@ -192,12 +192,30 @@ def cylinder_z(radius: float, height: float, center=(0.0, 0.0, 0.0), sections: i
 
 def union(*meshes: trimesh.Trimesh) -> trimesh.Trimesh:
     """Boolean union with manifold3d (watertight in, watertight out)."""
-    return _oriented(trimesh.boolean.union(list(meshes), engine="manifold"))
+    return _boolean("union", meshes)
 
 
 def difference(a: trimesh.Trimesh, *others: trimesh.Trimesh) -> trimesh.Trimesh:
     """Boolean `a` minus all `others` with manifold3d."""
-    return _oriented(trimesh.boolean.difference([a, *others], engine="manifold"))
+    return _boolean("difference", (a, *others))
+
+
+# Offsets tried, in metres, when parts touch exactly: manifold3d then returns a pinch (two
+# vertices at one point) that vertex merging turns into a non-manifold edge. Moving the
+# second and later parts by a few micrometres separates the touch; which manifold3d version
+# made the pinch decides whether it is needed.
+_NUDGES_M = (0.0, 2e-6, 1e-5, 5e-5)
+_NUDGE_DIR = np.array([0.48, 0.6, 0.64])
+
+
+def _boolean(operation: str, meshes) -> trimesh.Trimesh:
+    op = trimesh.boolean.union if operation == "union" else trimesh.boolean.difference
+    for nudge in _NUDGES_M:
+        parts = [meshes[0]] + [transformed(m, translation(_NUDGE_DIR * nudge * (i + 1))) for i, m in enumerate(meshes[1:])]
+        out = _oriented(op(parts, engine="manifold"))
+        if out.is_watertight and out.is_winding_consistent:
+            return out
+    raise RuntimeError(f"boolean {operation} of {len(meshes)} parts gives no closed solid")
 
 
 def transformed(mesh: trimesh.Trimesh, matrix: np.ndarray) -> trimesh.Trimesh:
