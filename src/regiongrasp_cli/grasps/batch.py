@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Callable, Sequence
 from regiongrasp_cli.errors import InputError
 
 if TYPE_CHECKING:
-    from regiongrasp_cli.grasps.generate import RegionRequest
+    from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest
+    from regiongrasp_cli.metrics.options import MetricsOptions
 
 HANDS = ("open", "mano")
 TIERS = ("quick", "full", "none")
@@ -114,6 +115,27 @@ class BatchOptions:
         check_top_k(self.top_k, self.num_grasps)
         self.refine_config()  # checks refine_steps even without refine
 
+    def generate_options(self) -> "GenerateOptions":
+        """The `grasps.generate.GenerateOptions` of these options (check() them first)."""
+        from regiongrasp_cli.grasps.generate import GenerateOptions
+        from regiongrasp_cli.metrics.options import MetricsOptions
+
+        simulate, grip = self.simulate is not False, self.grip is not False
+        return GenerateOptions(
+            num_grasps=self.num_grasps, seed=self.seed, region_size=self.region_size, units=self.units,
+            command=self.command, refine=self.refine_config() if self.refine else None,
+            top_k=self.top_k, rank_metrics=MetricsOptions(simulate=simulate, grip=grip, seed=self.seed),
+            **({} if self.oversample is None else {"oversample": self.oversample}),
+        )
+
+    def metric_options(self) -> "MetricsOptions | None":
+        """What each folder's report measures (`metrics.options.tier_options`); None for no report."""
+        if self.tier == "none":
+            return None
+        from regiongrasp_cli.metrics.options import tier_options
+
+        return tier_options(self.tier, simulate=self.simulate is not False, grip=self.grip is not False, seed=self.seed)
+
     def refine_config(self):
         """The refinement's `grasps.refine.RefineConfig` (of refine_steps)."""
         from regiongrasp_cli.grasps.refine import RefineConfig
@@ -163,11 +185,6 @@ def run_batch(
     region label, out folder, num_grasps, the report's headline as `metrics`), in run order,
     also given to on_written as each folder is complete. InputError for bad options or input,
     before anything is written."""
-    import shlex
-
-    from regiongrasp_cli.grasps.generate import GenerateOptions, generate as run_generate
-    from regiongrasp_cli.metrics.options import MetricsOptions
-
     options.check()
     if not meshes:
         raise InputError(NO_MESH)
@@ -181,17 +198,10 @@ def run_batch(
     root, targets = output_targets(meshes, regions, options.out, options.overwrite)
 
     from regiongrasp_cli.grasps.sampler import GraspSampler
-    from regiongrasp_cli.rundir.write import write_run
 
     mano = str(options.mano_model) if options.mano_model else None
     sampler = GraspSampler.load(options.weights, hand=options.hand, mano_model=mano, device=options.device)
-    tier, simulate, grip, seed = options.tier, options.simulate is not False, options.grip is not False, options.seed
-    generate_options = GenerateOptions(
-        num_grasps=options.num_grasps, seed=seed, region_size=options.region_size, units=options.units,
-        command=options.command, refine=options.refine_config() if options.refine else None,
-        top_k=options.top_k, rank_metrics=MetricsOptions(simulate=simulate, grip=grip, seed=seed),
-        **({} if options.oversample is None else {"oversample": options.oversample}),
-    )
+    generate_options = options.generate_options()
     made_root = not (len(meshes) == 1 and len(regions) == 1) and not root.exists()
     if not (len(meshes) == 1 and len(regions) == 1):  # a batch: the root holds the run folders
         root.mkdir(parents=True, exist_ok=True)
@@ -205,47 +215,21 @@ def run_batch(
 
 def _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written) -> list[dict]:
     """The runs of `run_batch`, written into their target folders (see there)."""
-    import shlex
-
+    from regiongrasp_cli.grasps.folder import write_run_folder
     from regiongrasp_cli.grasps.generate import generate as run_generate
-    from regiongrasp_cli.rundir.write import write_run
 
-    tier, simulate, grip, seed = options.tier, options.simulate is not False, options.grip is not False, options.seed
     rows = []
     region_index = {id(r): j for j, r in enumerate(regions)}
-    reports: dict[str, dict] = {}
-    if tier != "none":
-        from regiongrasp_cli.grasps.measure import measure_folder
-        from regiongrasp_cli.metrics.options import tier_options
-
-        metric_options = tier_options(tier, simulate=simulate, grip=grip, seed=seed)
+    metric_options = options.metric_options()
 
     def write(mesh: Path, request, grasps) -> None:
         target = targets[(str(mesh), region_index[id(request)])]
-
-        def finalize(folder: Path) -> None:
-            # `folder` is temporary, renamed into place once complete: plain writes suffice.
-            if tier != "none":  # viewer.html shows grasps.json's metrics, so it is written after them
-                reports[str(target)] = measure_folder(folder, metric_options, name=target.name, viewer=True, atomic=False,
-                                                      full_command=shlex.join(["regiongrasp", "metrics", str(target)]))
-            else:
-                from regiongrasp_cli.view import write_viewer
-
-                write_viewer(folder, atomic=False)
-            if options.preview:
-                from regiongrasp_cli.view.render import render_sheet
-
-                sheet = render_sheet(folder)
-                report_md = folder / "report.md"
-                if report_md.is_file():  # the sheet goes into the report a person reads
-                    report_md.write_text(report_md.read_text() + f"\n## Grasps\n\n![contact sheet]({sheet.name})\n")
-
-        write_run(grasps.run_content(), target, overwrite=options.overwrite, finalize=finalize)
+        report = write_run_folder(grasps, target, metric_options, overwrite=options.overwrite, preview=options.preview)
         row = {"mesh": str(mesh), "region": request.label(), "out": str(target), "num_grasps": len(grasps)}
-        if str(target) in reports:
+        if report is not None:
             from regiongrasp_cli.metrics.report import headline
 
-            row["metrics"] = headline(reports[str(target)]["summary"])
+            row["metrics"] = headline(report["summary"])
         rows.append(row)
         if on_written is not None:
             on_written(row)

@@ -29,6 +29,7 @@ from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
 
 if TYPE_CHECKING:
     from regiongrasp_cli.grasps.refine import RefineConfig
+    from regiongrasp_cli.mesh.load import LoadedMesh
     from regiongrasp_cli.metrics.options import MetricsOptions
 
 
@@ -145,7 +146,7 @@ def grasp_set_for(
 
 
 def generate(
-    meshes: Sequence[str | Path],
+    meshes: Sequence["str | Path | LoadedMesh"],
     regions: Sequence[RegionRequest],
     sampler: GraspSampler,
     options: GenerateOptions = GenerateOptions(),
@@ -153,8 +154,11 @@ def generate(
     measure: Callable[[GraspSet], list[dict]] | None = None,
     on_result: Callable[[Path, RegionRequest, GraspSet], None] | None = None,
 ) -> list[tuple[Path, RegionRequest, GraspSet]]:
-    """Grasps for every (mesh, region) pair. Each run gets its own seed (seed + run index),
+    """Grasps for every (mesh, region) pair. A mesh is a file path or an already loaded
+    `mesh.load.LoadedMesh` (`mesh_from_arrays`: the Python API's arrays; `options.units` then
+    unused); each result names it by its path. Each run gets its own seed (seed + run index),
     so adding a mesh does not change the grasps of the others' earlier runs."""
+    from regiongrasp_cli.mesh.load import LoadedMesh
     from regiongrasp_cli.points.prepare import prepare_object
     from regiongrasp_cli.points.region import select_region
 
@@ -171,17 +175,19 @@ def generate(
     # Load, resample and place every region first: bad input fails before any output exists.
     jobs = []
     for mesh in meshes:
-        obj = prepare_object(Path(mesh), units=options.units, num_points=m.num_points, seed=options.seed,
+        source = mesh if isinstance(mesh, LoadedMesh) else Path(mesh)
+        obj = prepare_object(source, units=options.units, num_points=m.num_points, seed=options.seed,
                              num_patches=m.o_enc.num_patches, patch_size=m.o_enc.patch_size)
+        path = obj.mesh.path
         if options.refine is not None and obj.mesh.is_point_cloud:
-            raise InputError(f"{Path(mesh).name}: --refine needs a triangle mesh, this is a point cloud")
+            raise InputError(f"{path.name}: --refine needs a triangle mesh, this is a point cloud")
         for request in regions:
             try:
                 region = select_region(obj, center=request.center, point_index=request.point_index,
                                        region_size=options.region_size)
             except InputError as exc:
-                raise InputError(f"{Path(mesh).name}, {request.label()}: {exc}") from None
-            jobs.append((Path(mesh), request, obj, region))
+                raise InputError(f"{path.name}, {request.label()}: {exc}") from None
+            jobs.append((path, request, obj, region))
     if refine is None and options.refine is not None:
         refine = refiner(sampler, options.refine)
     results = []

@@ -34,7 +34,7 @@ def grasp_metrics(row: dict, old: dict | None, missing: Sequence[str]) -> dict:
 def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), name: str | None = None, *,
                    full_command: str | None = None, notes: Sequence[str] = (), workers: int = 1,
                    progress: Callable[[int], None] | None = None, viewer: bool = False,
-                   atomic: bool = True) -> dict:
+                   atomic: bool = True, rows: Sequence[dict] | None = None) -> dict:
     """Compute the metrics of the generate folder `folder`, write report.json/.md beside the
     grasps and add each grasp's headline values to grasps.json. Returns the report.
 
@@ -42,7 +42,9 @@ def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), nam
     values out. viewer: also rewrite viewer.html (it shows grasps.json's metrics). Everything
     is computed before the first file is replaced; each file is replaced atomically, report.json
     last, so a report.json saying "full" comes with full grasps.json, viewer and report.md.
-    atomic False writes plainly: for generate's folder, which is itself temporary until complete."""
+    atomic False writes plainly: for generate's folder, which is itself temporary until complete.
+    rows: the folder's grasps' metric rows when already measured with `options` (the Python
+    API measures as it generates, `grasps.rank.measure_grasps`): used instead of measuring again."""
     from regiongrasp_cli.metrics.build import build_report
     from regiongrasp_cli.metrics.evaluate import evaluate_runs
     from regiongrasp_cli.metrics.options import left_out
@@ -57,7 +59,12 @@ def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), nam
     run = load_run(folder, cloud_only=options.cloud_only)
     if name is not None:
         run = replace(run, name=name)
-    rows = evaluate_runs([run], options, workers=workers, progress=progress)
+    if rows is None:
+        rows = evaluate_runs([run], options, workers=workers, progress=progress)
+    else:
+        if len(rows) != run.num_grasps:
+            raise ValueError(f"{len(rows)} metric rows for {run.num_grasps} grasps")
+        rows = [{**row, "run": run.name} for row in rows]
     notes = list(notes)
     if cloud:
         notes.append("object is a point cloud: contact, penetration and simulation were not measured")

@@ -10,6 +10,7 @@
 - Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows.
 - Units: the file's coordinates times `UNIT_SCALE[units]` are metres. Implausible sizes for a
   hand-held object warn with the likely unit mistake.
+- Arrays (`mesh_from_arrays`, the Python API's input) pass the same checks as a file's geometry.
 """
 
 from __future__ import annotations
@@ -241,3 +242,39 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
     scale = UNIT_SCALE[units]
     _warn_units(vertices * scale, units, path.name)
     return LoadedMesh(path=path, sha256=sha, vertices=vertices, faces=faces, units=units, scale=scale)
+
+
+def mesh_from_arrays(vertices, faces=None, units: str = "m", name: str = "mesh arrays") -> LoadedMesh:
+    """An object from arrays, checked as a file's geometry is (`name` stands for the file name
+    in messages and in grasps.json).
+
+    vertices : (V, 3) numbers, in `units`;  faces : (F, 3) integer vertex indices, or None for
+    a point cloud. Raises InputError with a one-line reason for wrong shapes or types, NaN or
+    infinite coordinates, indices out of range, or only degenerate faces."""
+    if units not in UNIT_SCALE:
+        raise InputError(f"units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
+    path = Path(name)
+    try:
+        v = np.array(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"vertices must be a (V, 3) array of numbers, got {type(vertices).__name__}") from None
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise InputError(f"vertices must be a (V, 3) array, got shape {v.shape}")
+    f = None
+    if faces is not None:
+        f = np.asarray(faces)
+        if f.ndim != 2 or f.shape[1] != 3:
+            raise InputError(f"faces must be an (F, 3) array of vertex indices (or None for a point cloud), got shape {f.shape}")
+        if len(f) == 0:
+            raise InputError("faces is empty; pass faces=None for a point cloud")
+        if not np.issubdtype(f.dtype, np.integer):
+            raise InputError(f"faces must be integer vertex indices, got dtype {f.dtype}")
+        f = f.astype(np.int64)
+    _check_counts(path, len(v), 0 if f is None else len(f))
+    f = _check(v, f, path)
+    scale = UNIT_SCALE[units]
+    _warn_units(v * scale, units, path.name)
+    digest = hashlib.sha256(np.ascontiguousarray(v).tobytes())
+    if f is not None:
+        digest.update(np.ascontiguousarray(f).tobytes())
+    return LoadedMesh(path=path, sha256=digest.hexdigest(), vertices=v, faces=f, units=units, scale=scale)
