@@ -102,10 +102,10 @@ def main() -> None:
               f"{100 * r['rate_of_all']:5.1f}% of all candidates")
     cols = {k: np.concatenate([a[k] for a in accepted]) for k in accepted[0]}
     quality = {name: float(np.mean(cols[f"q_{name}"])) if len(cols["object_id"]) else float("nan")
-               for name in ("volume_cm3", "depth_cm", "displacement_cm", "sim_held", "fingers", "cr")}
+               for name in ("volume_cm3", "depth_cm", "epsilon", "grip_held", "fingers", "cr")}
     print("accepted means: " + ", ".join(f"{k} {v:.3f}" for k, v in quality.items()))
-    hours = 20000 / pooled / 3600 if pooled > 0 else float("inf")
-    print(f"20 000 accepted grasps at {pooled:.2f}/s: {hours:.1f} h on one process of this machine")
+    hours = 40000 / pooled / 3600 if pooled > 0 else float("inf")
+    print(f"40 000 accepted grasps at {pooled:.2f}/s: {hours:.1f} h on one process of this machine")
     if args.save:
         np.savez(args.save, **cols)
     print(json.dumps({"pooled_accepted_per_s": pooled, "median_accepted_per_s": statistics.median(rates),
