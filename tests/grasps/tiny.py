@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def tiny_weights(path: Path) -> Path:
-    """Write the tiny open-hand CVAE (seed 0) to `path` as safetensors with trained-weights metadata."""
+def tiny_weights(path: Path, asset=None) -> Path:
+    """Write the tiny CVAE (seed 0) for `asset` (default: the open hand) to `path` as
+    safetensors with trained-weights metadata."""
     import torch
 
     from regiongrasp_cli.hand import load_hand
@@ -16,7 +17,7 @@ def tiny_weights(path: Path) -> Path:
     from regiongrasp_cli.model.weights import save_weights
     from regiongrasp_cli.train.config import load_config
 
-    asset = load_hand("open")
+    asset = load_hand("open") if asset is None else asset
     config = load_config("cpu", [
         "model.o_enc.width=48", "model.o_enc.depth=1", "model.o_enc.heads=2",
         "model.h_enc.width=48", "model.h_enc.heads=2", "model.hoi.heads=2", "model.hoi.blocks=1",

@@ -55,7 +55,7 @@ def generate(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: MESH_STEM-grasps, or grasps-out for several runs).")] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace existing output folders.")] = False,
     weights: Annotated[Optional[Path], typer.Option("--weights", help="Model weights (.safetensors); default: the bundled ones.")] = None,
-    hand: Annotated[str, typer.Option("--hand", help="Hand model: open (bundled) or mano (needs --mano-model).")] = "open",
+    hand: Annotated[str, typer.Option("--hand", help="Hand model: open (bundled) or mano (needs --mano-model). With weights trained for the open hand (the bundled ones), mano samples the open hand and fits MANO to each grasp; grasps.json gives each fit's error in mm (mano_fit).")] = "open",
     mano_model: Annotated[Optional[Path], typer.Option("--mano-model", help="Path to MANO_RIGHT.pkl (or set REGIONGRASP_MANO_MODEL).")] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     threads: Annotated[int, typer.Option("--threads", help="CPU threads for PyTorch. One is the default: the batches are small, and with more, PyTorch's threads wait on each other on a busy machine (README, Speed).")] = 1,

@@ -2,7 +2,8 @@
 
     mesh -> N resampled points -> region (centre or vertex index) -> ConditionNet once ->
     M x K latent samples decoded in batches -> hand layer -> screen (the first K whose thumb
-    is on the region, `grasps.screen`) -> (refinement) -> (best K of N) -> metrics -> files
+    is on the region, `grasps.screen`) -> (refinement) -> (best K of N) -> (MANO fitted to
+    open-hand grasps, `grasps.to_mano`) -> metrics -> files
 
 Refinement (`GenerateOptions.refine`, `grasps.refine`) runs in the model frame on each
 object's mesh; ranking (`GenerateOptions.top_k`, `grasps.rank`) measures all N grasps and
@@ -93,8 +94,11 @@ def grasp_set_for(
     seed: int,
     refine: Callable[[GraspSet], GraspSet] | None = None,
     measure: Callable[[GraspSet], list[dict]] | None = None,
+    to_mano: Callable[[GraspSet], GraspSet] | None = None,
 ) -> GraspSet:
-    """Sample, (refine), (measure) the grasps of one object and one region."""
+    """Sample, (refine), (rank), (fit MANO), (measure) the grasps of one object and one region.
+    to_mano: the fit of `sampler.fit_to` (`grasps.to_mano.ManoFitter`); None builds it when
+    the sampler has one."""
     start = time.perf_counter()
     # The region-agnostic baseline (mask_region) knows no region, so it is not screened either.
     oversample = 1 if options.mask_region else options.oversample
@@ -139,6 +143,10 @@ def grasp_set_for(
         grasps = select_top_k(grasps, options.top_k, options.rank_metrics or MetricsOptions(seed=options.seed))
         grasps = replace(grasps, meta={**grasps.meta, "timing_s": {**grasps.meta["timing_s"],
                                                                    "rank": round(time.perf_counter() - start, 4)}})
+    if to_mano is None and sampler.fit_to is not None:
+        to_mano = mano_fitter(sampler)
+    if to_mano is not None:
+        grasps = to_mano(grasps)
     if measure is not None:
         grasps = replace(grasps, metrics=measure(grasps))
     return grasps
@@ -184,9 +192,10 @@ def generate(
             jobs.append((Path(mesh), request, obj, region))
     if refine is None and options.refine is not None:
         refine = refiner(sampler, options.refine)
+    to_mano = mano_fitter(sampler) if sampler.fit_to is not None else None
     results = []
     for run, (mesh, request, obj, region) in enumerate(jobs):
-        grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure)
+        grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure, to_mano)
         _warn_if_screen_fell_short(grasps.meta.get("screen"), options.num_grasps, f"{mesh.name}, {request.label()}")
         results.append((mesh, request, grasps))
         if on_result is not None:
@@ -227,3 +236,10 @@ def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet
         return replace(refined, meta={**refined.meta, "timing_s": timing})
 
     return refine
+
+
+def mano_fitter(sampler: GraspSampler) -> Callable[[GraspSet], GraspSet]:
+    """The step that fits the sampler's `fit_to` (MANO) to its open-hand grasps (`grasps.to_mano`)."""
+    from regiongrasp_cli.grasps.to_mano import ManoFitter
+
+    return ManoFitter(sampler.asset, sampler.fit_to)

@@ -25,6 +25,8 @@ class GraspSet:
     unrefined     : the same grasps before `--refine` (a GraspSet of the sampled hands), or None
     ranking       : with `--top-k`, per grasp {"sample_index": its index among the N sampled,
                     "score": its quality score} (rank order); else empty
+    mano_fit      : with open-hand weights and `--hand mano` (`grasps.to_mano`), per grasp the
+                    fit's {"joint_error_mm", "surface_error_mm"}; else empty
     """
 
     obj: ObjectInput
@@ -42,6 +44,7 @@ class GraspSet:
     meta: dict = field(default_factory=dict)
     unrefined: "GraspSet | None" = None
     ranking: list[dict] = field(default_factory=list)
+    mano_fit: list[dict] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         k = len(self.vertices)
@@ -53,8 +56,10 @@ class GraspSet:
             raise ValueError(f"vertices must be (K, V, 3), got {self.vertices.shape}")
         if self.metrics and len(self.metrics) != k:
             raise ValueError(f"{len(self.metrics)} metric rows for {k} grasps")
-        if self.ranking and len(self.ranking) != k:
-            raise ValueError(f"{len(self.ranking)} ranking rows for {k} grasps")
+        for name in ("ranking", "mano_fit"):
+            rows = getattr(self, name)
+            if rows and len(rows) != k:
+                raise ValueError(f"{len(rows)} {name} rows for {k} grasps")
         if self.unrefined is not None and len(self.unrefined) != k:
             raise ValueError(f"{len(self.unrefined)} unrefined grasps for {k} grasps")
 
@@ -72,6 +77,7 @@ class GraspSet:
             transl=self.transl[ids], vertices=self.vertices[ids],
             metrics=[self.metrics[i] for i in ids] if self.metrics else [],
             ranking=[self.ranking[i] for i in ids] if self.ranking else [],
+            mano_fit=[self.mano_fit[i] for i in ids] if self.mano_fit else [],
             unrefined=None if self.unrefined is None else self.unrefined.subset(ids),
         )
 
@@ -95,6 +101,6 @@ class GraspSet:
         return RunContent(
             obj=self.obj, region=self.region, hand_id=self.hand_id, hands=self.hands_mesh_frame(),
             faces=self.faces, sealed_faces=self.sealed_faces, vertex_sets=self.vertex_sets,
-            metrics=self.metrics, meta=self.meta, ranking=self.ranking,
+            metrics=self.metrics, meta=self.meta, ranking=self.ranking, mano_fit=self.mano_fit,
             before_refine=None if self.unrefined is None else self.unrefined.hands_mesh_frame(),
         )

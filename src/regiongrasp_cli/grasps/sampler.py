@@ -42,6 +42,8 @@ def _to_numpy(rotmats, transl, betas, vertices) -> tuple[np.ndarray, ...]:
 
 class GraspSampler:
     """Holds the network (eval mode), its model config, and the hand layer it was trained with.
+    With open-hand weights and hand="mano", `fit_to` is the MANO asset the grasps are fitted to
+    (`grasps.to_mano`); the sampler itself works with the open hand.
 
     `decode_batch` latent samples are decoded (and posed) at a time, so `-n 1000` needs the
     working memory of one batch; the noise is drawn for all K at once, so the grasps do not
@@ -50,8 +52,9 @@ class GraspSampler:
     decode_batch = 128
 
     def __init__(self, model, config, hand_model, asset, metadata: dict, device: str = "cpu",
-                 hand_point_idx: np.ndarray | None = None):
+                 hand_point_idx: np.ndarray | None = None, fit_to=None):
         self.model = model
+        self.fit_to = fit_to  # the HandAsset (MANO) each grasp is fitted to after sampling, or None
         self.hand_point_idx = hand_point_idx  # (Vh,) the vertices the H-Enc saw in training, or None
         self.config = config
         self.hand_model = hand_model
@@ -69,12 +72,18 @@ class GraspSampler:
         path = Path(weights) if weights is not None else default_weights_path()
         device = resolve_device(device)
         trained = load_trained(path, device=device)
+        from regiongrasp_cli.hand.asset import OPEN_HAND_ID
+
         asset = load_hand(hand, mano_model=mano_model) if hand == "mano" else load_hand(hand)
+        fit_to = None
+        if hand == "mano" and trained.hand_id == OPEN_HAND_ID:
+            # Open-hand weights: sample the open hand, then fit MANO to each grasp (`grasps.to_mano`).
+            fit_to, asset = asset, load_hand("open")
         if trained.hand_id and trained.hand_id != asset.hand_id:
             raise InputError(f"{path.name} was trained for hand {trained.hand_id!r}, not {asset.hand_id!r}; use matching --weights/--hand")
         hand_model = HandModel(asset).to(device)
         idx = trained.hand_point_idx.numpy() if len(trained.hand_point_idx) else None
-        return cls(trained.model, trained.config, hand_model, asset, trained.metadata, device, idx)
+        return cls(trained.model, trained.config, hand_model, asset, trained.metadata, device, idx, fit_to)
 
     def _object_tensors(self, obj, region):
         import torch

@@ -38,6 +38,8 @@ class RunContent:
     hands       : the K grasps;  before_refine : the same grasps before `--refine`, or None
     metrics     : one dict per grasp (may be empty);  ranking : with `--top-k`, per grasp
                   {"sample_index", "score"}, else empty;  meta : run facts for grasps.json
+    mano_fit    : MANO fitted to open-hand grasps: per grasp {"joint_error_mm",
+                  "surface_error_mm"}, else empty
     """
 
     obj: ObjectInput
@@ -51,6 +53,7 @@ class RunContent:
     meta: dict = field(default_factory=dict)
     ranking: list[dict] = field(default_factory=list)
     before_refine: Hands | None = None
+    mano_fit: list[dict] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.hands)

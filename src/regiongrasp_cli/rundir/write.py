@@ -6,7 +6,8 @@ Layout (in the input mesh's frame; meshes in its units, hand parameters in metre
                       the region, and per grasp its parameters and metrics
     grasps.npz        the same arrays stacked (K, ...) plus vertices, faces, object points;
                       with --refine also before_refine_{vertices,global_orient,hand_pose,transl}
-                      (the sampled hands); with --top-k also sample_index and score (K,)
+                      (the sampled hands); with --top-k also sample_index and score (K,);
+                      MANO fitted to open-hand grasps: mano_fit_{joint,surface}_error_mm (K,)
     hands/grasp_000.obj ...   one hand mesh per grasp, vertex order of the hand model
     object.obj        the mesh used;  region.ply  the resampled cloud, region coloured
     scene.glb         object (region coloured) and every grasp as a named node
@@ -127,6 +128,7 @@ def _json_doc(grasps: RunContent) -> dict:
                 "betas": hands.betas[i].round(7).tolist(),
                 "transl": transl[i].round(9).tolist(),
                 **(grasps.ranking[i] if grasps.ranking else {}),
+                **({"mano_fit": grasps.mano_fit[i]} if grasps.mano_fit else {}),
                 "metrics": grasps.metrics[i] if grasps.metrics else {},
             }
             for i in range(len(grasps))
@@ -223,6 +225,8 @@ def _arrays(grasps: RunContent) -> dict[str, np.ndarray]:
     if grasps.ranking:
         arrays["sample_index"] = np.array([r["sample_index"] for r in grasps.ranking], dtype=np.int64)
         arrays["score"] = np.array([r["score"] for r in grasps.ranking], dtype=np.float64)
+    for key in ("joint_error_mm", "surface_error_mm") if grasps.mano_fit else ():
+        arrays[f"mano_fit_{key}"] = np.array([r[key] for r in grasps.mano_fit], dtype=np.float64)
     return arrays
 
 
