@@ -49,7 +49,7 @@ def test_every_settings_file_is_read_and_none_is_a_training_config():
     from regiongrasp_cli.grasps.screen import ScreenConfig
     from regiongrasp_cli.train.config import resolve_config_path
 
-    assert RefineConfig().weights.segments > 0 == EnergyWeights().segments
+    assert RefineConfig().weights.segments > EnergyWeights().segments > 0
     assert OptimConfig().steps > 0 and ScreenConfig().oversample >= 1
     for name in configs.SETTINGS_FILES:
         with pytest.raises(InputError):
