@@ -283,3 +283,19 @@ def test_run_folder_without_a_newer_option_still_resumes(tmp_path):
 
     with pytest.raises(InputError):
         run_synth(tmp_path, ["sphere"], geometry, replace(cfg, betas_std=0.5))
+
+
+def test_give_up_after_stops_an_object_without_grasps(hand, scenes):
+    # an unreachable force-closure threshold: nothing is accepted, so the object stops at
+    # the first batch boundary at or past give_up_after instead of max_candidates_factor x m
+    impossible = replace(_small_config(), grasps_per_object=4, batch_size=4, max_candidates_factor=4, simulate=False,
+                         filters=FilterConfig(min_epsilon=1e9), optim=OptimConfig(steps=5))
+    full = synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], impossible)
+    early = synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], replace(impossible, give_up_after=8))
+    assert len(full.accepted["object_id"]) == len(early.accepted["object_id"]) == 0
+    assert len(full.candidates["failed"]) == 16 and len(early.candidates["failed"]) == 8
+    # an object that accepts early is not affected
+    ok = replace(impossible, filters=FilterConfig(), grasps_per_object=1)
+    assert len(synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], replace(ok, give_up_after=4))
+               .candidates["failed"]) == len(synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], ok)
+                                             .candidates["failed"])

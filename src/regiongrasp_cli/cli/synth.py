@@ -24,6 +24,7 @@ def synth(
     steps: Annotated[Optional[int], typer.Option("--steps", help="Optimiser steps per batch [default: optim.steps in configs/fitting.toml].", show_default=False)] = None,
     targets_per_object: Annotated[int, typer.Option("--targets", help="Distinct thumb target points per object.")] = 32,
     max_candidates_factor: Annotated[int, typer.Option("--max-candidates-factor", help="Give up on an object after this many candidates per wanted grasp.")] = 4,
+    give_up_after: Annotated[int, typer.Option("--give-up-after", help="Stop an object that has no accepted grasp after this many candidates (0 = never; --max-candidates-factor still applies).")] = 0,
     poses: Annotated[int, typer.Option("--poses", help="Synthesise on each object in P seeded resting poses (ids <id>@p0..p<P-1>, lying objects); 0 = the objects as modelled.")] = 0,
     betas_std: Annotated[float, typer.Option("--betas-std", help="Hand shape variation: std of each shape coefficient drawn per candidate (0 = the template hand).")] = 0.0,
     threads: Annotated[int, typer.Option("--threads", help="Torch threads.")] = 1,
@@ -37,7 +38,7 @@ def synth(
     plan = plan_job(SynthJob(
         out=out, split=split, objects=objects, grasps_per_object=grasps_per_object, shard=shard, seed=seed,
         batch_size=batch_size, steps=steps, targets_per_object=targets_per_object,
-        max_candidates_factor=max_candidates_factor, betas_std=betas_std, poses=poses, threads=threads,
+        max_candidates_factor=max_candidates_factor, give_up_after=give_up_after, betas_std=betas_std, poses=poses, threads=threads,
         command="regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
     ))
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn

@@ -30,6 +30,7 @@ class SynthJob:
     steps: int | None = None  # None: optim.steps of configs/fitting.toml
     targets_per_object: int = 32
     max_candidates_factor: int = 4
+    give_up_after: int = 0
     betas_std: float = 0.0
     poses: int = 0
     threads: int | None = 1
@@ -44,6 +45,8 @@ class SynthJob:
                             ("--max-candidates-factor", self.max_candidates_factor), ("--threads", self.threads)):
             if value is not None and value <= 0:
                 raise InputError(f"{name} must be positive, got {value}")
+        if self.give_up_after < 0:
+            raise InputError(f"--give-up-after must be 0 (never) or positive, got {self.give_up_after}")
         if self.objects < 0:
             raise InputError(f"--objects must be 0 (all) or positive, got {self.objects}")
         if self.poses < 0:
@@ -102,6 +105,7 @@ def plan_job(job: SynthJob) -> SynthPlan:
     config = SynthConfig(
         grasps_per_object=job.grasps_per_object, targets_per_object=job.targets_per_object,
         batch_size=job.batch_size, max_candidates_factor=job.max_candidates_factor, seed=job.seed,
+        give_up_after=job.give_up_after,
         optim=OptimConfig() if job.steps is None else OptimConfig(steps=job.steps), betas_std=job.betas_std,
     )
     made = {"command": job.command, "split": job.split, "objects": ids, "poses": job.poses, "seed": job.seed, "version": __version__,

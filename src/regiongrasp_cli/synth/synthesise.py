@@ -42,7 +42,10 @@ class SynthConfig:
     optimisation (`fitting.close`, settings `close`); betas_std : hand shape variation: each
     candidate's shape coefficients are drawn from N(0, betas_std^2), clipped to
     +-2 betas_std, for every coefficient of the hand's shape space (kept fixed while it is
-    optimised, stored in the `betas` column); 0 keeps the template hand (betas all 0)."""
+    optimised, stored in the `betas` column); 0 keeps the template hand (betas all 0);
+    give_up_after : stop an object that has no accepted grasp after this many candidates (0:
+    only `max_candidates_factor` stops it; in v3's first 13 objects the three that ended
+    with none had none after 64 either, while every other object had its first within 32)."""
 
     grasps_per_object: int = 40
     targets_per_object: int = 32
@@ -53,6 +56,7 @@ class SynthConfig:
     simulate: bool = True
     betas_std: float = 0.0
     closing: bool = True
+    give_up_after: int = 0
     close: CloseConfig = field(default_factory=CloseConfig)
     weights: EnergyWeights = field(default_factory=EnergyWeights)
     init: InitConfig = field(default_factory=InitConfig)
@@ -142,7 +146,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
     max_cand = config.max_candidates_factor * m
     batch = 0
     start = 0  # candidates optimised so far
-    while n_acc < m and start < max_cand:
+    while n_acc < m and start < max_cand and not (config.give_up_after and n_acc == 0 and start >= config.give_up_after):
         gen = torch.Generator().manual_seed(object_seed(config.seed, scene.object_id, batch))
         # Optimise no more hands than needed: at the acceptance seen so far (at least 25%),
         # twice the expected need, within [4, batch_size]. Deterministic given the results,
