@@ -43,6 +43,29 @@ import numpy as np
 import torch
 
 
+def status(folder: str) -> None:
+    """Accepted grasps, candidates, synthesis time and per-family counts of a run folder."""
+    import collections
+    import glob
+
+    files = sorted(glob.glob(f"{folder}/objects/*.npz"))
+    acc = cand = zero = 0
+    secs = 0.0
+    fam: collections.Counter = collections.Counter()
+    regions = []
+    for f in files:
+        a = np.load(f)
+        n = len(a["object_id"])
+        acc, cand, secs, zero = acc + n, cand + len(a["cand_failed"]), secs + float(a["seconds"]), zero + (n == 0)
+        fam[f.split("/")[-1].split("@")[0].rsplit("-", 1)[0]] += n
+        regions.append(len(np.unique(a["region_anchor"])))
+    print(f"{len(files)} objects ({zero} with no grasp), {acc} accepted grasps of {cand} candidates "
+          f"({100 * acc / max(cand, 1):.1f} %), {secs:.0f} s of synthesis summed over objects "
+          f"({acc / max(secs, 1e-9):.3f} accepted/s per process); families with grasps: "
+          f"{sum(1 for v in fam.values() if v)}; objects with >= 20 regions: {sum(r >= 20 for r in regions)}")
+    print(dict(sorted(fam.items())))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--objects", type=int, default=6)
@@ -54,7 +77,10 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=0, help="seeds run are first-seed .. first-seed + repeats - 1")
     ap.add_argument("--split", default="train")
     ap.add_argument("--save", default=None, help="npz path for the accepted grasps' columns")
+    ap.add_argument("--status", default=None, help="only print how far a synth run folder is (its objects/*.npz)")
     args = ap.parse_args()
+    if args.status:
+        return status(args.status)
     torch.set_num_threads(args.threads)
 
     from regiongrasp_cli.fitting.hand import FitHand
