@@ -283,6 +283,36 @@ def test_run_folder_without_a_newer_option_still_resumes(tmp_path):
 
     with pytest.raises(InputError):
         run_synth(tmp_path, ["sphere"], geometry, replace(cfg, betas_std=0.5))
+    # a nested option added later (optim.project_limits), left at its default, resumes too
+    settings = json.loads(path.read_text())
+    del settings["config"]["optim"]["project_limits"]
+    path.write_text(json.dumps(settings))
+    assert run_synth(tmp_path, ["sphere"], geometry, cfg).done_before == 1
+    with pytest.raises(InputError):
+        run_synth(tmp_path, ["sphere"], geometry, replace(cfg, optim=replace(cfg.optim, project_limits=True)))
+
+
+def test_projected_limits_keep_every_joint_inside(hand, scenes):
+    from regiongrasp_cli.hand.limits import joint_angles
+
+    scene = scenes["sphere"]
+    ids = scene.target_ids(4)
+    target = torch.as_tensor(scene.sample_points[ids])
+    normal = torch.as_tensor(scene.sample_normals[ids])
+    gtype = torch.arange(4) % len(hand.grasp_types)
+    ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, torch.Generator().manual_seed(0))
+    lim = hand.limits
+    wild = ini.hand_pose + 0.8 * torch.randn(ini.hand_pose.shape, generator=torch.Generator().manual_seed(1))
+
+    def outside(pose):
+        ang = joint_angles(pose, hand.axes)
+        return float(((lim[..., 0] - ang).clamp(min=0) + (ang - lim[..., 1]).clamp(min=0)).sum(dim=(1, 2)).max())
+
+    assert outside(wild) > 0.5
+    for project in (False, True):
+        res = optimise_grasps(hand, scene, ini.global_orient, wild, ini.transl, target, normal, hand.type_poses[gtype],
+                              config=OptimConfig(steps=10, project_limits=project))
+        assert (outside(res.hand_pose) < 1e-4) == project
 
 
 def test_give_up_after_stops_an_object_without_grasps(hand, scenes):

@@ -65,14 +65,17 @@ class Adam:
 @toml_defaults("fitting", "optim")
 class OptimConfig:
     """steps : Adam steps; lr_* : learning rates (radians, metres, radians per step),
-    cosine-decayed to final_lr_fraction of each. Defaults: configs/fitting.toml [optim], the
-    synthesiser's."""
+    cosine-decayed to final_lr_fraction of each; project_limits : keep every joint angle
+    within the hand's anatomical limits (the start projected, then every step; hard bounds,
+    where the `joint` energy term is only a soft pull). Defaults: configs/fitting.toml
+    [optim], the synthesiser's."""
 
     steps: int
     lr_rot: float
     lr_transl: float
     lr_pose: float
     final_lr_fraction: float
+    project_limits: bool
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,7 +142,11 @@ def optimise_grasps(
     w = torch.zeros_like(global_orient, requires_grad=True)
     from regiongrasp_cli.hand.limits import joint_angles, pose_from_angles
 
-    ang = joint_angles(hand_pose.detach(), hand.axes).clone().requires_grad_(True)  # (B, 15, 3)
+    ang = joint_angles(hand_pose.detach(), hand.axes).clone()  # (B, 15, 3)
+    lim = hand.limits.to(ang)  # (15, 3, 2)
+    if config.project_limits:
+        ang = torch.minimum(torch.maximum(ang, lim[..., 0]), lim[..., 1])
+    ang.requires_grad_(True)
     tr = transl.detach().clone().requires_grad_(True)
     opt = Adam([(w, config.lr_rot), (tr, config.lr_transl), (ang, config.lr_pose)])
     base_lrs = list(opt.lrs)
@@ -168,6 +175,9 @@ def optimise_grasps(
         opt.zero_grad()
         res.total.sum().backward()
         opt.step()
+        if config.project_limits:
+            with torch.no_grad():
+                ang.copy_(torch.minimum(torch.maximum(ang, lim[..., 0]), lim[..., 1]))
     with torch.no_grad():
         final = evaluate(hand, scene, best_rot, best_hp, best_tr, target, target_normal, prior_mean, weights, betas)
     return OptimResult(

@@ -60,7 +60,8 @@ class RefineConfig:
     weights : the energy's weights; lr_* : learning rates (radians, metres, radians per step)
     of the optimiser, cosine-decayed; push_tolerance_m : depth a hand may keep before the
     push-out moves it; push_iterations : push-out passes; penetration_points : object points
-    for object-into-hand penetration. Defaults: configs/refine.toml (its [weights] changes
+    for object-into-hand penetration; project_limits : joints kept within their anatomical
+    limits at every step (hard bounds). Defaults: configs/refine.toml (its [weights] changes
     some of configs/fitting.toml's, and says how they were chosen)."""
 
     steps: int
@@ -71,13 +72,15 @@ class RefineConfig:
     push_tolerance_m: float
     push_iterations: int
     penetration_points: int
+    project_limits: bool
 
     def __post_init__(self) -> None:
         if self.steps < 0:
             raise InputError(f"--refine-steps must be 0 or more, got {self.steps}")
 
     def optim(self) -> OptimConfig:
-        return OptimConfig(steps=self.steps, lr_rot=self.lr_rot, lr_transl=self.lr_transl, lr_pose=self.lr_pose)
+        return OptimConfig(steps=self.steps, lr_rot=self.lr_rot, lr_transl=self.lr_transl, lr_pose=self.lr_pose,
+                           project_limits=self.project_limits)
 
 
 @dataclass(frozen=True, eq=False)

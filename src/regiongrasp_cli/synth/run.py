@@ -76,14 +76,21 @@ class RunSummary:
 
 def same_settings(before: dict, now: dict) -> bool:
     """Whether a run folder's settings.json (`before`) matches this run's (`now`). A config
-    option that `before` lacks counts as matching when `now` has it at its default (options
-    added since that folder was made, left off, e.g. betas_std), so such folders still resume."""
+    option that `before` lacks, at any depth, counts as matching when `now` has it at its
+    default (options added since that folder was made, left off, e.g. betas_std or
+    optim.project_limits), so such folders still resume."""
     defaults = json.loads(json.dumps(SynthConfig().as_dict()))
-    old = dict(before.get("config", {}))
-    for key, value in now.get("config", {}).items():
-        if key not in old and defaults.get(key) == value:
-            old[key] = value
-    return {**before, "config": old} == now
+    return {**before, "config": _fill_defaults(before.get("config", {}), now.get("config", {}), defaults)} == now
+
+
+def _fill_defaults(old: dict, now: dict, defaults: dict) -> dict:
+    out = dict(old)
+    for key, value in now.items():
+        if key not in out and defaults.get(key) == value:
+            out[key] = value
+        elif isinstance(value, dict) and isinstance(out.get(key), dict) and isinstance(defaults.get(key), dict):
+            out[key] = _fill_defaults(out[key], value, defaults[key])
+    return out
 
 
 def parse_shard(text: str) -> tuple[int, int]:
