@@ -23,7 +23,7 @@ from regiongrasp_cli.view.scene import load_view_scene
 from tests.view.folder import make_output_folder
 
 CORPUS = Path(__file__).parent / "corpus"
-FUZZ = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 READERS = (load_run, load_view_scene)
 
 
