@@ -28,7 +28,16 @@ def weights_dirs() -> list[Path]:
 
 def weights_files() -> list[str]:
     """Names of the safetensors weight files found in the weights folders."""
-    return sorted({p.name for d in weights_dirs() for p in d.glob("*.safetensors")})
+    return sorted(weights_paths())
+
+
+def weights_paths() -> dict[str, Path]:
+    """{file name: path} of the safetensors weight files, the first folder's where two hold one name."""
+    found: dict[str, Path] = {}
+    for folder in weights_dirs():
+        for path in sorted(folder.glob("*.safetensors")):
+            found.setdefault(path.name, path)
+    return dict(sorted(found.items()))
 
 
 def default_weights_path() -> Path:

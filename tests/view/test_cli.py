@@ -112,6 +112,20 @@ def test_render_default_goes_into_the_folder_through_main(run_copy, capsys):
     assert (run_copy / "sheet.png").is_file()
 
 
+def test_render_out_naming_the_default_sheet_refreshes_it(run_copy):
+    sheet = run_copy / "sheet.png"
+    sheet.write_bytes(b"old")
+    for out in (sheet, run_copy / "." / "sheet.png"):  # the folder's own sheet, however it is spelled
+        result = invoke("render", run_copy, "--out", out, "--tile-px", "48")
+        assert result.exit_code == 0, result.output
+        assert sheet.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        sheet.write_bytes(b"old")
+    other = run_copy / "other.png"
+    other.write_bytes(b"old")
+    assert invoke("render", run_copy, "--out", other).exit_code == 2  # any other file still needs --overwrite
+    assert other.read_bytes() == b"old"
+
+
 def _get(port, path, host=None):
     request = urllib.request.Request(f"http://127.0.0.1:{port}{path}")
     if host is not None:

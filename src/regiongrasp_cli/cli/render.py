@@ -14,7 +14,7 @@ from regiongrasp_cli.cli._common import guarded, print_json
 def render(
     outdir: Annotated[Path, typer.Argument(help="A `generate` output folder (with grasps.json).")],
     *,
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PNG file to write (default: OUTDIR/sheet.png, refreshed).")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PNG file to write (default: OUTDIR/sheet.png, refreshed; also when --out names it).")] = None,
     cols: Annotated[Optional[int], typer.Option("--cols", help="Tiles per row (default: about a square sheet).")] = None,
     tile_px: Annotated[int, typer.Option("--tile-px", help="Width and height of one tile in pixels.")] = 320,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
@@ -24,12 +24,11 @@ def render(
     at the region, into a PNG that reports can embed. Needs matplotlib."""
     from regiongrasp_cli.cli._common import require_positive
     from regiongrasp_cli.outputs import check_output_file
+    from regiongrasp_cli.view.render import default_sheet, render_sheet
 
     require_positive(cols, "--cols")
-    if out is not None:
+    if out is not None and out.resolve() != default_sheet(outdir).resolve():  # the folder's own sheet is refreshed
         check_output_file(out, overwrite)
-    from regiongrasp_cli.view.render import render_sheet
-
     sheet = render_sheet(outdir, out, cols=cols, tile_px=tile_px)
     if json_out:
         print_json({"sheet": str(sheet)})

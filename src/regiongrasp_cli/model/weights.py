@@ -75,3 +75,45 @@ def load_model_into(model: torch.nn.Module, path: str | os.PathLike) -> str:
     except RuntimeError as exc:
         raise InputError(f"{path}: weights do not match this config's model ({str(exc).splitlines()[0]})") from None
     return weights_label(path, meta)
+
+
+MODEL_CARD = "MODEL_CARD.md"  # beside bundled weights: "# Model card: `<file name>` (<card version>)"
+# metadata -> what `describe_weights` calls it (a file may lack any of them)
+_FACTS = {"holds": "holds", "hand_id": "hand", "step": "step", "dataset_hash": "dataset_hash",
+          "trained": "trained", "version": "written_by", "stored_dtype": "stored_as"}
+
+
+def model_card_version(path: str | os.PathLike) -> str | None:
+    """The version of the model card beside `path` that names it ('v11'), else None."""
+    import re
+
+    card = Path(path).with_name(MODEL_CARD)
+    try:
+        first = card.read_text(encoding="utf-8").splitlines()[0]
+    except (OSError, UnicodeDecodeError, IndexError):
+        return None
+    match = re.fullmatch(r"#\s*Model card:\s*`([^`]+)`\s*\(([^)]+)\)\s*", first)
+    return match.group(2) if match and match.group(1) == Path(path).name else None
+
+
+def describe_weights(path: str | os.PathLike) -> dict:
+    """What a weights file says about itself, read from its metadata alone (no tensors): file,
+    model card version, what it holds, hand, training step, training data (the dataset's hash),
+    when it was trained (files that record it), the package version that wrote it, how it is
+    stored; and its sha256 (what the model card quotes). InputError for an unreadable file."""
+    import hashlib
+
+    from safetensors import safe_open
+
+    path = Path(path)
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = dict(f.metadata() or {})
+    except Exception as exc:  # safetensors raises its own error types on bad files
+        raise InputError(f"{path} is not a readable safetensors file ({exc})") from None
+    facts = {"file": path.name, "path": str(path), "card": model_card_version(path)}
+    facts.update({name: meta[key] for key, name in _FACTS.items() if key in meta})
+    if "written_by" in facts:
+        facts["written_by"] = f"regiongrasp {facts['written_by']}"
+    facts["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return facts

@@ -22,6 +22,7 @@ from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 # The camera sits this far (degrees) off the region normal, tilted towards world up.
 VIEW_TILT_DEG = 55.0
 TILE_PX = 320
+SHEET = "sheet.png"  # an output folder's contact sheet
 ANCHOR_RADIUS_M = 0.0025
 CONTEXT_M = 0.08
 MAX_COLS = 8
@@ -213,10 +214,16 @@ def _png_bytes(fig) -> bytes:
     return stream.getvalue()
 
 
+def default_sheet(folder: str | Path) -> Path:
+    """Where an output folder's contact sheet goes unless told otherwise: FOLDER/sheet.png
+    (refreshed by each render)."""
+    return Path(folder) / SHEET
+
+
 def render_sheet(folder: str | Path, out: str | Path | None = None, cols: int | None = None,
                  tile_px: int = TILE_PX) -> Path:
-    """Read an output folder and draw its contact sheet (default FOLDER/sheet.png)."""
+    """Read an output folder and draw its contact sheet (default `default_sheet(folder)`)."""
     scene = load_view_scene(folder)
     if tile_px < 32:
         raise InputError(f"tile size must be at least 32 pixels, got {tile_px}")
-    return render_scene(scene, Path(folder) / "sheet.png" if out is None else out, cols=cols, tile_px=tile_px)
+    return render_scene(scene, default_sheet(folder) if out is None else out, cols=cols, tile_px=tile_px)
