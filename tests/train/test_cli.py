@@ -155,48 +155,25 @@ class _Terminal(io.StringIO):
         return True
 
 
-def test_progress_bar_on_a_terminal_only(tiny_config, tiny_dataset, hand_spec, tmp_path, monkeypatch):
+def test_training_reports_each_step_and_prints_nothing(tiny_config, tiny_dataset, hand_spec, tmp_path, monkeypatch):
+    """The loops call progress(step, total, note); the bar is the command's (tests/cli/test_progress.py)."""
     from regiongrasp_cli.train.loop import run_training
     from regiongrasp_cli.train.pretrain import run_pretraining
 
     from .conftest import euclidean_region
 
-    monkeypatch.setenv("TERM", "xterm")
-    for progress, tty, name in [(True, True, "a"), (False, True, "b"), (True, False, "c")]:
-        stream = _Terminal() if tty else io.StringIO()
-        monkeypatch.setattr(sys, "stderr", stream)
-        run_training(tiny_config, tiny_dataset, tmp_path / name, hand=hand_spec, region_fn=euclidean_region,
-                     progress=progress, stop_after=3)
-        text = stream.getvalue()
-        if progress and tty:
-            assert "train" in text and "3/8" in text and "0:00:" in text, text  # the bar, steps done of total, ETA
-        else:
-            assert text == ""
+    stream = _Terminal()
+    monkeypatch.setattr(sys, "stderr", stream)
+    calls = []
+    run_training(tiny_config, tiny_dataset, tmp_path / "a", hand=hand_spec, region_fn=euclidean_region,
+                 progress=lambda *a: calls.append(a), stop_after=3)
+    assert [c[:2] for c in calls] == [(0, 8), (1, 8), (2, 8), (3, 8)]
+    assert calls[0][2] == "" and all(c[2].startswith("loss ") for c in calls[1:])
     d = tmp_path / "meshes"
     d.mkdir()
     for i in range(5):
         trimesh.creation.box((0.03 + 0.01 * i, 0.04, 0.05)).export(d / f"b{i}.obj")
-    stream = _Terminal()
-    monkeypatch.setattr(sys, "stderr", stream)
-    run_pretraining(tiny_config, d, tmp_path / "p", progress=True, stop_after=2)
-    assert "pretrain" in stream.getvalue()
-
-
-def test_quiet_turns_the_progress_bar_off(tiny_dataset, tiny_toml, tmp_path, monkeypatch):
-    from regiongrasp_cli.train import loop, pretrain
-
-    seen = {}
-
-    def fake(*args, progress=True, **kwargs):
-        seen["progress"] = progress
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(loop, "run_training", fake)
-    monkeypatch.setattr(pretrain, "run_pretraining", fake)
-    for quiet in (False, True):
-        runner.invoke(app, ["train", "--dataset", str(tiny_dataset), "--out", str(tmp_path / "r"), "--config", str(tiny_toml)]
-                      + (["--quiet"] if quiet else []))
-        assert seen.pop("progress") is not quiet
-        runner.invoke(app, ["pretrain", "--objects", str(tiny_dataset), "--out", str(tmp_path / "p"), "--config", str(tiny_toml)]
-                      + (["-q"] if quiet else []))
-        assert seen.pop("progress") is not quiet
+    calls.clear()
+    run_pretraining(tiny_config, d, tmp_path / "p", progress=lambda *a: calls.append(a), stop_after=2)
+    assert [c[0] for c in calls] == [0, 1, 2] and calls[-1][2].startswith("loss ")
+    assert stream.getvalue() == ""  # the library never prints

@@ -10,6 +10,7 @@ from typing import Annotated, Optional
 import typer
 
 from regiongrasp_cli.cli._common import guarded, parse_vector, print_json
+from regiongrasp_cli.cli._progress import Quiet, progress_bars
 
 
 def _centres_from_csv(path: Path) -> list[tuple[float, float, float]]:
@@ -69,6 +70,7 @@ def generate(
     oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (the thumb pulp on the region and touching the surface, no hand point the model was trained on sunk deep, few cloud points inside the hand, contacts on opposite sides; limits in src/regiongrasp_cli/configs/screen.toml); short of N, the closest failures fill up and a warning says so. 1: the network's samples as they are. grasps.json's `screen` says how many passed. [default: oversample in configs/screen.toml]", show_default=False)] = None,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Sample hand grasps whose thumb touches the region around each centre, and write them
     per mesh and region: grasps.json/.npz, one OBJ per hand, object.obj, region.ply, scene.glb,
@@ -93,9 +95,10 @@ def generate(
     if not regions:
         raise InputError(NO_REGION)
 
-    def written(row: dict) -> None:
+    def written(row: dict) -> None:  # (above the bars while they show: rich redirects stderr)
         typer.echo(f"wrote {row['out']} ({row['num_grasps']} grasps, {row['region']})", err=True)
 
-    rows = run_batch(options, paths, regions, on_written=written)
+    with progress_bars(quiet) as bars:
+        rows = run_batch(options, paths, regions, on_written=written, progress=bars if bars else None)
     if json_out:
         print_json({"runs": rows})

@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from regiongrasp_cli.cli._common import guarded, print_json, set_torch_threads
+from regiongrasp_cli.cli._progress import Quiet, progress_bars
 
 
 @guarded
@@ -34,6 +35,7 @@ def metrics(
     refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row 'NAME, refined' after each weights' row NAME: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
     refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: steps in configs/refine.toml, as generate].", show_default=False)] = None,
     oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept); --refine then refines these. 1: no such row [default: generate's, oversample in configs/screen.toml].", show_default=False)] = None,
+    quiet: Quiet = False,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, force closure (Ferrari-Canny epsilon), the grip test, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
@@ -64,7 +66,7 @@ def metrics(
         # sampling and refinement took 308 and 289 s on the busy 2 cores (v4), with one
         # thread 29 and 24 s (v5, OMP_NUM_THREADS=1).
         set_torch_threads(1)
-        _benchmark(options, out=out, json_out=json_out)
+        _benchmark(options, out=out, json_out=json_out, quiet=quiet)
         return
     for name, value in given.items():
         if value is not None:
@@ -72,27 +74,16 @@ def metrics(
     if not outdirs:
         raise InputError("give OUTDIR (a generate output or grasp dataset folder) or --benchmark SPLIT")
     _score(outdirs, out=out, workers=1 if workers is None else workers, simulate=simulate, grip=grip, strict=strict,
-           gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed, json_out=json_out)
+           gravity_axis=gravity_axis, ground_truth=ground_truth, cloud_only=cloud_only, seed=seed, json_out=json_out,
+           quiet=quiet)
 
 
-def _progress_bar(description: str):
-    """A transient progress bar on stderr (shown only on a terminal)."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    err = Console(stderr=True)
-    return Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                    console=err, transient=True, disable=not err.is_terminal)
-
-
-def _score(outdirs, *, json_out, **options) -> None:
+def _score(outdirs, *, json_out, quiet, **options) -> None:
     """Score run folders and grasp datasets into one report (experiments.score.score_folders), then the headline."""
     from regiongrasp_cli.experiments.score import score_folders
 
-    with _progress_bar("scoring grasps") as bar:
-        task = bar.add_task("grasps", total=None)
-        result = score_folders(outdirs, progress=lambda done, total: bar.update(task, completed=done, total=total),
-                               **options)
+    with progress_bars(quiet) as bars:
+        result = score_folders(outdirs, progress=bars.stage("scoring grasps"), **options)
     summary = {"grasps": result.report["summary"]["num_grasps"], **result.headline,
                "report": [str(p) for p in result.written]}
     if json_out:
@@ -110,20 +101,13 @@ def _score(outdirs, *, json_out, **options) -> None:
     print(f"wrote {', '.join(str(p) for p in result.written)}", file=sys.stderr)
 
 
-def _benchmark(options, *, out, json_out) -> None:
+def _benchmark(options, *, out, json_out, quiet) -> None:
     """`--benchmark SPLIT`: one library call (experiments.benchmark_run.run_benchmark), then the table."""
     from regiongrasp_cli.experiments.benchmark_run import run_benchmark
     from regiongrasp_cli.experiments.benchmark_table import result_json, table_markdown, timing_line
 
-    with _progress_bar("{task.description}") as bar:
-        tasks: dict[str, int] = {}
-
-        def progress(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                tasks[stage] = bar.add_task(stage, total=total)
-            bar.update(tasks[stage], completed=done, total=total)
-
-        result = run_benchmark(options, out=out, progress=progress)
+    with progress_bars(quiet) as bars:
+        result = run_benchmark(options, out=out, progress=bars if bars else None)
     if json_out:
         print_json(result_json(result))
     else:

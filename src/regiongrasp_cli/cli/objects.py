@@ -7,7 +7,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from regiongrasp_cli.cli._common import err_console, guarded, print_json
+from regiongrasp_cli.cli._common import guarded, print_json
+from regiongrasp_cli.cli._progress import Quiet, progress_bars
 
 objects_app = typer.Typer(
     name="objects",
@@ -109,6 +110,7 @@ def cache_cmd(
     object_ids: Annotated[Optional[list[str]], typer.Option("--id", help="Build the cache for this object id (repeatable).")] = None,
     limit: Annotated[Optional[int], typer.Option("--limit", help="Only the first N objects of the split.")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print each object's cache folder as JSON on stdout.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Build (or find) the per-object geometry cache: closed mesh, 2048-point sample, signed
     distance grid and convex parts, under the user cache folder."""
@@ -122,15 +124,12 @@ def cache_cmd(
     ids = [get_object(i).id for i in object_ids] if object_ids else [r.id for r in list_objects(split=split)]
     ids = ids[:limit] if limit else ids
 
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     from regiongrasp_cli.objects.cache import build_objects, objects_cache_dir
 
-    console = err_console()
-    with Progress(TextColumn("[bold]caching[/bold] {task.fields[current]}"), BarColumn(), MofNCompleteColumn(),
-                  TimeRemainingColumn(), console=console, transient=True, disable=not console.is_terminal) as bar:
-        task = bar.add_task("cache", total=len(ids), current="")
-        folders = build_objects(ids, progress=lambda oid: bar.update(task, advance=1, current=oid))
+    with progress_bars(quiet) as bars:
+        bars("caching", 0, len(ids))
+        done = iter(range(1, len(ids) + 1))
+        folders = build_objects(ids, progress=(lambda oid: bars("caching", next(done), len(ids), oid)) if bars else None)
     if json_out:
         print_json({oid: str(f) for oid, f in zip(ids, folders)})
     typer.echo(f"cached {len(ids)} objects under {objects_cache_dir()}", err=True)

@@ -10,6 +10,7 @@ import typer
 from regiongrasp_cli.cli._common import (
     config_overrides, exit_if_stopped, guarded, print_json, require_positive, set_torch_threads,
 )
+from regiongrasp_cli.cli._progress import Quiet, progress_bars
 
 
 @guarded
@@ -25,7 +26,7 @@ def pretrain(
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     threads: Annotated[Optional[int], typer.Option("--threads", help="CPU threads for torch (1 is often fastest on a busy shared machine).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar (shown on stderr only when it is a terminal).")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Mask 60% of each object's patches (pretrain.mask_ratio) and learn to restore them."""
     from regiongrasp_cli.errors import InputError
@@ -40,8 +41,9 @@ def pretrain(
     cfg = load_config(config, sets)
     from regiongrasp_cli.devices import resolve_device
 
-    result = run_pretraining(cfg, objects, out, resume=resume, device=resolve_device(device), progress=not quiet,
-                             max_steps=max_steps if resume else None)
+    with progress_bars(quiet) as bars:
+        result = run_pretraining(cfg, objects, out, resume=resume, device=resolve_device(device),
+                                 progress=bars.stage("pretrain"), max_steps=max_steps if resume else None)
     weights = result.run_dir / "o_enc.safetensors"
     facts = {"run_dir": str(result.run_dir), "step": result.step, "interrupted": result.interrupted,
              "val_chamfer": round(result.val_loss, 6), "o_enc": str(weights) if weights.is_file() else None}

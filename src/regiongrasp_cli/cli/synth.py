@@ -1,4 +1,4 @@
-"""`regiongrasp synth`: synthesise a grasp dataset on library objects (sharded, resumable)."""
+"""`regiongrasp synth`: synthesise a grasp dataset on library objects or your meshes (sharded, resumable)."""
 
 from __future__ import annotations
 
@@ -9,14 +9,17 @@ from typing import Annotated, Optional
 import typer
 
 from regiongrasp_cli.cli._common import err_console, guarded, print_json
+from regiongrasp_cli.cli._progress import Quiet, progress_bars
 
 
 @guarded
 def synth(
     *,
     out: Annotated[Path, typer.Option("--out", "-o", help="Dataset folder (created; rerun the same command to resume).")],
-    split: Annotated[str, typer.Option("--split", help="Object split: train, val, test or ood.")] = "train",
-    objects: Annotated[int, typer.Option("--objects", "-k", help="Use the first K objects of the split (0 = all).")] = 0,
+    split: Annotated[Optional[str], typer.Option("--split", help="Object library split: train, val, test or ood [default: train].", show_default=False)] = None,
+    mesh_dir: Annotated[Optional[Path], typer.Option("--mesh-dir", metavar="DIR", help="Synthesise on your own meshes instead of the library's: each mesh file in DIR (OBJ, PLY, STL, OFF, GLB, GLTF) is one object named by its file stem, made a closed solid as library objects are and copied into the dataset (meshes/, listed in the manifest). A file that is not a usable mesh stops the run before anything is written, naming it. Not with --split.", show_default=False)] = None,
+    units: Annotated[Optional[str], typer.Option("--units", help="With --mesh-dir: units of the mesh files, m, cm or mm [default: m].", show_default=False)] = None,
+    objects: Annotated[int, typer.Option("--objects", "-k", help="Use the first K objects of the split, or of --mesh-dir's meshes by file name (0 = all).")] = 0,
     grasps_per_object: Annotated[int, typer.Option("--grasps-per-object", "-m", help="Accepted grasps wanted per object.")] = 40,
     shard: Annotated[str, typer.Option("--shard", help="Work on shard i of n ('i/n'): objects i, i+n, i+2n, ...")] = "0/1",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the whole run (each object's randomness derives from it).")] = 0,
@@ -28,35 +31,24 @@ def synth(
     betas_std: Annotated[float, typer.Option("--betas-std", help="Hand shape variation: std of each shape coefficient drawn per candidate (0 = the template hand).")] = 0.0,
     threads: Annotated[int, typer.Option("--threads", help="Torch threads.")] = 1,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
+    quiet: Quiet = False,
 ) -> None:
-    """Optimise hands onto library objects with the thumb on many target regions per object,
-    keep those passing every acceptance filter, and write the dataset (manifest.json +
-    shard-*.npz). A killed run resumes where it stopped when rerun with the same options."""
+    """Optimise hands onto library objects (or your own meshes, --mesh-dir) with the thumb on
+    many target regions per object, keep those passing every acceptance filter, and write the
+    dataset (manifest.json + shard-*.npz). A killed run resumes where it stopped when rerun
+    with the same options."""
     from regiongrasp_cli.synth.job import SynthJob, plan_job, run_job, summary_json
 
     plan = plan_job(SynthJob(
         out=out, split=split, objects=objects, grasps_per_object=grasps_per_object, shard=shard, seed=seed,
         batch_size=batch_size, steps=steps, targets_per_object=targets_per_object,
         max_candidates_factor=max_candidates_factor, betas_std=betas_std, poses=poses, threads=threads,
+        mesh_dir=mesh_dir, units=units,
         command="regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
     ))
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     console = err_console()
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TimeRemainingColumn(), TextColumn("{task.fields[info]}"), console=console, transient=False) as bar:
-        task = bar.add_task(f"synth {split} shard {shard}", total=len(plan.shard_objects), info="")
-        totals = {"accepted": 0}
-
-        def progress(event, **kw):
-            if event == "batch":
-                bar.update(task, info=f"{kw['object_id']}: {kw['accepted']} accepted of {kw['tried']} tried")
-            elif event == "object_done":
-                totals["accepted"] += kw["accepted"]
-                bar.update(task, advance=1, info=f"{totals['accepted']} accepted" + (" (resumed)" if kw["skipped"] else ""))
-
-        summary = run_job(plan, progress=progress)
-
+    with progress_bars(quiet) as bars:
+        summary = run_job(plan, progress=_object_bar(bars, f"synth shard {shard}") if bars else None)
     if json_out:
         print_json(summary_json(summary))
         return
@@ -66,3 +58,34 @@ def synth(
         console.print(f"  {name:8s} passed {r['passed']:6d} of {r['reached']:6d} reaching it "
                       f"({100 * r['rate_of_reached']:5.1f}%), {100 * r['rate_of_all']:5.1f}% of all")
     typer.echo(str(summary.out))
+
+
+def _object_bar(bars, label: str):
+    """synth's progress events (`synth.run.run_synth`) as one bar over the shard's objects;
+    objects finished by an earlier run leave the total, so the ETA is of the work left."""
+    state = {"done": 0, "total": None, "accepted": 0, "resumed": 0}
+
+    def show(note: str) -> None:
+        resumed = f", {state['resumed']} done before" if state["resumed"] else ""
+        bars(label, state["done"], state["total"], f"{state['accepted']} accepted{resumed}; {note}")
+
+    def progress(event: str, **kw) -> None:
+        if event == "prepare":  # a mesh folder's meshes made solids first
+            bars("preparing meshes", kw["done"], kw["total"])
+            return
+        if state["total"] is None:
+            state["total"] = kw.get("total")
+        if event == "object_start":
+            show(f"{kw['object_id']} ...")
+        elif event == "batch":
+            show(f"{kw['object_id']}: {kw['accepted']} of {kw['tried']} tried")
+        elif event == "object_done":
+            state["accepted"] += kw["accepted"]
+            if kw["skipped"]:
+                state["resumed"] += 1
+                state["total"] -= 1
+            else:
+                state["done"] += 1
+            show(f"{kw['object_id']} done")
+
+    return progress

@@ -10,6 +10,7 @@ import typer
 from regiongrasp_cli.cli._common import (
     config_overrides, exit_if_stopped, guarded, print_json, require_positive, set_torch_threads,
 )
+from regiongrasp_cli.cli._progress import Quiet, progress_bars
 
 
 @guarded
@@ -32,7 +33,7 @@ def train(
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     threads: Annotated[Optional[int], typer.Option("--threads", help="CPU threads for torch (1 is often fastest on a busy shared machine).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar (shown on stderr only when it is a terminal).")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Train the model; checkpoints every train.checkpoint_every steps and on Ctrl-C / SIGTERM
     (then exits 130 / 143). A frozen O-Enc (cpu config) is the bundled pretrained one unless
@@ -67,8 +68,9 @@ def train(
     folder = _dataset_folder(dataset, cfg, mano_model, obman_root=obman_root, obman_split=obman_split,
                              shapenet_root=shapenet_root, grab_root=grab_root, grab_frame_step=grab_frame_step)
     hand_spec = load_hand_spec(cfg.train.hand, cfg.model.h_enc.num_points, str(mano_model) if mano_model else None)
-    result = run_training(cfg, folder, out, resume=resume, hand=hand_spec, device=dev, progress=not quiet,
-                          max_steps=max_steps if resume else None)
+    with progress_bars(quiet) as bars:
+        result = run_training(cfg, folder, out, resume=resume, hand=hand_spec, device=dev,
+                              progress=bars.stage("train"), max_steps=max_steps if resume else None)
     facts = {"run_dir": str(result.run_dir), "step": result.step, "interrupted": result.interrupted,
              "best_val_cr": round(result.best_val_cr, 4) if result.best_val_cr >= 0 else None,
              "model": str(result.run_dir / "model.safetensors") if (result.run_dir / "model.safetensors").is_file() else None}

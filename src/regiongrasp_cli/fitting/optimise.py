@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import torch
 
@@ -126,13 +127,15 @@ def optimise_grasps(
     weights: EnergyWeights = EnergyWeights(),
     config: OptimConfig = OptimConfig(),
     betas: torch.Tensor | None = None,
+    on_step: Callable[[int, int], None] | None = None,
 ) -> OptimResult:
     """Minimise `grasp_energy` for B hands from the given start.
 
     hand: `fitting.hand.FitHand`; scene: `fitting.scene.Scene` (sdf, points, centre, scale);
     global_orient (B, 3), hand_pose (B, 45), transl (B, 3) start; target (B, 3),
     target_normal (B, 3); prior_mean (B, 45); betas (B, nb) fixed hand shapes, or None for
-    the mean shape (the synthesiser's hands; `generate --refine` passes the sampled shapes).
+    the mean shape (the synthesiser's hands; `generate --refine` passes the sampled shapes);
+    on_step(step, steps) after each step's energy is known (step 0 is the start).
     """
     t0 = time.perf_counter()
     r0 = axis_angle_to_matrix(global_orient.detach())
@@ -160,6 +163,8 @@ def optimise_grasps(
         best_hp = torch.where(better[:, None], hp.detach(), best_hp)
         best_tr = torch.where(better[:, None], tr.detach(), best_tr)
         history.append(float(e.mean()))
+        if on_step is not None:
+            on_step(step, config.steps)
         if step == config.steps:
             break
         frac = step / max(config.steps - 1, 1)

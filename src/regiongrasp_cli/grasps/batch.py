@@ -180,11 +180,13 @@ def run_batch(
     meshes: Sequence[Path],
     regions: Sequence[RegionRequest],
     on_written: Callable[[dict], None] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> list[dict]:
     """Generate every (mesh, region) run and write its folder; returns one row per run (mesh,
     region label, out folder, num_grasps, the report's headline as `metrics`), in run order,
-    also given to on_written as each folder is complete. InputError for bad options or input,
-    before anything is written."""
+    also given to on_written as each folder is complete. progress(stage, done, total): "runs",
+    the folders written of all (a batch of several runs), and the "refining" steps of
+    `grasps.generate.generate`. InputError for bad options or input, before anything is written."""
     options.check()
     if not meshes:
         raise InputError(NO_MESH)
@@ -206,14 +208,14 @@ def run_batch(
     if not (len(meshes) == 1 and len(regions) == 1):  # a batch: the root holds the run folders
         root.mkdir(parents=True, exist_ok=True)
     try:
-        return _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written)
+        return _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written, progress)
     except BaseException:
         if made_root and root.is_dir() and not any(root.iterdir()):
             root.rmdir()  # a batch that failed before its first folder leaves nothing behind
         raise
 
 
-def _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written) -> list[dict]:
+def _run_all(options, meshes, regions, sampler, generate_options, root, targets, on_written, progress) -> list[dict]:
     """The runs of `run_batch`, written into their target folders (see there)."""
     from regiongrasp_cli.grasps.folder import write_run_folder
     from regiongrasp_cli.grasps.generate import generate as run_generate
@@ -233,12 +235,16 @@ def _run_all(options, meshes, regions, sampler, generate_options, root, targets,
         rows.append(row)
         if on_written is not None:
             on_written(row)
+        if progress is not None and len(targets) > 1:
+            progress("runs", len(rows), len(targets))
 
+    if progress is not None and len(targets) > 1:
+        progress("runs", 0, len(targets))
     if len(targets) > 1 and options.top_k is None:  # a batch: each folder written while the next run samples
         from regiongrasp_cli.grasps.background import BackgroundWriter
 
         with BackgroundWriter(write) as writer:
-            run_generate(meshes, regions, sampler, generate_options, on_result=writer)
+            run_generate(meshes, regions, sampler, generate_options, on_result=writer, progress=progress)
     else:
-        run_generate(meshes, regions, sampler, generate_options, on_result=write)
+        run_generate(meshes, regions, sampler, generate_options, on_result=write, progress=progress)
     return rows

@@ -161,11 +161,13 @@ def generate(
     refine: Callable[[GraspSet], GraspSet] | None = None,
     measure: Callable[[GraspSet], list[dict]] | None = None,
     on_result: Callable[[Path, RegionRequest, GraspSet], None] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> list[tuple[Path, RegionRequest, GraspSet]]:
     """Grasps for every (mesh, region) pair. A mesh is a file path or an already loaded
     `mesh.load.LoadedMesh` (`mesh_from_arrays`: the Python API's arrays; `options.units` then
     unused); each result names it by its path. Each run gets its own seed (seed + run index),
-    so adding a mesh does not change the grasps of the others' earlier runs."""
+    so adding a mesh does not change the grasps of the others' earlier runs.
+    progress(stage, done, total): "refining" after each step of `options.refine`'s refinement."""
     from regiongrasp_cli.mesh.load import LoadedMesh
     from regiongrasp_cli.points.prepare import prepare_object
     from regiongrasp_cli.points.region import select_region
@@ -197,7 +199,8 @@ def generate(
                 raise InputError(f"{path.name}, {request.label()}: {exc}") from None
             jobs.append((path, request, obj, region))
     if refine is None and options.refine is not None:
-        refine = refiner(sampler, options.refine)
+        on_step = (lambda done, total: progress("refining", done, total)) if progress else None
+        refine = refiner(sampler, options.refine, on_step)
     to_mano = mano_fitter(sampler) if sampler.fit_to is not None else None
     results = []
     for run, (mesh, request, obj, region) in enumerate(jobs):
@@ -219,9 +222,11 @@ def _warn_if_screen_fell_short(screen: dict | None, wanted: int, where: str) -> 
                   "'screen'; a larger --oversample draws more)", RegionGraspWarning, stacklevel=3)
 
 
-def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet], GraspSet]:
+def refiner(sampler: GraspSampler, config: "RefineConfig",
+            on_step: Callable[[int, int], None] | None = None) -> Callable[[GraspSet], GraspSet]:
     """A refine step for `grasp_set_for`: the fitting hand built once for the sampler's
-    hand asset, each object's scene (SDF grid) once for its consecutive regions."""
+    hand asset, each object's scene (SDF grid) once for its consecutive regions;
+    on_step(step, steps) after each Adam step of each run."""
     from regiongrasp_cli.fitting.hand import FitHand
     from regiongrasp_cli.grasps.refine import object_scene, refine_grasps
 
@@ -237,7 +242,7 @@ def refiner(sampler: GraspSampler, config: "RefineConfig") -> Callable[[GraspSet
             start = time.perf_counter()
             last[:] = [grasps.obj, object_scene(grasps, config.penetration_points)]
             scene_s = time.perf_counter() - start
-        refined, _ = refine_grasps(grasps, hand, config, scene=last[1])
+        refined, _ = refine_grasps(grasps, hand, config, scene=last[1], on_step=on_step)
         timing = {**refined.meta["timing_s"], "refine_sdf": round(scene_s, 4)}
         return replace(refined, meta={**refined.meta, "timing_s": timing})
 

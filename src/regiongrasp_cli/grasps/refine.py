@@ -171,13 +171,14 @@ def push_out(vertices, sdf, tolerance: float | None = None, iterations: int | No
     return t
 
 
-def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConfig(), scene=None
-                  ) -> tuple[GraspSet, Refinement]:
+def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConfig(), scene=None,
+                  on_step=None) -> tuple[GraspSet, Refinement]:
     """Refine every grasp of `grasps`; returns the refined set (its `unrefined` holds the input)
     and what the refinement did.
 
     hand : a `fitting.hand.FitHand` for the grasps' hand asset (built from the open hand when
-    None); scene : a `fitting.scene.Scene` of the object in the model frame (built when None).
+    None); scene : a `fitting.scene.Scene` of the object in the model frame (built when None);
+    on_step(step, steps) : after each Adam step (`fitting.optimise.optimise_grasps`).
     """
     import torch
 
@@ -214,7 +215,8 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
         if config.steps > 0:
             push = push_out(f32(grasps.vertices)[:, hand.sets.query], scene.sdf, config.push_tolerance_m,
                             config.push_iterations)
-    res = optimise_grasps(hand, scene, go, hp, tr + push, target, normal, hp, weights, config.optim(), betas=betas)
+    res = optimise_grasps(hand, scene, go, hp, tr + push, target, normal, hp, weights, config.optim(), betas=betas,
+                          on_step=on_step)
     # The sampled hand is a candidate too: refinement never raises a hand's energy.
     keep = before.total <= res.energy
     go_r = torch.where(keep[:, None], go, res.global_orient)

@@ -1,6 +1,7 @@
 """One `regiongrasp synth` run as library calls: checked options (`SynthJob`), what the run
-will do (`plan_job`: the split's objects, this shard, the config, the manifest's `made`) and
-the run itself (`run_job`, `synth.run.run_synth` on the library's objects)."""
+will do (`plan_job`: the split's objects or a mesh folder's, this shard, the config, the
+manifest's `made`) and the run itself (`run_job`, `synth.run.run_synth` on the library's
+objects or on `synth.meshdir`'s)."""
 
 from __future__ import annotations
 
@@ -18,10 +19,12 @@ class SynthJob:
     shard: 'i/n'; poses: P > 0 replaces each of the objects by its P seeded resting poses
     (`<id>@p0` .. `<id>@p<P-1>`, `objects.poses`: the object set down on a table, rotated
     about z), so the data covers lying objects; 0 keeps the objects as modelled; threads: torch's threads (None leaves torch's setting); command: recorded in
-    the manifest."""
+    the manifest. mesh_dir: a folder of the user's meshes to synthesise on instead of the
+    library's split (`synth.meshdir`; objects then counts its meshes in file-name order),
+    their coordinates in `units` (m, cm or mm; None: m)."""
 
     out: Path
-    split: str = "train"
+    split: str | None = None  # None: train (the library's objects), or none with mesh_dir
     objects: int = 0
     grasps_per_object: int = 40
     shard: str = "0/1"
@@ -34,6 +37,8 @@ class SynthJob:
     poses: int = 0
     threads: int | None = 1
     command: str = "regiongrasp synth"
+    mesh_dir: Path | None = None
+    units: str | None = None
 
     def check(self) -> tuple[int, int]:
         """InputError (one line, naming the option) for anything unusable; the shard (i, n)."""
@@ -54,6 +59,10 @@ class SynthJob:
         check_threads(self.threads)
         if not self.betas_std >= 0:
             raise InputError(f"--betas-std must be non-negative, got {self.betas_std}")
+        if self.mesh_dir is not None and self.split is not None:
+            raise InputError("--split picks library objects; it does not go with --mesh-dir")
+        if self.mesh_dir is None and self.units is not None:
+            raise InputError("--units goes with --mesh-dir (the library's objects are in metres)")
         out = Path(self.out)
         if out.exists() and not out.is_dir():
             raise InputError(f"--out {out} exists and is not a folder")
@@ -70,6 +79,7 @@ class SynthPlan:
     shard: tuple[int, int]
     config: object
     made: dict = field(default_factory=dict)
+    meshes: dict = field(default_factory=dict)  # with mesh_dir: {id: file} (`synth.meshdir.mesh_files`)
 
     @property
     def shard_objects(self) -> list[str]:
@@ -92,10 +102,17 @@ def plan_job(job: SynthJob) -> SynthPlan:
 
     if job.threads is not None:
         torch.set_num_threads(job.threads)
-    ids = library.object_ids(job.split)
+    meshes = {}
+    if job.mesh_dir is not None:
+        from regiongrasp_cli.synth.meshdir import mesh_files
+
+        meshes = mesh_files(job.mesh_dir, job.units or "m")
+        ids, source = list(meshes), f"--mesh-dir {job.mesh_dir}"
+    else:
+        ids, source = library.object_ids(job.split or "train"), f"split {job.split or 'train'!r}"
     if job.objects:
         if job.objects > len(ids):
-            raise InputError(f"--objects {job.objects}: split {job.split!r} has only {len(ids)} objects")
+            raise InputError(f"--objects {job.objects}: {source} has only {len(ids)} objects")
         ids = ids[:job.objects]
     if job.poses:
         ids = posed_ids(ids, job.poses)
@@ -104,9 +121,12 @@ def plan_job(job: SynthJob) -> SynthPlan:
         batch_size=job.batch_size, max_candidates_factor=job.max_candidates_factor, seed=job.seed,
         optim=OptimConfig() if job.steps is None else OptimConfig(steps=job.steps), betas_std=job.betas_std,
     )
-    made = {"command": job.command, "split": job.split, "objects": ids, "poses": job.poses, "seed": job.seed, "version": __version__,
+    made = {"command": job.command, "split": None if job.mesh_dir else job.split or "train", "objects": ids,
+            "poses": job.poses, "seed": job.seed, "version": __version__,
             "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-    return SynthPlan(job, ids, shard, config, made)
+    if job.mesh_dir is not None:
+        made.update(mesh_dir=str(job.mesh_dir), units=job.units or "m")
+    return SynthPlan(job, ids, shard, config, made, meshes)
 
 
 def posed_ids(ids: list[str], poses: int) -> list[str]:
@@ -119,12 +139,22 @@ def posed_ids(ids: list[str], poses: int) -> list[str]:
 
 def run_job(plan: SynthPlan, progress: Callable | None = None):
     """Synthesise the plan's shard into its folder (resumable); `synth.run.RunSummary`.
-    progress(event, **info) as `synth.run.run_synth`."""
+    progress(event, **info) as `synth.run.run_synth`; with a mesh folder first
+    ("prepare", done=, total=) as each of the shard's meshes is made a solid."""
     from regiongrasp_cli.synth import library
     from regiongrasp_cli.synth.run import run_synth
 
-    return run_synth(Path(plan.job.out), plan.object_ids, library.object_geometry, plan.config, shard=plan.shard,
-                     made=plan.made, progress=progress)
+    out = Path(plan.job.out)
+    if plan.job.mesh_dir is None:
+        return run_synth(out, plan.object_ids, library.object_geometry, plan.config, shard=plan.shard,
+                         made=plan.made, progress=progress)
+    from regiongrasp_cli.synth.meshdir import MeshDir, manifest_objects
+
+    meshes = MeshDir(plan.meshes, plan.job.units or "m")
+    meshes.prepare(plan.shard_objects, out,
+                   progress=(lambda done, total: progress("prepare", done=done, total=total)) if progress else None)
+    return run_synth(out, plan.object_ids, meshes.geometry, plan.config, shard=plan.shard, made=plan.made,
+                     progress=progress, manifest_extra=lambda: manifest_objects(out))
 
 
 def summary_json(summary) -> dict:

@@ -12,6 +12,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -114,13 +115,16 @@ def run_synth(
     hand_name: str = "open",
     made: dict | None = None,
     progress=None,
+    manifest_extra: Callable[[], dict] | None = None,
 ) -> RunSummary:
     """Synthesise the shard's objects into `out` (resumable), then write its shard file and
     the manifest.
 
     object_ids: the full object list (all shards); geometry(id) -> (mesh, convex parts) or
     (mesh, convex parts, sdf grid) (without a grid, `Scene.build` makes one);
-    progress(event, **info): optional callback ("object_start", "batch", "object_done").
+    progress(event, **info): optional callback ("object_start", "batch", "object_done");
+    manifest_extra() -> more manifest keys, read when the manifest is written (e.g. the
+    "objects" of a mesh folder's dataset, `synth.meshdir.manifest_objects`).
     """
 
     from regiongrasp_cli.fitting.hand import FitHand
@@ -187,7 +191,7 @@ def run_synth(
         "synth_seconds": float(sum(r["synth_seconds"] for r in reports)),
         "candidates": int(sum(r["candidates"] for r in reports)),
     })
-    write_manifest(out, hand.hand_id, made, dict(_QUALITY_DOCS))
+    write_manifest(out, hand.hand_id, made, dict(_QUALITY_DOCS), manifest_extra() if manifest_extra else None)
     return RunSummary(str(out), len(ids), done_before, int(len(accepted["object_id"])), int(len(failed)), rates,
                       time.perf_counter() - t0, synth_seconds)
 

@@ -33,7 +33,9 @@ from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_
 from regiongrasp_cli.train.config import RunConfig
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
-from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, check_extension, dist_info, lr_factor, open_run
+from regiongrasp_cli.train.run import (
+    CsvLog, StepCallback, Stopper, check_extension, dist_info, lr_factor, open_run, step_note,
+)
 
 LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "prior_contact", "val_cr", "seconds"]
 VAL_SEED = 1234
@@ -85,13 +87,13 @@ class Trainer:
     """Holds the model, the data and the state of one training run."""
 
     def __init__(self, config: RunConfig, data: TrainingSet, hand: HandSpec, run_dir: str | os.PathLike,
-                 *, device: str | torch.device = "cpu", progress: bool = True):
+                 *, device: str | torch.device = "cpu", progress: StepCallback | None = None):
         self.config = config
         self.run_dir = Path(run_dir)
         self.device = torch.device(device)
         self.hand = hand
         self.rank, self.world = dist_info()
-        self.progress = progress and self.rank == 0
+        self.progress = progress if self.rank == 0 else None
         tc = config.train
         if data.hand_id and data.hand_id != hand.hand_id:
             raise InputError(f"the dataset was made with hand {data.hand_id!r}, training uses {hand.hand_id!r}")
@@ -310,7 +312,9 @@ class Trainer:
         losses: list[float] = []
         start_step = self.step
         t0 = time.perf_counter()
-        with Stopper() as stopper, StepProgress(self.progress, self.total_steps, self.step) as bar:
+        if self.progress:
+            self.progress(self.step, self.total_steps, "")
+        with Stopper() as stopper:
             while self.step < self.total_steps:
                 epoch, offset = divmod(self.step, self.steps_per_epoch)
                 for rows in self.epoch_batches(epoch)[offset:]:
@@ -333,7 +337,8 @@ class Trainer:
                                    "penetration": f"{parts['penetration']:.6f}" if "penetration" in parts else "",
                                    **{k: f"{parts[k]:.6f}" if k in parts else "" for k in ("prior_region", "prior_penetration", "prior_pose", "prior_contact")},
                                    "val_cr": val_cr, "seconds": f"{time.perf_counter() - t0:.1f}"})
-                    bar(self.step, parts["loss"], self.best_val_cr)
+                    if self.progress:
+                        self.progress(self.step, self.total_steps, step_note(parts["loss"], self.best_val_cr))
                     if tc.checkpoint_every and self.step % tc.checkpoint_every == 0:
                         self.save()
                     stop = stopper.requested or (stop_after is not None and self.step - start_step >= stop_after)
@@ -360,11 +365,12 @@ class Trainer:
 
 def run_training(config: RunConfig, dataset_dir: str | os.PathLike, run_dir: str | os.PathLike, *,
                  resume: bool = False, hand: HandSpec | None = None, region_fn=None, object_loader=None,
-                 device: str = "cpu", progress: bool = True, stop_after: int | None = None,
+                 device: str = "cpu", progress: StepCallback | None = None, stop_after: int | None = None,
                  max_steps: int | None = None) -> TrainResult:
     """Load data, build or restore a Trainer, and fit. `resume=True` takes the run folder's
     config and latest checkpoint; `max_steps` replaces train.max_steps (with `resume`: extends
-    the run, finished or not; the cosine schedule then spans the new total)."""
+    the run, finished or not; the cosine schedule then spans the new total); progress(step,
+    total, note) after each step (`train.run.StepCallback`)."""
     from regiongrasp_cli.train.dataset import default_region_fn, load_training_data
     from regiongrasp_cli.train.handspec import load_hand_spec
 

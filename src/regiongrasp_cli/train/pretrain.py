@@ -29,7 +29,9 @@ from regiongrasp_cli.model.weights import save_weights
 from regiongrasp_cli.points.patches import group_patches
 from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
 from regiongrasp_cli.train.config import RunConfig
-from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, check_extension, dist_info, lr_factor, open_run
+from regiongrasp_cli.train.run import (
+    CsvLog, StepCallback, Stopper, check_extension, dist_info, lr_factor, open_run, step_note,
+)
 
 FIELDS = ["step", "epoch", "lr", "loss", "val_loss", "seconds"]
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
@@ -105,14 +107,15 @@ def load_clouds(source: str | os.PathLike, num_points: int, seed: int = 0) -> tu
 
 
 class Pretrainer:
-    def __init__(self, config: RunConfig, clouds: np.ndarray, run_dir: str | os.PathLike, *, progress: bool = True,
+    def __init__(self, config: RunConfig, clouds: np.ndarray, run_dir: str | os.PathLike, *,
+                 progress: StepCallback | None = None,
                  source_hash: str = "", device: str | torch.device = "cpu"):
         self.config = config
         self.device = torch.device(device)
         pc = config.pretrain
         self.run_dir = Path(run_dir)
         self.rank, self.world = dist_info()
-        self.progress = progress and self.rank == 0
+        self.progress = progress if self.rank == 0 else None
         k = len(clouds)
         rng = np.random.default_rng(pc.seed)
         order = rng.permutation(k)
@@ -208,7 +211,9 @@ class Pretrainer:
         start = self.step
         t0 = time.perf_counter()
         val = float("nan")
-        with Stopper() as stopper, StepProgress(self.progress, self.total_steps, self.step, "pretrain") as bar:
+        if self.progress:
+            self.progress(self.step, self.total_steps, "")
+        with Stopper() as stopper:
             while self.step < self.total_steps:
                 epoch, offset = divmod(self.step, self.steps_per_epoch)
                 stop = False
@@ -225,7 +230,8 @@ class Pretrainer:
                     if log and (self.step % pc.log_every == 0 or val_text):
                         log.write({"step": self.step, "epoch": epoch, "lr": f"{self.optimizer.param_groups[0]['lr']:.3e}",
                                    "loss": f"{loss:.6f}", "val_loss": val_text, "seconds": f"{time.perf_counter() - t0:.1f}"})
-                    bar(self.step, loss, -1.0)
+                    if self.progress:
+                        self.progress(self.step, self.total_steps, step_note(loss))
                     stop = stopper.requested or (stop_after is not None and self.step - start >= stop_after)
                     if self.world > 1:
                         flag = torch.tensor([1.0 if stop else 0.0])
@@ -244,10 +250,10 @@ class Pretrainer:
 
 
 def run_pretraining(config: RunConfig, source: str | os.PathLike, run_dir: str | os.PathLike, *,
-                    resume: bool = False, progress: bool = True, stop_after: int | None = None,
+                    resume: bool = False, progress: StepCallback | None = None, stop_after: int | None = None,
                     device: str = "cpu", max_steps: int | None = None) -> PretrainResult:
     """Load the clouds, build or restore a Pretrainer, and fit; `resume` and `max_steps` as in
-    `loop.run_training` (on pretrain.max_steps)."""
+    `loop.run_training` (on pretrain.max_steps), and `progress` too."""
     import hashlib
 
     run_dir = Path(run_dir)

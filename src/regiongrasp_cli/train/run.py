@@ -1,7 +1,7 @@
 """Run plumbing shared by `regiongrasp train` (`loop`) and `regiongrasp pretrain` (`pretrain`):
 opening a run folder (fresh or resumed), the torchrun process group, SIGINT/SIGTERM turned
-into a stop between steps, the CSV log, the progress bar on stderr and the learning-rate
-schedule."""
+into a stop between steps, the CSV log, the step reports (`StepCallback`: the command
+draws them as a progress bar) and the learning-rate schedule."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import csv
 import math
 import os
 import signal
-import sys
 from pathlib import Path
+from typing import Callable
 
 import torch
 import torch.distributed as dist
@@ -91,34 +91,14 @@ class CsvLog:
             csv.DictWriter(f, fieldnames=self.fields).writerow(row)
 
 
-class StepProgress:
-    """Rich progress on stderr, transient; silent when disabled or stderr is not a TTY."""
+# progress(step, total_steps, note): what training and pretraining report after each step
+# (note: the loss, and the best validation CR once there is one); the command draws the bar.
+StepCallback = Callable[[int, int, str], None]
 
-    def __init__(self, enabled: bool, total: int, done: int, label: str = "train"):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.total, self.done, self.label = total, done, label
 
-    def __enter__(self):
-        if not self.enabled:
-            return lambda *a: None
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self._p = Progress(TextColumn(self.label), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                           TextColumn("{task.fields[info]}"), TimeRemainingColumn(),
-                           console=Console(stderr=True), transient=True)
-        self._p.__enter__()
-        task = self._p.add_task("train", total=self.total, completed=self.done, info="")
-
-        def update(step: int, loss: float, best: float) -> None:
-            info = f"loss {loss:.4f}" + (f"  best CR {best:.3f}" if best >= 0 else "")
-            self._p.update(task, completed=step, info=info)
-
-        return update
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self._p.__exit__(*exc)
+def step_note(loss: float, best_val_cr: float = -1.0) -> str:
+    """The note of a step's progress report: 'loss 0.1234  best CR 0.567'."""
+    return f"loss {loss:.4f}" + (f"  best CR {best_val_cr:.3f}" if best_val_cr >= 0 else "")
 
 
 def check_extension(step: int, total_steps: int) -> None:
