@@ -5,6 +5,10 @@ Nothing is written in place: a file (`atomic_path`, `atomic_write_bytes`, `atomi
 folder (`atomic_folder`) is written next to its target under a temporary name and renamed
 over it, so an interrupted run never leaves a half-written file and a concurrent one never
 sees one. A full disk or unwritable folder is one InputError line; nothing is left behind.
+
+Positions far from their origin for their size (`far_from_origin`: a mesh 1,000 km out) keep
+their precision in every file written here: float64 in npz and PLY, 17 digits in OBJ, and a
+GLB node translation in float64 with float32 positions relative to it.
 """
 
 from __future__ import annotations
@@ -21,12 +25,42 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 
+FLOAT32_REACH = 16.0
+"""float32 positions keep a millionth of an object's size (2**-24 x 16 < 1e-6) within 16 of its
+sizes (bounding-box diagonals) from the origin; farther out, they are written in float64."""
 
-def check_output_file(path: str | Path, overwrite: bool, option: str = "--out") -> Path:
-    """Refuse, before any work, an output file that exists (without overwrite) or cannot be written."""
+
+def far_from_origin(points: np.ndarray) -> bool:
+    """Whether (..., 3) positions lie farther than FLOAT32_REACH of their own sizes from the
+    origin, so that float32 would lose more than a millionth of their size."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if not len(p):
+        return False
+    size = float(np.linalg.norm(np.ptp(p, axis=0)))
+    return float(np.abs(p).max()) > FLOAT32_REACH * size
+
+
+def position_dtype(points: np.ndarray) -> type:
+    """np.float32 for positions near their origin (`far_from_origin`), else np.float64."""
+    return np.float64 if far_from_origin(points) else np.float32
+
+
+def obj_float_format(vertices: np.ndarray) -> str:
+    """The printf format of one OBJ coordinate of (V, 3) `vertices`: float32's 7 significant
+    digits, or float64's 17 for positions `far_from_origin`."""
+    return "%.17g" if far_from_origin(vertices) else "%.7g"
+
+
+def check_output_file(path: str | Path, overwrite: bool, option: str = "--out",
+                      suffix: tuple[str, str] | None = None) -> Path:
+    """Refuse, before any work, an output file that exists (without overwrite) or cannot be
+    written. suffix: (".ply", "a PLY point cloud"), the one file format written there; a
+    name with another suffix is refused rather than given bytes it does not name."""
     path = Path(path)
     if path.is_dir():
         raise InputError(f"{option} {path} is a directory; give a file name")
+    if suffix is not None:
+        check_suffix(path, *suffix, option=option)
     if path.exists() and not overwrite:
         raise InputError(f"{option} {path} already exists; pass --overwrite to replace it")
     parent = path.parent if str(path.parent) else Path(".")
@@ -34,6 +68,16 @@ def check_output_file(path: str | Path, overwrite: bool, option: str = "--out") 
         raise InputError(f"{option} folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise InputError(f"{option} folder {parent} is not writable")
+    return path
+
+
+def check_suffix(path: str | Path, suffix: str, what: str, option: str = "--out") -> Path:
+    """InputError unless `path` ends in `suffix` (".png"), the format `what` ("a PNG image")
+    written there: a name must not promise a format its bytes are not."""
+    path = Path(path)
+    if path.suffix.lower() != suffix:
+        raise InputError(f"{option} {path}: this writes {what}, not {path.suffix or 'a file without a suffix'}; "
+                         f"give a {suffix} file name")
     return path
 
 
@@ -193,16 +237,19 @@ def atomic_folder(path: str | Path, overwrite: bool = False, *, prefix: str | No
 
 
 def point_cloud_ply(points: np.ndarray, normals: np.ndarray, colors: np.ndarray) -> bytes:
-    """A binary little-endian PLY of (N, 3) points, (N, 3) normals and (N, 3) uint8 colours."""
+    """A binary little-endian PLY of (N, 3) points, (N, 3) normals and (N, 3) uint8 colours
+    (points in float32, or float64 when `far_from_origin`)."""
     n = len(points)
+    wide = far_from_origin(points)
+    kind = "double" if wide else "float"
     header = (
         "ply\nformat binary_little_endian 1.0\ncomment written by regiongrasp\n"
         f"element vertex {n}\n"
-        "property float x\nproperty float y\nproperty float z\n"
+        f"property {kind} x\nproperty {kind} y\nproperty {kind} z\n"
         "property float nx\nproperty float ny\nproperty float nz\n"
         "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
     )
-    row = np.dtype([("p", "<f4", 3), ("n", "<f4", 3), ("c", "u1", 3)])
+    row = np.dtype([("p", "<f8" if wide else "<f4", 3), ("n", "<f4", 3), ("c", "u1", 3)])
     body = np.empty(n, dtype=row)
     body["p"], body["n"], body["c"] = points, normals, colors
     return header.encode("ascii") + body.tobytes()
@@ -213,7 +260,9 @@ def scene_glb(parts: list[tuple[str, np.ndarray, np.ndarray | None, np.ndarray]]
 
     parts : (name, (V, 3) vertices, (F, 3) faces or None for a point cloud, (V, 4) uint8 RGBA
     vertex colours). Positions are float32, indices uint32, colours normalised uint8
-    (COLOR_0); no normals (viewers shade flat) and no materials (glTF's default). Parts given
+    (COLOR_0); no normals (viewers shade flat) and no materials (glTF's default). Parts
+    `far_from_origin` together are stored relative to their bounding box's centre, which each
+    node's translation (float64 JSON) adds back. Parts given
     the very same faces or colours array object share one accessor (every hand of a run).
     Written by numpy and json alone: trimesh's exporter costs its ~0.4 s import."""
     blobs: list[bytes] = []
@@ -236,9 +285,12 @@ def scene_glb(parts: list[tuple[str, np.ndarray, np.ndarray | None, np.ndarray]]
             shared[id(key)] = len(accessors) - 1
         return len(accessors) - 1
 
+    everything = np.concatenate([np.asarray(p[1], dtype=np.float64).reshape(-1, 3) for p in parts]) if parts else np.zeros((0, 3))
+    origin = (everything.min(axis=0) + everything.max(axis=0)) / 2.0 if far_from_origin(everything) else None
     meshes, nodes = [], []
     for name, vertices, faces, rgba in parts:
-        pos = np.asarray(vertices, dtype="<f4").reshape(-1, 3)
+        pos = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+        pos = (pos if origin is None else pos - origin).astype("<f4")
         primitive: dict = {"attributes": {
             "POSITION": add(pos, {"componentType": 5126, "type": "VEC3", "count": len(pos),
                                   "min": pos.min(axis=0).tolist(), "max": pos.max(axis=0).tolist()}),
@@ -254,7 +306,8 @@ def scene_glb(parts: list[tuple[str, np.ndarray, np.ndarray | None, np.ndarray]]
                                              "max": [int(idx.max())] if len(idx) else [0]}, key=faces)
             primitive["mode"] = 4  # TRIANGLES
         meshes.append({"name": name, "primitives": [primitive]})
-        nodes.append({"name": name, "mesh": len(meshes) - 1})
+        nodes.append({"name": name, "mesh": len(meshes) - 1,
+                      **({} if origin is None else {"translation": origin.tolist()})})
     doc = {
         "asset": {"version": "2.0", "generator": "regiongrasp"},
         "scene": 0, "scenes": [{"nodes": list(range(len(nodes)))}],

@@ -12,12 +12,38 @@ DEFAULT_WEIGHTS = "regiongrasp-open-cpu.safetensors"
 
 
 def cache_dir() -> Path:
-    """The user cache folder (REGIONGRASP_CACHE, else XDG_CACHE_HOME/regiongrasp, else ~/.cache)."""
+    """The user cache folder (REGIONGRASP_CACHE, else XDG_CACHE_HOME/regiongrasp, else
+    ~/.cache/regiongrasp). InputError naming the variable when the path, or a folder on the
+    way to it, is a file: the cache could never be made there."""
     env = os.environ.get("REGIONGRASP_CACHE")
     if env:
-        return Path(env).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "regiongrasp"
+        path, source = Path(env).expanduser(), f"REGIONGRASP_CACHE={env}"
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = xdg or os.path.join(os.path.expanduser("~"), ".cache")
+        path = Path(base) / "regiongrasp"
+        source = f"XDG_CACHE_HOME={xdg}" if xdg else f"the cache folder {path}"
+    _check_folder_path(path, source)
+    return path
+
+
+def _check_folder_path(path: Path, source: str) -> None:
+    """InputError if `path` or its nearest existing parent is something other than a folder."""
+    probe = path
+    while True:
+        try:
+            is_dir = probe.is_dir()
+            exists = is_dir or probe.exists()
+        except OSError:  # unreadable on the way: the writers report it when they try
+            return
+        if exists:
+            if not is_dir:
+                where = "is a file" if probe == path else f"cannot hold a folder: {probe} is a file"
+                raise InputError(f"{source}: {where}, not a folder; point it at a folder (or unset it)")
+            return
+        if probe.parent == probe:
+            return
+        probe = probe.parent
 
 
 def weights_dirs() -> list[Path]:

@@ -60,6 +60,11 @@ def _flat_obj(tmp_path):
     return p
 
 
+def _existing(path):
+    path.write_bytes(b"ply\n")
+    return path
+
+
 def _corrupt_glb(tmp_path):
     p = tmp_path / "bad.glb"
     p.write_bytes(b"glTF\x02\x00\x00\x00\xff\xff\x00")
@@ -100,7 +105,8 @@ BAD = {
     "zero region size": (lambda t, b: [b, *CENTRE, "--region-size", "0"], "positive"),
     "region above patch count": (lambda t, b: [b, *CENTRE, "--region-size", "200"], "larger than"),
     "bad units": (lambda t, b: [b, *CENTRE, "--units", "ft"], "--units"),
-    "output exists": (lambda t, b: [b, *CENTRE, "--out", b], "already exists"),
+    "output exists": (lambda t, b: [b, *CENTRE, "--out", _existing(t / "old.ply")], "already exists"),
+    "output named .obj": (lambda t, b: [b, *CENTRE, "--out", t / "r.obj"], "writes a PLY point cloud, not .obj"),
     "output folder missing": (lambda t, b: [b, *CENTRE, "--out", t / "no" / "r.ply"], "does not exist"),
     "output is a folder": (lambda t, b: [b, *CENTRE, "--out", t], "is a directory"),
 }

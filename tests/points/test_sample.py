@@ -12,7 +12,7 @@ from tests.conftest import surface_distance
 def test_count_on_surface_and_outward_normals(sphere_mesh):
     sample = sample_surface(sphere_mesh, 2048, seed=0)
     assert sample.points.shape == (2048, 3) and sample.normals.shape == (2048, 3)
-    assert sample.points.dtype == np.float32
+    assert sample.points.dtype == np.float64  # float64: where the mesh sits costs no precision
     assert surface_distance(sphere_mesh, sample.points).max() < 1e-6
     radial = sample.points / np.linalg.norm(sample.points, axis=1, keepdims=True)
     assert (radial * sample.normals).sum(1).min() > 0.95

@@ -50,6 +50,29 @@ def test_sizes_are_bounded_with_the_limit_named():
     assert json_depth({"a": [1, {"b": 2}]}) == 3
 
 
+def test_npz_arrays_are_bounded_before_they_inflate(tmp_path):
+    """check_npz judges from the zip directory and the .npy headers, so a member past the
+    limit is refused without inflating it; within the limits the file passes."""
+    import numpy as np
+
+    from regiongrasp_cli.limits import MAX_NPZ_ARRAY_BYTES, check_npz
+    from tests.reliability.bad_inputs import npz_lying_header
+
+    path = tmp_path / "a.npz"
+    np.savez_compressed(path, big=np.zeros(2**19), small=np.zeros(10))  # 4 MiB of zeros, 8 KiB on disk
+    check_npz(path)
+    with pytest.raises(InputError, match=r"array 'big' would inflate to 4 MiB; the limit is 1 MiB"):
+        check_npz(path, array_limit=2**20)
+    with pytest.raises(InputError, match="would inflate to more than 3 MiB, the limit"):
+        check_npz(path, total_limit=3 * 2**20)
+    lying = npz_lying_header(tmp_path / "b.npz", {"small": np.zeros(3)}, "big", (2**40,))
+    with pytest.raises(InputError, match=f"array 'big' would inflate to {2**42 // 2**20} MiB; "
+                                         f"the limit is {MAX_NPZ_ARRAY_BYTES // 2**20} MiB"):
+        check_npz(lying)
+    (tmp_path / "c.npz").write_bytes(b"not a zip")
+    check_npz(tmp_path / "c.npz")  # np.load reports what it is
+
+
 def test_cli_overwrite_keeps_a_non_run_folder(tmp_path):
     from typer.testing import CliRunner
 

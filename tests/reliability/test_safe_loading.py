@@ -12,7 +12,7 @@ import pytest
 import trimesh
 
 from regiongrasp_cli.errors import InputError
-from tests.reliability.test_bad_inputs import Boom, evil_pickle
+from tests.reliability.bad_inputs import Boom, evil_pickle
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "regiongrasp_cli"
 
@@ -38,6 +38,17 @@ def test_no_unrestricted_unpickler_in_the_source():
                         r"import dill|import joblib|import cloudpickle", r"np\.load\((?![^)]*allow_pickle=False)"):
             bad += [f"{path.relative_to(SRC)}: {m.group(0)}" for m in re.finditer(pattern, text)]
     assert bad == []
+
+
+def test_every_npz_reader_bounds_its_arrays_first():
+    """Each np.load in the source follows a limits.check_npz of the same file (zip bombs)."""
+    unchecked = []
+    for path in SRC.rglob("*.py"):
+        lines = path.read_text().splitlines()
+        for i, line in enumerate(lines):
+            if "np.load(" in line and not any("check_npz(" in before for before in lines[max(0, i - 4):i]):
+                unchecked.append(f"{path.relative_to(SRC)}:{i + 1}")
+    assert unchecked == []
 
 
 @pytest.mark.parametrize("suffix", [".pt", ".pkl", ".safetensors"])

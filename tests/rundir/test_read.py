@@ -26,7 +26,10 @@ def test_written_folder_reads_back(run):
     arrays = read_arrays(folder, ("vertices", "object_points"))
     loaded = load_run(folder)
     assert loaded.num_grasps == len(grasps) and not loaded.is_point_cloud
-    np.testing.assert_allclose(loaded.vertices, arrays["vertices"] * float(arrays["unit_scale"]))
+    # a mesh near its origin stays where it is (tests/reliability/test_far_meshes.py: a far one)
+    np.testing.assert_array_equal(loaded.origin, np.zeros(3))
+    np.testing.assert_allclose(loaded.vertices + loaded.origin, arrays["vertices"] * float(arrays["unit_scale"]))
+    np.testing.assert_allclose(loaded.points + loaded.origin, arrays["object_points"] * float(arrays["unit_scale"]))
     np.testing.assert_array_equal(loaded.region_point_ids, grasps.region.point_ids)
     assert find_runs([folder.parent]) == [folder]
 

@@ -25,10 +25,11 @@ def render(
     from regiongrasp_cli.cli._common import require_positive
     from regiongrasp_cli.outputs import check_output_file
 
+    from regiongrasp_cli.view.render import PNG, render_sheet
+
     require_positive(cols, "--cols")
     if out is not None:
-        check_output_file(out, overwrite)
-    from regiongrasp_cli.view.render import render_sheet
+        check_output_file(out, overwrite, suffix=PNG)
 
     sheet = render_sheet(outdir, out, cols=cols, tile_px=tile_px)
     if json_out:

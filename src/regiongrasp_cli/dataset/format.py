@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import check_npz
 from regiongrasp_cli.outputs import atomic_savez, atomic_write_bytes
 
 FORMAT = "regiongrasp-grasps/1"
@@ -121,6 +122,7 @@ def read_npz(path: Path) -> dict:
     """Every array of an npz file, refusing pickled objects (one-line InputError)."""
     import zipfile
 
+    check_npz(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             return {k: z[k] for k in z.files}

@@ -73,6 +73,7 @@ class Scene:
 
         v = np.asarray(vertices, dtype=np.float64)
         f = np.asarray(faces, dtype=np.int64)
+        sample_points = np.asarray(sample_points, dtype=np.float32)  # the fits' dtype (an object frame)
         pts = torch.from_numpy(np.ascontiguousarray(sample_points))
         sub = farthest_point_sample(pts[None], min(penetration_points, len(pts)))[0]
         mesh = trimesh.Trimesh(v, f, process=False)

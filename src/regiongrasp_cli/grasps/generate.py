@@ -44,7 +44,7 @@ class RegionRequest:
     def label(self) -> str:
         if self.point_index is not None:
             return f"vertex {self.point_index}"
-        return "centre " + ",".join(f"{v:g}" for v in self.center)
+        return "centre " + ",".join(f"{v:.10g}" for v in self.center)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import check_npz
 
 OPEN_HAND = Path(__file__).resolve().parent / "assets" / "open_hand.npz"
 OPEN_HAND_ID = "open-hand-v1"
@@ -133,6 +134,7 @@ def read_asset(path: str | os.PathLike) -> HandAsset:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"hand asset not found: {path}")
+    check_npz(path)
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import check_npz
 from regiongrasp_cli.outputs import save_cache_npz
 
 
@@ -95,6 +96,7 @@ class ObjectGeometry:
         occ = None
         if cache_file is not None and os.path.isfile(cache_file):
             try:
+                check_npz(cache_file)
                 with np.load(cache_file, allow_pickle=False) as z:
                     occ = ObjectOccupancy.from_arrays({k: z[k] for k in z.files})
                 if occ.pitch != pitch:

@@ -10,6 +10,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import RegionGraspWarning
 from regiongrasp_cli.geometry.hull import capped_hull_points
+from regiongrasp_cli.limits import check_npz
 from regiongrasp_cli.metrics.options import MetricsOptions
 from regiongrasp_cli.outputs import save_cache_npz
 from regiongrasp_cli.rundir.read import RunInput
@@ -57,6 +58,7 @@ def _object_shape(run: RunInput, hull_only: bool):
     cache = shape_cache_file(run, hull_only)
     if cache.is_file():
         try:
+            check_npz(cache)
             with np.load(cache, allow_pickle=False) as z:
                 return ObjectShape.from_arrays({k: z[k] for k in z.files})
         except Exception:  # zipfile/numpy errors, a refused pickle, missing keys: rebuilt below

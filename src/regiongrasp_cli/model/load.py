@@ -10,7 +10,7 @@ import torch
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.model.config import ModelConfig, model_config_from_text
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
-from regiongrasp_cli.model.weights import load_weights
+from regiongrasp_cli.model.weights import load_state_into, load_weights
 
 
 @dataclass(frozen=True)
@@ -29,9 +29,6 @@ def load_trained(path: str | os.PathLike, device: str | torch.device = "cpu") ->
         raise InputError(f"{path} does not hold RegionGrasp-CVAE weights (holds {meta.get('holds', 'unknown')!r})")
     config = model_config_from_text(meta["config"])
     model = RegionGraspCVAE(config, num_betas=int(meta.get("num_betas", "0")))
-    try:
-        model.load_state_dict(state)
-    except RuntimeError as exc:
-        raise InputError(f"{path}: weights do not match their config ({str(exc).splitlines()[0]})") from None
+    load_state_into(model, state, path, "weights do not match their config")
     idx = torch.tensor([int(i) for i in meta.get("hand_point_idx", "").split(",") if i], dtype=torch.long)
     return TrainedModel(model.to(device).eval(), config, meta.get("hand_id", ""), idx, meta)

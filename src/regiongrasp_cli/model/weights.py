@@ -46,6 +46,48 @@ def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict
         raise InputError(f"{path} is not a readable safetensors file ({exc})") from None
 
 
+def state_mismatch(module: torch.nn.Module, state: dict[str, torch.Tensor]) -> str | None:
+    """What keeps `state` from loading into `module`, naming the first tensor at fault (in the
+    module's order; then tensors the module lacks), or None when it fits: a tensor missing,
+    of another shape, or of a kind that does not cast. A floating parameter takes any floating
+    dtype (float16 bundles are cast up), never integers or booleans; any other tensor (an
+    index buffer) must have its own dtype. `load_state_dict` would cast an int32 or bool
+    tensor into a float parameter without a word."""
+    expected = module.state_dict()
+    problems = []
+    for name, want in expected.items():
+        got = state.get(name)
+        if got is None:
+            problems.append(f"tensor {name!r} is missing")
+        elif not isinstance(got, torch.Tensor):
+            problems.append(f"{name!r} is a {type(got).__name__}, not a tensor")
+        elif tuple(got.shape) != tuple(want.shape):
+            problems.append(f"tensor {name!r} is {tuple(got.shape)}, the model's is {tuple(want.shape)}")
+        elif (got.is_floating_point() != want.is_floating_point()
+              or (not want.is_floating_point() and got.dtype != want.dtype)):
+            problems.append(f"tensor {name!r} is {str(got.dtype).removeprefix('torch.')}, "
+                            f"the model's is {str(want.dtype).removeprefix('torch.')}")
+    problems += [f"tensor {name!r} is not in the model" for name in state if name not in expected]
+    if not problems:
+        return None
+    return problems[0] + (f"; {len(problems) - 1} more" if len(problems) > 1 else "")
+
+
+def load_state_into(module: torch.nn.Module, state: dict[str, torch.Tensor], path: str | os.PathLike,
+                    what: str) -> None:
+    """`module.load_state_dict(state)` after `state_mismatch`: InputError '<path>: <what>
+    (<the first mismatch>)' when it does not fit."""
+    problem = state_mismatch(module, state)
+    if problem is None:
+        try:
+            module.load_state_dict(state)
+        except RuntimeError as exc:  # what state_mismatch does not foresee: its first specific line
+            lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+            problem = lines[1] if len(lines) > 1 else lines[0] if lines else type(exc).__name__
+    if problem is not None:
+        raise InputError(f"{path}: {what} ({problem})")
+
+
 def weights_label(path: str | os.PathLike, meta: dict[str, str]) -> str:
     """'<file name>:<step>': where loaded weights came from, as training metadata records it."""
     return f"{Path(path).name}:{meta.get('step', '?')}"
@@ -59,10 +101,7 @@ def load_o_enc_into(o_enc: torch.nn.Module, path: str | os.PathLike) -> str:
     sub = {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
     if not sub:
         raise InputError(f"{path} holds no O-Enc weights")
-    try:
-        o_enc.load_state_dict(sub)
-    except RuntimeError as exc:
-        raise InputError(f"{path}: O-Enc weights do not match model.o_enc ({str(exc).splitlines()[0]})") from None
+    load_state_into(o_enc, sub, path, "O-Enc weights do not match model.o_enc")
     return weights_label(path, meta)
 
 
@@ -70,8 +109,5 @@ def load_model_into(model: torch.nn.Module, path: str | os.PathLike) -> str:
     """Load whole-model weights (float16 bundles are cast up) into `model`; returns `weights_label`."""
     state, meta = load_weights(path)
     state = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
-    try:
-        model.load_state_dict(state)
-    except RuntimeError as exc:
-        raise InputError(f"{path}: weights do not match this config's model ({str(exc).splitlines()[0]})") from None
+    load_state_into(model, state, path, "weights do not match this config's model")
     return weights_label(path, meta)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import MAX_SEED
 
 SPLITS = ("train", "val", "test", "ood")
 LIBRARY_SEEDS = 250
@@ -66,12 +67,19 @@ def split_of(object_id: str, family: str, single: bool = False) -> str:
     return "train" if bucket < 800 else "val" if bucket < 900 else "test"
 
 
+def _number(text: str, object_id: str, what: str) -> int:
+    """An id's ASCII decimal `text` as an int within 0..MAX_SEED (it seeds a generator)."""
+    if len(text) > len(str(MAX_SEED)) or int(text) > MAX_SEED:
+        raise InputError(f"bad object id {object_id[:60]!r}: the {what} must be 0..{MAX_SEED}")
+    return int(text)
+
+
 def parse_id(object_id: str) -> tuple[str, int]:
-    """'mug-0042' -> ('mug', 42); InputError on anything else."""
+    """'mug-0042' -> ('mug', 42); InputError on anything else (a number past MAX_SEED too)."""
     family, sep, number = object_id.rpartition("-")
-    if not sep or not family or not number.isdigit():
-        raise InputError(f"bad object id {object_id!r}: expected <family>-<number>, e.g. mug-0042")
-    return family, int(number)
+    if not sep or not family or not (number.isascii() and number.isdigit()):
+        raise InputError(f"bad object id {object_id[:60]!r}: expected <family>-<number>, e.g. mug-0042")
+    return family, _number(number, object_id, "number")
 
 
 def make_id(family: str, index: int) -> str:
@@ -86,9 +94,9 @@ def split_pose(object_id: str) -> tuple[str, int | None]:
     base, sep, pose = object_id.partition("@")
     if not sep:
         return object_id, None
-    if not pose.startswith("p") or not pose[1:].isdigit():
-        raise InputError(f"bad object id {object_id!r}: a pose suffix is @p<number>, e.g. hammer-0003@p2")
-    return base, int(pose[1:])
+    if not pose.startswith("p") or not (pose[1:].isascii() and pose[1:].isdigit()):
+        raise InputError(f"bad object id {object_id[:60]!r}: a pose suffix is @p<number>, e.g. hammer-0003@p2")
+    return base, _number(pose[1:], object_id, "pose number")
 
 
 def _family_tables():

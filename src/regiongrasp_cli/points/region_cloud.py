@@ -49,7 +49,8 @@ def write_region_cloud(
         raise InputError(f"--num-points must be positive, got {num_points}")
     if region_size <= 0:
         raise InputError(f"--region-size must be positive, got {region_size}")
-    out = check_output_file(out if out is not None else Path(f"{mesh.stem}.region.ply"), overwrite)
+    out = check_output_file(out if out is not None else Path(f"{mesh.stem}.region.ply"), overwrite,
+                            suffix=(".ply", "a PLY point cloud"))
 
     import numpy as np
 

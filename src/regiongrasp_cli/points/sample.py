@@ -3,6 +3,10 @@
 Area-weighted random points (`oversample` x N of them, seeded), then farthest point sampling
 (fpsample) down to N: even coverage, and the same points for the same mesh and seed.
 A point cloud input is thinned by FPS alone; its normals are estimated if missing.
+
+Where the object sits does not matter: the geometry is moved to its bounding box's centre in
+float64 (`centred`) before sampling and FPS (which works in float32), and the points are moved
+back in float64; a mesh 1,000 km from its origin gives its points at the origin's precision.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from regiongrasp_cli.errors import InputError
 
 @dataclass(frozen=True, eq=False)
 class SurfaceSample:
-    """points : (N, 3) float32 metres in the mesh frame; normals : (N, 3) unit, outward
+    """points : (N, 3) float64 metres in the mesh frame; normals : (N, 3) float32 unit, outward
     where the mesh is consistently wound; face_ids : (N,) int64 source face, or None."""
 
     points: np.ndarray
@@ -24,7 +28,16 @@ class SurfaceSample:
     face_ids: np.ndarray | None
 
 
+def centred(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) points -> ((M, 3) float64 points minus their bounding box's centre, (3,) that
+    centre): what float32 maths may take without losing the points' precision."""
+    points = np.asarray(points, dtype=np.float64)
+    origin = (points.min(axis=0) + points.max(axis=0)) / 2.0
+    return points - origin, origin
+
+
 def _fps(points: np.ndarray, num_points: int) -> np.ndarray:
+    """FPS indices of (M, 3) points near the origin (`centred`: fpsample works in float32)."""
     import fpsample
 
     if len(points) == num_points:
@@ -77,7 +90,7 @@ def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int 
     a `LoadedMesh` surface via `resample`); no trimesh import is needed here."""
     if num_points <= 0:
         raise InputError(f"--num-points must be positive, got {num_points}")
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    vertices, origin = centred(mesh.vertices)
     faces = np.asarray(mesh.faces, dtype=np.int64)
     areas, face_normals = triangle_areas_normals(vertices, faces)
     if not areas.sum() > 0:
@@ -85,7 +98,7 @@ def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int 
     candidates, face_ids = sample_triangles(vertices, faces, num_points * oversample, seed, areas=areas)
     keep = _fps(candidates, num_points)
     return SurfaceSample(
-        points=np.asarray(candidates[keep], dtype=np.float32),
+        points=candidates[keep] + origin,
         normals=np.asarray(face_normals[face_ids[keep]], dtype=np.float32),
         face_ids=np.asarray(face_ids[keep], dtype=np.int64),
     )
@@ -113,11 +126,12 @@ def sample_point_cloud(points: np.ndarray, num_points: int = 2048, normals: np.n
         raise InputError(f"--num-points must be positive, got {num_points}")
     if len(points) < num_points:
         raise InputError(f"the point cloud has {len(points)} points, fewer than --num-points {num_points}")
+    points, origin = centred(points)
     keep = _fps(points, num_points)
     if normals is None:
         normals = estimate_normals(points)
     return SurfaceSample(
-        points=np.asarray(points[keep], dtype=np.float32),
+        points=points[keep] + origin,
         normals=np.asarray(normals[keep], dtype=np.float32),
         face_ids=None,
     )

@@ -94,3 +94,14 @@ def check_run_doc(doc, path: str | Path) -> dict:
             if "metrics" in g and not isinstance(g["metrics"], dict):
                 raise InputError(f"{path}: a grasp's 'metrics' must be an object")
     return doc
+
+
+def check_run_counts(doc: dict, arrays: dict[str, np.ndarray], folder: str | Path, vertices_key: str = "vertices") -> None:
+    """InputError when grasps.json's "grasps" list and grasps.npz's hands differ in number (a
+    folder pieced together from two runs): every grasp's metrics would land on another's hand."""
+    if not isinstance(doc.get("grasps"), list) or vertices_key not in arrays:
+        return
+    listed, held = len(doc["grasps"]), len(arrays[vertices_key])
+    if listed != held:
+        raise InputError(f"{folder}: grasps.json lists {listed} grasps, grasps.npz holds {held}; "
+                         "they are not one run's files")

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.limits import MAX_JSON_DEPTH, json_depth
-from regiongrasp_cli.rundir.check import check_run_arrays, check_run_doc
+from regiongrasp_cli.limits import MAX_JSON_DEPTH, check_npz, json_depth
+from regiongrasp_cli.outputs import far_from_origin
+from regiongrasp_cli.rundir.check import check_run_arrays, check_run_counts, check_run_doc
 from regiongrasp_cli.rundir.format import FORMAT, GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ
 
 
@@ -57,6 +58,7 @@ def read_arrays(folder: Path, required: Sequence[str], vertices_key: str = "vert
     path = Path(folder) / GRASPS_NPZ
     if not path.is_file():
         raise InputError(f"{folder} has no {GRASPS_NPZ} (is it the output folder of `regiongrasp generate`?)")
+    check_npz(path)  # bounded before anything is inflated
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
@@ -90,7 +92,10 @@ def read_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True, eq=False)
 class RunInput:
-    """One generate output folder, in metres.
+    """One generate output folder, in metres; a mesh far from its own origin for its size
+    (`outputs.far_from_origin`) moved to its centre: positions are the file frame's minus
+    `origin`, so the metrics' float32 maths (signed distances, the hand layer, simulation)
+    keep their precision.
 
     vertices : (K, V, 3); faces : (F, 3); sealed_faces : (F', 3); vertex_sets : name -> ids;
     points : (N, 3); region_point_ids : (P,); object_vertices : (Vo, 3) or None (point cloud);
@@ -98,7 +103,9 @@ class RunInput:
     or None; global_orient (K, 3), betas (K, B), transl (K, 3) metres: the other hand
     parameters, or None (the grip test poses the hand's joints from them); object_key : sha256 of the object file and its unit scale (or of the cloud);
     variant : "" for the folder's grasps, or the npz prefix of another set of hands of the
-    same run (`before_refine`: the sampled hands of a `generate --refine` run).
+    same run (`before_refine`: the sampled hands of a `generate --refine` run);
+    origin : (3,) float64 metres that every position here is relative to: zeros, or for a far
+    object its bounding-box centre in the file frame (of the mesh's vertices, or the cloud's points).
     """
 
     folder: Path
@@ -119,6 +126,7 @@ class RunInput:
     global_orient: np.ndarray | None = None
     betas: np.ndarray | None = None
     transl: np.ndarray | None = None
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def num_grasps(self) -> int:
@@ -142,6 +150,7 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
     data = read_arrays(folder, (vkey, "faces", "sealed_faces", "object_points", "region_point_ids", "vs_thumb_pulp"),
                        vertices_key=vkey)
     meta = read_doc(folder, required=False)
+    check_run_counts(meta, data, folder, vertices_key=vkey)
     scale = float(data.get("unit_scale", 1.0))  # checked positive and finite
     verts = np.asarray(data[vkey], dtype=np.float64) * scale
     if not np.isfinite(verts).all():
@@ -177,6 +186,11 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
                 f"{folder}: the object is a point cloud (no triangle faces in object.obj): contact, "
                 "penetration and simulation need a triangle mesh; pass --cloud-only for CR and diversity only"
             )
+    # A far object's centre, from its content alone (the caches keyed by `key` hold it centred).
+    basis = points if ov is None else ov
+    origin = (basis.min(axis=0) + basis.max(axis=0)) / 2.0 if far_from_origin(basis) else np.zeros(3)
+    verts, points = verts - origin, points - origin
+    ov = None if ov is None else ov - origin
     pkey = f"{variant}_hand_pose" if variant else "hand_pose"
     hand_pose = np.asarray(data[pkey], dtype=np.float64) if pkey in data else None
     jkey = f"{variant}_joint_limit_violation" if variant else "joint_limit_violation"
@@ -186,8 +200,10 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
               for name, k in (("global_orient", f"{variant}_global_orient" if variant else "global_orient"),
                               ("betas", "betas"),  # the hand's shape: shared by a run's variants
                               ("transl", f"{variant}_transl" if variant else "transl"))}
+    if params["transl"] is not None:
+        params["transl"] = params["transl"] - origin  # metres, like the vertices it moves
     return RunInput(folder, folder.name, verts, faces.astype(np.int64), sealed.astype(np.int64), sets, points,
-                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key, variant, **params)
+                    region.astype(np.int64), ov, of, hand_id, hand_pose, jlv, key, variant, **params, origin=origin)
 
 
 def find_runs(paths: Sequence[str | Path]) -> list[Path]:

@@ -1,6 +1,7 @@
 """Write a run folder (`rundir.content.RunContent`), all at once or not at all.
 
-Layout (in the input mesh's frame; meshes in its units, hand parameters in metres):
+Layout (in the input mesh's frame; meshes in its units, hand parameters in metres; positions
+float32, or float64 for a mesh far from its origin for its size, `outputs.far_from_origin`):
 
     grasps.json       tool version, command, seed, mesh path + sha256, units, hand model,
                       the region, and per grasp its parameters and metrics
@@ -28,7 +29,7 @@ import numpy as np
 
 from regiongrasp_cli.colors import ANCHOR_RGB8, HAND_RGB8, OBJECT_RGB8, REGION_RGB8
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply, scene_glb
+from regiongrasp_cli.outputs import atomic_folder, obj_float_format, point_cloud_ply, position_dtype, scene_glb
 from regiongrasp_cli.rundir.content import RunContent
 from regiongrasp_cli.rundir.format import (BEFORE_REFINE, FORMAT, GRASPS_JSON, GRASPS_NPZ, HANDS, OBJECT_OBJ,
                                            REGION_PLY, SCENE_GLB, hand_name)
@@ -150,7 +151,8 @@ def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str, face_rows: str
     """OBJ text of one mesh; `face_rows` = `_face_rows(faces)` when the caller has it (every
     hand of a run shares its faces)."""
     head = f"# {name}, written by regiongrasp\no {name}\n"
-    return (head + _rows("v %.7g %.7g %.7g\n", np.asarray(vertices, dtype=np.float64))
+    number = obj_float_format(vertices)
+    return (head + _rows(f"v {number} {number} {number}\n", np.asarray(vertices, dtype=np.float64))
             + (_face_rows(faces) if face_rows is None else face_rows))
 
 
@@ -198,15 +200,16 @@ def _arrays(grasps: RunContent) -> dict[str, np.ndarray]:
     """The grasps.npz arrays (input mesh frame; see the module doc)."""
     obj, hands = grasps.obj, grasps.hands
     points_file = obj.sample.points / obj.mesh.scale
+    position = position_dtype(obj.mesh.vertices)  # one dtype for every position of the run
     arrays = {
         "global_orient": hands.global_orient.astype(np.float32),
         "hand_pose": hands.hand_pose.astype(np.float32),
         "betas": hands.betas.astype(np.float32),
-        "transl": hands.transl.astype(np.float32),
-        "vertices": hands.vertices.astype(np.float32),
+        "transl": hands.transl.astype(position),
+        "vertices": hands.vertices.astype(position),
         "faces": grasps.faces.astype(np.int64),
         "sealed_faces": grasps.sealed_faces.astype(np.int64),
-        "object_points": points_file.astype(np.float32),
+        "object_points": points_file.astype(position),
         "object_normals": obj.sample.normals.astype(np.float32),
         "region_point_ids": grasps.region.point_ids.astype(np.int64),
         "region_patch_ids": grasps.region.patch_ids.astype(np.int64),
@@ -219,8 +222,8 @@ def _arrays(grasps: RunContent) -> dict[str, np.ndarray]:
         arrays.update({
             f"{BEFORE_REFINE}_global_orient": before.global_orient.astype(np.float32),
             f"{BEFORE_REFINE}_hand_pose": before.hand_pose.astype(np.float32),
-            f"{BEFORE_REFINE}_transl": before.transl.astype(np.float32),
-            f"{BEFORE_REFINE}_vertices": before.vertices.astype(np.float32),
+            f"{BEFORE_REFINE}_transl": before.transl.astype(position),
+            f"{BEFORE_REFINE}_vertices": before.vertices.astype(position),
         })
     if grasps.ranking:
         arrays["sample_index"] = np.array([r["sample_index"] for r in grasps.ranking], dtype=np.int64)

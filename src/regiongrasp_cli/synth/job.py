@@ -90,6 +90,9 @@ def plan_job(job: SynthJob) -> SynthPlan:
     from regiongrasp_cli.fitting.optimise import OptimConfig
     from regiongrasp_cli.synth.synthesise import SynthConfig
 
+    from regiongrasp_cli.objects.cache import objects_cache_dir
+
+    objects_cache_dir()  # the geometry cache every object goes through: a bad setting fails before any work
     if job.threads is not None:
         torch.set_num_threads(job.threads)
     ids = library.object_ids(job.split)

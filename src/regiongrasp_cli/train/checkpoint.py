@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.model.weights import load_weights, save_weights
+from regiongrasp_cli.model.weights import load_weights, save_weights, state_mismatch
 from regiongrasp_cli.outputs import atomic_folder, atomic_path, atomic_write_text
 
 
@@ -79,6 +79,9 @@ def restore_model_and_optimizer(path: str | os.PathLike, model: torch.nn.Module,
                                 weights: dict[str, torch.Tensor], state: dict, hint: str) -> None:
     """Load a checkpoint's weights and optimiser state; a checkpoint of another shape is one
     InputError (`hint` says what may differ, e.g. "another config or hand model?")."""
+    problem = state_mismatch(model, weights)
+    if problem is not None:
+        raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser ({hint}): {problem}")
     try:
         model.load_state_dict(weights)
         optimizer.load_state_dict(state["optimizer"])

@@ -19,6 +19,7 @@ import numpy as np
 
 from regiongrasp_cli.dataset.format import GraspArrays, read_grasp_dataset
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import check_npz
 from regiongrasp_cli.outputs import save_cache_npz
 
 # region_fn(points (N,3), normals (N,3), center_idx (G,), patch_idx (G,S), region_center (3,), R)
@@ -37,6 +38,7 @@ def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: in
         path = root / manifest["object_clouds"]
         if not path.is_file():
             raise InputError(f"{root}: object clouds file {path.name} is missing")
+        check_npz(path)
         clouds = np.load(path, allow_pickle=False)
 
         def from_npz(oid: str) -> tuple[np.ndarray, np.ndarray]:
@@ -66,7 +68,7 @@ def object_clouds_loader(root: str | os.PathLike, manifest: dict, num_points: in
             except InputError:
                 raise InputError(f"{root}: no geometry for object {oid!r} (not in the manifest, not a library id)") from None
         s = sample_surface(mesh, num_points=num_points, seed=seed)
-        return s.points, s.normals
+        return s.points.astype(np.float32), s.normals  # as object_clouds.npz gives them
 
     return from_mesh
 
@@ -213,9 +215,10 @@ def _load_region_cache(key: str | None, m: int, g: int, n: int):
     if not path.is_file():
         return None
     try:
+        check_npz(path)
         with np.load(path, allow_pickle=False) as f:
             mask, pts = f["region_mask"], f["region_points"]
-    except (OSError, ValueError, KeyError):
+    except (OSError, ValueError, KeyError, InputError):
         return None  # a damaged cache is rebuilt
     if mask.shape != (m, g) or pts.shape != (m, n):
         return None

@@ -22,6 +22,7 @@ from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 # The camera sits this far (degrees) off the region normal, tilted towards world up.
 VIEW_TILT_DEG = 55.0
 TILE_PX = 320
+PNG = (".png", "a PNG image")  # the one format written (`outputs.check_suffix`)
 ANCHOR_RADIUS_M = 0.0025
 CONTEXT_M = 0.08
 MAX_COLS = 8
@@ -165,9 +166,9 @@ def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, til
     from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
 
-    from regiongrasp_cli.outputs import atomic_write_bytes
+    from regiongrasp_cli.outputs import atomic_write_bytes, check_suffix
 
-    out = Path(out)
+    out = check_suffix(out, *PNG)
     indices = list(range(scene.num_grasps)) if grasps is None else list(grasps)
     if not indices:
         raise InputError(f"{scene.folder} has no grasps to render")

@@ -16,6 +16,7 @@ import numpy as np
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.geometry.normals import vertex_normals
 from regiongrasp_cli.rundir.format import GRASPS_NPZ, OBJECT_OBJ
+from regiongrasp_cli.rundir.check import check_run_counts
 from regiongrasp_cli.rundir.read import read_arrays, read_doc, read_object_mesh
 
 NPZ_KEYS = ("vertices", "faces", "object_points", "object_normals", "region_point_ids")
@@ -41,10 +42,10 @@ class ViewScene:
     patch_faces     : (Fp, 3) int64
     patch_weight    : (Vp,) float32 region weight, >= 0.5 inside the region
     patch_source    : (Fo,) bool, the object faces the patch covers
-    points          : (N, 3) float32 the resampled cloud;  normals (N, 3)
+    points          : (N, 3) float64 the resampled cloud;  normals (N, 3) float32
     region_ids      : (P,) int64 region points (indices into N)
     anchor          : (3,) the region centre;  region_normal : (3,) unit, mean region normal
-    hand_vertices   : (K, V, 3) float32;  hand_faces : (F, 3) int64 (sealed when available)
+    hand_vertices   : (K, V, 3) float64;  hand_faces : (F, 3) int64 (sealed when available)
     grasps          : K dicts from grasps.json (index, mesh, metrics, parameters)
     doc             : the whole grasps.json
     """
@@ -226,15 +227,14 @@ def load_view_scene(folder: str | Path) -> ViewScene:
         raise InputError(f"{folder} is not a folder")
     doc = read_doc(folder)
     arrays = read_arrays(folder, NPZ_KEYS)
-    hands = np.asarray(arrays["vertices"], dtype=np.float32)
-    points = np.asarray(arrays["object_points"], dtype=np.float32)
+    hands = np.asarray(arrays["vertices"], dtype=np.float64)  # float64: a mesh far out keeps its detail
+    points = np.asarray(arrays["object_points"], dtype=np.float64)
     normals = np.asarray(arrays["object_normals"], dtype=np.float32)
     region_ids = np.asarray(arrays["region_point_ids"], dtype=np.int64)
     faces = np.asarray(arrays.get("sealed_faces", arrays["faces"]), dtype=np.int64)
     if hands.ndim != 3 or hands.shape[2] != 3:
         raise InputError(f"{folder / GRASPS_NPZ}: vertices must be (K, V, 3), got {hands.shape}")
-    if len(doc["grasps"]) != len(hands):
-        raise InputError(f"{folder}: grasps.json lists {len(doc['grasps'])} grasps, grasps.npz holds {len(hands)}")
+    check_run_counts(doc, arrays, folder)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
         raise InputError(f"{folder / GRASPS_NPZ}: object_points must be (N, 3), got {points.shape}")
     if len(region_ids) == 0 or region_ids.min() < 0 or region_ids.max() >= len(points):
