@@ -24,11 +24,12 @@ def render(
     at the region, into a PNG that reports can embed. Needs matplotlib."""
     from regiongrasp_cli.cli._common import require_positive
     from regiongrasp_cli.outputs import check_output_file
-    from regiongrasp_cli.view.render import default_sheet, render_sheet
+    from regiongrasp_cli.view.render import PNG, default_sheet, render_sheet
 
     require_positive(cols, "--cols")
-    if out is not None and out.resolve() != default_sheet(outdir).resolve():  # the folder's own sheet is refreshed
-        check_output_file(out, overwrite)
+    if out is not None:
+        # the folder's own sheet is refreshed; any other existing file needs --overwrite
+        check_output_file(out, overwrite or out.resolve() == default_sheet(outdir).resolve(), suffix=PNG)
     sheet = render_sheet(outdir, out, cols=cols, tile_px=tile_px)
     if json_out:
         print_json({"sheet": str(sheet)})
