@@ -29,7 +29,7 @@ def make_grasps(out: Path, seeds: int, per_object: int = 20) -> Path:
     from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
     from regiongrasp_cli.points.sample import sample_surface
     from regiongrasp_cli.dataset.format import write_grasp_dataset
-    from regiongrasp_cli.train.pretrain import random_rotations
+    from regiongrasp_cli.ops.rotations import random_rotations
 
     asset = load_hand("open")
     hand = HandModel(asset)

@@ -27,7 +27,7 @@ from regiongrasp_cli.dataset.format import write_grasp_dataset  # noqa: E402
 from regiongrasp_cli.train.dataset import load_training_data  # noqa: E402
 from regiongrasp_cli.train.handspec import make_hand_spec  # noqa: E402
 from regiongrasp_cli.train.loop import Trainer, condition_hit_rate  # noqa: E402
-from regiongrasp_cli.train.pretrain import random_rotations  # noqa: E402
+from regiongrasp_cli.ops.rotations import random_rotations  # noqa: E402
 from regiongrasp_cli.ops.rotations import matrix_to_axis_angle  # noqa: E402
 
 

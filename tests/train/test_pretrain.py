@@ -7,7 +7,8 @@ import trimesh
 
 from regiongrasp_cli.model.weights import load_weights
 from regiongrasp_cli.train.config import load_config
-from regiongrasp_cli.train.pretrain import augment, load_clouds, random_rotations, run_pretraining
+from regiongrasp_cli.ops.rotations import random_rotations
+from regiongrasp_cli.train.pretrain import augment, load_clouds, run_pretraining
 
 from .conftest import tiny_overrides
 

@@ -99,3 +99,16 @@ def rotation_6d_to_matrix(d6: torch.Tensor) -> torch.Tensor:
 def matrix_to_rotation_6d(matrix: torch.Tensor) -> torch.Tensor:
     """(..., 3, 3) -> (..., 6): the first two columns."""
     return torch.cat([matrix[..., :, 0], matrix[..., :, 1]], dim=-1)
+
+
+def random_rotations(batch: int, generator: torch.Generator) -> torch.Tensor:
+    """(B, 3, 3) float32 rotations uniform over SO(3) (normalised Gaussian quaternions), drawn
+    from `generator` (B x 4 normal draws)."""
+    q = torch.randn(batch, 4, generator=generator)
+    q = q / q.norm(dim=1, keepdim=True)
+    w, x, y, z = q.unbind(1)
+    return torch.stack([
+        1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+        2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+        2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
+    ], dim=1).reshape(batch, 3, 3)

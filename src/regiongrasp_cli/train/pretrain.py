@@ -26,6 +26,7 @@ from regiongrasp_cli.errors import InputError, RegionGraspError
 from regiongrasp_cli.configs import to_toml
 from regiongrasp_cli.model.mae import PointMAE, random_patch_mask
 from regiongrasp_cli.model.weights import save_weights
+from regiongrasp_cli.ops.rotations import random_rotations
 from regiongrasp_cli.points.patches import group_patches
 from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
 from regiongrasp_cli.train.config import RunConfig
@@ -43,18 +44,6 @@ class PretrainResult:
     last_losses: list[float]
     val_loss: float
     stop_signal: int = 0  # the signal (SIGINT / SIGTERM) that stopped the run, 0: none
-
-
-def random_rotations(batch: int, generator: torch.Generator) -> torch.Tensor:
-    """(B, 3, 3) uniformly random rotations (from normalised Gaussian quaternions)."""
-    q = torch.randn(batch, 4, generator=generator)
-    q = q / q.norm(dim=1, keepdim=True)
-    w, x, y, z = q.unbind(1)
-    return torch.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-        2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-        2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
-    ], dim=1).reshape(batch, 3, 3)
 
 
 def augment(points: torch.Tensor, generator: torch.Generator, scale: tuple[float, float], rotate: bool,
