@@ -18,6 +18,9 @@ from regiongrasp_cli.configs import CONFIG_DIR, SETTINGS_FILES, from_dict, read_
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.model.config import ModelConfig
 
+ROTATION_MODES = ("none", "z", "so3")
+"""`train.rotation`: none (samples as stored), z (uniform about the up axis), so3 (uniform)."""
+
 
 @dataclass(frozen=True)
 class LossConfig:
@@ -64,6 +67,8 @@ class TrainConfig:
     init: str = ""  # path to trained weights (the whole model) to fine-tune from, e.g. the bundled ones
     hand: str = "open"
     object_seed: int = 0  # seed of the 2048-point object resampling
+    rotation: str = "none"  # each sample's object and grasp turned together: "none" | "z" | "so3" (train.augment)
+    rotation_bank: int = 0  # 0: a fresh rotation per sample; Q > 0: one of Q fixed ones per object (frozen O-Enc: tokens cached for each)
 
 
 @dataclass(frozen=True)
@@ -196,3 +201,7 @@ def validate(config: RunConfig) -> None:
         raise InputError("config batch sizes must be positive")
     if not 0.0 <= config.train.val_fraction < 1.0:
         raise InputError("config train.val_fraction must be in [0, 1)")
+    if config.train.rotation not in ROTATION_MODES:
+        raise InputError(f"config train.rotation must be one of {', '.join(ROTATION_MODES)}, got {config.train.rotation!r}")
+    if config.train.rotation_bank < 0:
+        raise InputError("config train.rotation_bank must be >= 0 (0: a fresh rotation each time)")

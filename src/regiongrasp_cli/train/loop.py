@@ -29,11 +29,13 @@ from regiongrasp_cli.model.losses import (
 )
 from regiongrasp_cli.model.weights import load_model_into, load_o_enc_into, save_weights
 from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
+from regiongrasp_cli.train.augment import RotationAugment, rotate_batch
 from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
 from regiongrasp_cli.train.config import RunConfig
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
 from regiongrasp_cli.train.run import CsvLog, StepProgress, Stopper, check_extension, dist_info, lr_factor, open_run
+from regiongrasp_cli.train.tokens import cached_tokens, load_bundled_o_enc
 
 LOG_FIELDS = ["step", "epoch", "lr", "loss", "verts", "edges", "kl", "penetration", "prior_region", "prior_penetration", "prior_pose", "prior_contact", "val_cr", "seconds"]
 VAL_SEED = 1234
@@ -118,15 +120,19 @@ class Trainer:
             self.o_enc_source = load_model_into(self.model, tc.init)
         if tc.o_enc_init:
             self.o_enc_source = load_o_enc_into(self.model.o_enc, tc.o_enc_init)
-        self.obj_tokens: torch.Tensor | None = None
+        # train.rotation: its own generator, so "none" leaves every other random draw as it was
+        self.augment = RotationAugment(tc.rotation, len(data.objects.ids), tc.rotation_bank,
+                                       seed=tc.seed * 1000 + self.rank + 29, bank_seed=tc.seed)
+        self.obj_tokens: torch.Tensor | None = None  # (K, G, C) of a frozen O-Enc
+        self.bank_tokens: torch.Tensor | None = None  # (K, Q, G, C): of the rotation bank's copies
         if tc.freeze_o_enc:
             if not config.model.condition_net:
                 raise InputError("config train.freeze_o_enc needs model.condition_net = true")
             if not tc.o_enc_init and not tc.init:  # never a frozen random O-Enc
-                self.o_enc_source = self._load_bundled_o_enc()
+                self.o_enc_source = load_bundled_o_enc(self.model)
             for p in self.model.o_enc.parameters():
                 p.requires_grad_(False)
-            self.obj_tokens = self._cache_tokens()
+            self._cache_tokens()
         self.net: nn.Module = self.model
         if self.world > 1:
             ids = [self.device.index] if self.device.type == "cuda" else None
@@ -142,26 +148,11 @@ class Trainer:
         self.edges = hand.edges.to(self.device)
 
     # --- set-up helpers -------------------------------------------------------------------
-    def _load_bundled_o_enc(self) -> str:
-        """A frozen O-Enc with no train.o_enc_init / train.init: the pretrained O-Enc inside the
-        bundled weights; refused (one line) when they are missing or do not fit model.o_enc."""
-        from regiongrasp_cli.resources import default_weights_path
-
-        try:
-            return load_o_enc_into(self.model.o_enc, default_weights_path())
-        except InputError as exc:
-            raise InputError(f"train.freeze_o_enc = true needs a pretrained O-Enc and the bundled one cannot serve "
-                             f"({exc}); set train.o_enc_init=PATH (from regiongrasp pretrain) or "
-                             f"train.freeze_o_enc=false") from None
-
-    @torch.no_grad()
-    def _cache_tokens(self) -> torch.Tensor:
-        """Frozen O-Enc: its tokens once per object, (K, G, C)."""
-        t = self.data.objects
-        self.model.o_enc.eval()
-        out = [self.model.object_tokens(t.neighborhoods[i : i + 32].to(self.device), t.centers[i : i + 32].to(self.device))
-               for i in range(0, len(t.ids), 32)]
-        return torch.cat(out)
+    def _cache_tokens(self) -> None:
+        """Frozen O-Enc: its tokens once per object, and per copy of the rotation bank."""
+        self.obj_tokens = cached_tokens(self.model, self.data.objects, self.device)
+        if self.augment.bank_rotations is not None:
+            self.bank_tokens = cached_tokens(self.model, self.data.objects, self.device, self.augment.bank_rotations)
 
     def metadata(self) -> dict[str, str]:
         return {
@@ -171,13 +162,25 @@ class Trainer:
         }
 
     # --- one batch --------------------------------------------------------------------------
-    def _batch(self, rows: torch.Tensor) -> dict:
+    def _batch(self, rows: torch.Tensor, augment: bool = False) -> dict:
+        """The tensors of grasps `rows` (B,) on the device, with the ground-truth hand; with
+        `augment`, each sample turned by a rotation of `train.rotation` (none: as stored)."""
         b = {k: v.to(self.device) for k, v in self.data.batch(rows).items()}
+        turned, slot = augment and self.augment.active, None
+        if turned:
+            rot, slot = self.augment.draw(b["object_index"])
+            b = rotate_batch(b, rot.to(self.device), self.hand)
         with torch.no_grad():
             rot = pose_rotmats(b["global_orient"], b["hand_pose"])
             b["gt_vertices"] = self.hand.vertices(rot, b["betas"], b["transl"])
         b["hand_points"] = b["gt_vertices"][:, self.hand.point_idx.to(self.device)]
         b["obj_tokens"] = None if self.obj_tokens is None else self.obj_tokens[b["object_index"]]
+        if turned and self.obj_tokens is not None:  # a frozen O-Enc: the turned copy's tokens
+            if slot is not None:
+                b["obj_tokens"] = self.bank_tokens[b["object_index"], slot.to(self.device)]
+            else:
+                with torch.no_grad():
+                    b["obj_tokens"] = self.model.object_tokens(b["neighborhoods"], b["centers"])
         return b
 
     def losses(self, b: dict) -> dict[str, torch.Tensor]:
@@ -231,7 +234,7 @@ class Trainer:
         factor = lr_factor(self.step, self.config.optim.warmup_steps, self.total_steps, self.config.optim.min_lr_ratio)
         for g in self.optimizer.param_groups:
             g["lr"] = g["base_lr"] * factor
-        parts = self.losses(self._batch(rows))
+        parts = self.losses(self._batch(rows, augment=True))
         self.optimizer.zero_grad(set_to_none=True)
         parts["loss"].backward()
         if self.config.optim.grad_clip > 0:
@@ -277,6 +280,7 @@ class Trainer:
         return {
             "step": self.step, "best_val_cr": self.best_val_cr, "optimizer": self.optimizer.state_dict(),
             "torch_rng": torch.get_rng_state(), "noise_rng": self.noise_gen.get_state(),
+            "augment_rng": self.augment.generator.get_state(),
             "config": to_toml(self.config), "dataset_hash": self.data.dataset_hash, "world_size": self.world,
         }
 
@@ -296,8 +300,10 @@ class Trainer:
         self.best_val_cr = float(state["best_val_cr"])
         torch.set_rng_state(state["torch_rng"])
         self.noise_gen.set_state(state["noise_rng"])
+        if "augment_rng" in state:  # checkpoints from before train.rotation have none
+            self.augment.generator.set_state(state["augment_rng"])
         if self.obj_tokens is not None:
-            self.obj_tokens = self._cache_tokens()
+            self._cache_tokens()
 
     # --- the loop -------------------------------------------------------------------------------
     def fit(self, *, stop_after: int | None = None) -> TrainResult:

@@ -1,0 +1,56 @@
+"""The frozen O-Enc of `train.freeze_o_enc`: where it comes from when no file is named, and its
+tokens cached per object (and per rotation of a `train.rotation_bank`).
+
+Shapes: K objects, Q rotations per object, G patches, S patch size, C O-Enc width.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.model.cvae import RegionGraspCVAE
+from regiongrasp_cli.model.weights import load_o_enc_into
+from regiongrasp_cli.train.dataset import ObjectTable
+
+CHUNK = 32  # objects encoded at once
+
+
+def load_bundled_o_enc(model: RegionGraspCVAE) -> str:
+    """A frozen O-Enc with no train.o_enc_init / train.init: the pretrained O-Enc inside the
+    bundled weights; refused (one line) when they are missing or do not fit model.o_enc."""
+    from regiongrasp_cli.resources import default_weights_path
+
+    try:
+        return load_o_enc_into(model.o_enc, default_weights_path())
+    except InputError as exc:
+        raise InputError(f"train.freeze_o_enc = true needs a pretrained O-Enc and the bundled one cannot serve "
+                         f"({exc}); set train.o_enc_init=PATH (from regiongrasp pretrain) or "
+                         f"train.freeze_o_enc=false") from None
+
+
+@torch.no_grad()
+def cached_tokens(model: RegionGraspCVAE, objects: ObjectTable, device: torch.device,
+                  rotations: torch.Tensor | None = None) -> torch.Tensor:
+    """O-Enc tokens of every object as stored, (K, G, C), or of every rotated copy when
+    `rotations` (K, Q, 3, 3) is given, (K, Q, G, C). O-Enc is put in eval mode."""
+    model.o_enc.eval()
+    if rotations is None:
+        return _encode(model, objects.neighborhoods, objects.centers, device)
+    k, q = rotations.shape[:2]
+    rot = rotations.reshape(k * q, 3, 3)
+    obj = torch.arange(k * q) // q  # copy i is object i // Q turned by rot[i]
+    out = []
+    for i in range(0, k * q, CHUNK):
+        r, o = rot[i : i + CHUNK], obj[i : i + CHUNK]
+        out.append(_encode(model, torch.einsum("bij,bgsj->bgsi", r, objects.neighborhoods[o]),
+                           objects.centers[o] @ r.transpose(1, 2), device))
+    tokens = torch.cat(out)
+    return tokens.reshape(k, q, *tokens.shape[1:])
+
+
+def _encode(model: RegionGraspCVAE, neighborhoods: torch.Tensor, centers: torch.Tensor, device: torch.device) -> torch.Tensor:
+    """(B, G, S, 3), (B, G, 3) -> (B, G, C), CHUNK objects at a time."""
+    out = [model.object_tokens(neighborhoods[i : i + CHUNK].to(device), centers[i : i + CHUNK].to(device))
+           for i in range(0, len(centers), CHUNK)]
+    return torch.cat(out)
