@@ -200,3 +200,50 @@ def test_screened_row_follows_the_model_row(tiny, tmp_path, monkeypatch):
     assert table["settings"]["oversample"] == 3
     bad = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--oversample", "0"])
     assert bad.exit_code == 2 and "--oversample must be at least 1" in bad.output
+
+
+def test_rotations_add_a_twin_row_on_turned_copies(tiny, tmp_path, monkeypatch):
+    """--rotations K: each row's twin on K rigidly turned copies of the object, the regions
+    turned with it; the copies are the same whatever K (per-object seeded stream)."""
+    import trimesh
+
+    from regiongrasp_cli.experiments.benchmark import BenchmarkOptions
+    from regiongrasp_cli.experiments.benchmark_generate import object_rotations
+
+    monkeypatch.setattr("regiongrasp_cli.metrics.report.histogram_png", lambda rows, left_out=(): None)
+    out = tmp_path / "bench"
+    result = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--objects", "1", "--regions", "1",
+                                      "--samples", "2", "--weights", str(tiny), "--oversample", "1", "--rotations", "2",
+                                      "--no-sim", "--no-grip", "--workers", "1", "--json", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    table = json.loads(result.stdout)
+    assert [r["kind"] for r in table["rows"]] == ["model", "model", "baseline", "baseline"]
+    model, turned, baseline, baseline_turned = table["rows"]
+    assert turned["method"] == f"{model['method']}, rotated x2" and baseline_turned["method"].endswith(", rotated x2")
+    assert model["grasps"] == 2 and turned["grasps"] == baseline_turned["grasps"] == 4  # 2 copies x 1 region x 2
+    assert table["settings"]["rotations"] == 2 and _finite(turned["CR (%)"])
+    assert sorted(p.name for p in (out / "1-tiny-rotated").iterdir() if p.is_dir()) == [f"{OBJECT}_q1_r0", f"{OBJECT}_q2_r0"]
+
+    def run(name):
+        folder = out / name
+        mesh = trimesh.load(folder / "object.obj", force="mesh", process=False)
+        return np.asarray(mesh.vertices), json.loads((folder / "grasps.json").read_text())
+
+    rots = object_rotations(BenchmarkOptions(split="test", rotations=2), 0)
+    assert np.allclose(object_rotations(BenchmarkOptions(split="test", rotations=1), 0), rots[:1])
+    assert np.allclose(rots @ rots.transpose(0, 2, 1), np.eye(3), atol=1e-6)
+    v0, meta0 = run(f"1-tiny/{OBJECT}_r0")
+    for q, rot in enumerate(rots, start=1):
+        vq, meta = run(f"1-tiny-rotated/{OBJECT}_q{q}_r0")
+        # a rigid turn of the upright mesh (about a fixed point), not the mesh itself
+        assert np.allclose(vq - vq.mean(0), (v0 - v0.mean(0)) @ rot.T, atol=1e-6)
+        assert not np.allclose(vq, v0, atol=1e-3)
+        # the region asked for at the turned centre; it snaps to the copy's own sample (resampled,
+        # so another even sample of the surface: its nearest point within the spacing, ~2 mm)
+        want = (np.asarray(meta0["region"]["center"]) - v0.mean(0)) @ rot.T + vq.mean(0)
+        assert np.allclose(meta["region"]["requested_center"], want, atol=1e-6)
+        assert np.linalg.norm(np.asarray(meta["region"]["center"]) - want) < 5e-3
+    bad = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--rotations", "-1"])
+    assert bad.exit_code == 2 and "--rotations must be in 0..64" in bad.output
+    alone = CliRunner().invoke(app, ["metrics", "--rotations", "2"])
+    assert alone.exit_code == 2 and "--rotations goes with --benchmark" in alone.output

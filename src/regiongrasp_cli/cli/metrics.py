@@ -34,6 +34,7 @@ def metrics(
     refine: Annotated[bool, typer.Option("--refine", help="--benchmark: also a row 'NAME, refined' after each weights' row NAME: the same sampled grasps after the refinement of `generate --refine` (paired with the raw row, grasp for grasp).")] = False,
     refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="--refine: Adam steps of the refinement [default: steps in configs/refine.toml, as generate].", show_default=False)] = None,
     oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="--benchmark: a row 'NAME, screened xM' after each weights' row: the grasps of `generate --oversample M` (M x S decoded, the first S that pass the screen kept); --refine then refines these. 1: no such row [default: generate's, oversample in configs/screen.toml].", show_default=False)] = None,
+    rotations: Annotated[Optional[int], typer.Option("--rotations", metavar="K", help="--benchmark: also K random rotations of each object (uniform, seeded), the same regions turned with it: each row gets a twin 'NAME, rotated xK' of their grasps beside it [default: 0].", show_default=False)] = None,
 ) -> None:
     """Score grasps: CR, region contact, contact area, finger contact, interpenetration volume and
     depth, simulated displacement, force closure (Ferrari-Canny epsilon), the grip test, joint limits; per run CCA/IV, GDR, DivDist, cluster entropy.
@@ -50,7 +51,7 @@ def metrics(
     check_scoring_options(workers, gravity_axis)
     given = {"--objects": objects, "--regions": regions, "--samples": samples, "--weights": weights,
              "--baseline": baseline, "--refine": refine or None, "--refine-steps": refine_steps,
-             "--oversample": oversample}
+             "--oversample": oversample, "--rotations": rotations}
     if benchmark is not None:
         if outdirs:
             raise InputError("--benchmark generates its own grasps: give no OUTDIR")
@@ -59,6 +60,7 @@ def metrics(
         options = benchmark_options(benchmark, objects=objects, regions=regions, samples=samples, weights=weights,
                                     baselines=baseline, refine=refine, refine_steps=refine_steps,
                                     ground_truth=ground_truth, workers=workers, seed=seed or 0, oversample=oversample,
+                                    rotations=rotations,
                                     simulate=simulate, grip=grip, strict=strict, gravity_axis=gravity_axis)
         # One torch thread, as generate: with torch's default threads the test benchmark's
         # sampling and refinement took 308 and 289 s on the busy 2 cores (v4), with one

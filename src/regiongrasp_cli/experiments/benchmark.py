@@ -24,6 +24,11 @@ Protocol (`regiongrasp metrics --benchmark SPLIT`):
   further row; the refined row is paired grasp for grasp with the row above it.
 - Ground truth (`--gt DATASET`): the dataset's grasps on the same objects (every region the
   dataset has for them), scored the same way; GDR of a row = its mean GD / their mean GD.
+- Rotated copies (`--rotations K`): each object also turned by K random rotations (uniform
+  over SO(3), seeded per object; about its points' mean) and resampled as the upright one;
+  the same regions turned with it, the same latent seeds; every row then has a twin "NAME,
+  rotated xK" of the copies' grasps beside it, so a model's dependence on the pose of a mesh
+  shows as the difference of the two rows. Gravity in the simulation stays -z.
 - Every grasp is scored by `metrics.evaluate` (the definitions in metrics/README.md); one
   (object, region) folder is one DivDist group.
 
@@ -54,6 +59,7 @@ DEFAULT_OBJECTS = 4
 DEFAULT_REGIONS = 5
 DEFAULT_SAMPLES = 20
 REGION_SIZE = 16
+MAX_ROTATIONS = 64
 SEED_STRIDE = 1000
 """Seed of object i, region j: seed + SEED_STRIDE * i + j (stable when K or R change)."""
 
@@ -87,6 +93,7 @@ class BenchmarkOptions:
     object_ids: tuple[str, ...] | None = None
     refine: "RefineConfig | None" = None
     oversample: int = OVERSAMPLE  # > 1: also a row "NAME, screened xM" per weights (`generate --oversample M`)
+    rotations: int = 0  # K > 0: each row's twin on K rotated copies of each object
 
     def check(self) -> None:
         """Raise InputError (one line, naming the option) for anything unusable."""
@@ -97,6 +104,8 @@ class BenchmarkOptions:
                             ("--oversample", self.oversample)):
             if value < 1:
                 raise InputError(f"{name} must be at least 1, got {value}")
+        if not 0 <= self.rotations <= MAX_ROTATIONS:
+            raise InputError(f"--rotations must be in 0..{MAX_ROTATIONS}, got {self.rotations}")
         if not 1 <= self.region_size <= 128:
             raise InputError(f"--region-size must be in 1..128, got {self.region_size}")
         for b in self.baselines:
@@ -165,6 +174,7 @@ def benchmark_options(
     workers: int | None = None,
     seed: int = 0,
     oversample: int | None = None,
+    rotations: int | None = None,
     simulate: bool = True,
     grip: bool = True,
     strict: bool = False,
@@ -204,6 +214,7 @@ def benchmark_options(
                                seed=seed),
         refine=refine_config,
         oversample=OVERSAMPLE if oversample is None else oversample,
+        rotations=0 if rotations is None else rotations,
     )
     options.check()
     return options

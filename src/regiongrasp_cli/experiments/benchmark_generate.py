@@ -2,14 +2,17 @@
 
 Rows per weights file, in table order: the model's own samples, its screened samples
 (`--oversample M` > 1), its refined grasps (`--refine`: the row above refined, grasp for
-grasp), then its baselines (the region mask removed). Each (object, region) of a row is one
-generate folder `ROW/<object>_r<region>` (protocol: `experiments.benchmark`).
+grasp), then its baselines (the region mask removed); with `--rotations K` each row has a twin
+on the objects' K rotated copies right after it. Each (object, region) of a row is one
+generate folder `ROW/<object>_r<region>`, of a twin `ROW-rotated/<object>_q<copy>_r<region>`
+(protocol: `experiments.benchmark`).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from itertools import chain
 from pathlib import Path
 from typing import Callable, NamedTuple
 
@@ -18,15 +21,20 @@ import numpy as np
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.experiments.benchmark import SEED_STRIDE, BenchmarkOptions
 
+ROTATION_STREAM = 0x526F74
+"""Mixed into the rotated copies' seeds, so they share no stream with the latent noise."""
+
 
 class RowSpec(NamedTuple):
-    """One row to generate: its label, kind, weights index, region mask removed, folder name."""
+    """One row to generate: its label, kind, weights index, region mask removed, folder name,
+    and whether it holds the rotated copies' grasps."""
 
     label: str
     kind: str
     weights_index: int
     mask_region: bool
     name: str
+    rotated: bool = False
 
 
 @dataclass
@@ -100,7 +108,37 @@ def row_specs(options: BenchmarkOptions, weights: list[Path], refine: bool) -> l
             specs.append(RowSpec(f"{stem}{screened}, refined", "refined", i, False, _slug(f"{i + 1}-{w.stem}-refined")))
         for b in options.baselines:
             specs.append(RowSpec(f"{stem}, region mask removed", "baseline", i, True, _slug(f"{i + 1}-{w.stem}-{b}")))
+    if options.rotations:  # each row's twin on the rotated copies, right after it
+        twins = [s._replace(label=f"{s.label}, rotated x{options.rotations}", name=f"{s.name}-rotated", rotated=True)
+                 for s in specs]
+        specs = [s for pair in zip(specs, twins) for s in pair]
     return specs
+
+
+def object_rotations(options: BenchmarkOptions, index: int) -> np.ndarray:
+    """(K, 3, 3) float64: the `--rotations` of object `index`, uniform over SO(3), from its own
+    seeded stream (copy k is the same whatever K)."""
+    import torch
+
+    from regiongrasp_cli.ops.rotations import random_rotations
+
+    seed = int(np.random.SeedSequence([options.seed, index, ROTATION_STREAM]).generate_state(1)[0])
+    g = torch.Generator().manual_seed(seed)
+    return np.stack([random_rotations(1, g)[0].double().numpy() for _ in range(options.rotations)]) \
+        if options.rotations else np.zeros((0, 3, 3))
+
+
+def rotated_object(obj, rot: np.ndarray, copy: int):
+    """A prepared object (`points.prepare.ObjectInput`) turned by rot (3, 3) about its points'
+    mean and resampled as it was (seed 0, the same N, G and S)."""
+    from regiongrasp_cli.points.prepare import prepare_object
+
+    mesh = obj.mesh
+    centre = obj.frame.offset / mesh.scale  # file units
+    turned = replace(mesh, vertices=(mesh.vertices - centre) @ rot.T + centre,
+                     path=mesh.path.with_name(f"{mesh.path.stem}_q{copy}{mesh.path.suffix}"))
+    return prepare_object(turned, num_points=len(obj.sample.points), seed=0, num_patches=len(obj.center_idx),
+                          patch_size=obj.patch_idx.shape[1])
 
 
 def generate_rows(
@@ -120,7 +158,9 @@ def generate_rows(
     from regiongrasp_cli.points.region import select_region
 
     m = samplers[0].config
-    total_runs = len(object_ids) * options.regions * len(specs)
+    upright = [s for s in specs if not s.rotated]
+    turned = [s for s in specs if s.rotated]
+    total_runs = len(object_ids) * options.regions * (len(upright) + options.rotations * len(turned))
     done = 0
     folders: dict[str, list[Path]] = {spec.name: [] for spec in specs}
     regions: dict[str, list[int]] = {}
@@ -132,28 +172,33 @@ def generate_rows(
                              patch_size=m.o_enc.patch_size)
         anchors = region_anchors(obj.sample.points, options.regions)
         regions[oid] = anchors.tolist()
-        for j, anchor in enumerate(anchors):
-            region = select_region(obj, center=tuple(float(x) for x in obj.sample.points[anchor]),
-                                   region_size=options.region_size)
-            seed = options.seed + SEED_STRIDE * i + j
-            for label, kind, wi, mask, name in specs:
-                tag = {"benchmark": {"object_id": oid, "region": j, "row": label}}
-                if kind == "refined":  # the model row's hands (listed just before): paired rows
-                    grasps = refiners[wi](sampled[wi])
-                    grasps = replace(grasps, meta={**grasps.meta, **tag})
-                    refine_s += grasps.meta["timing_s"]["refine"]
-                else:
-                    gen = GenerateOptions(num_grasps=options.samples, seed=seed, region_size=options.region_size,
-                                          mask_region=mask, extra_meta=tag,
-                                          oversample=options.oversample if kind == "screened" else 1,
-                                          command=f"regiongrasp metrics --benchmark {options.split}")
-                    grasps = grasp_set_for(samplers[wi], obj, region, gen, seed)
-                if kind == "model":
-                    network_s.append(grasps.meta["timing_s"]["network"])
-                if kind in ("model", "screened"):  # the refined row refines the last of these
-                    sampled[wi] = grasps
-                folders[name].append(write_run(grasps.run_content(), work / name / f"{oid}_r{j}"))
-                done += 1
-                if progress:
-                    progress("generating", done, total_runs)
+        centre = obj.frame.offset  # the rotated copies turn about it, their regions with them
+        copies = chain([(obj, None, upright, 0)],  # built one at a time, as the loop reaches them
+                       ((rotated_object(obj, rot, q), rot, turned, q)
+                        for q, rot in enumerate(object_rotations(options, i), start=1)))
+        for variant, rot, variant_specs, q in copies:
+            for j, anchor in enumerate(anchors):
+                at = obj.sample.points[anchor] if rot is None else (obj.sample.points[anchor] - centre) @ rot.T + centre
+                region = select_region(variant, center=tuple(float(x) for x in at), region_size=options.region_size)
+                seed = options.seed + SEED_STRIDE * i + j
+                for label, kind, wi, mask, name, _ in variant_specs:
+                    tag = {"benchmark": {"object_id": oid, "region": j, "row": label, **({"copy": q} if q else {})}}
+                    if kind == "refined":  # the model row's hands (listed just before): paired rows
+                        grasps = refiners[wi](sampled[wi])
+                        grasps = replace(grasps, meta={**grasps.meta, **tag})
+                        refine_s += grasps.meta["timing_s"]["refine"]
+                    else:
+                        gen = GenerateOptions(num_grasps=options.samples, seed=seed, region_size=options.region_size,
+                                              mask_region=mask, extra_meta=tag,
+                                              oversample=options.oversample if kind == "screened" else 1,
+                                              command=f"regiongrasp metrics --benchmark {options.split}")
+                        grasps = grasp_set_for(samplers[wi], variant, region, gen, seed)
+                    if kind == "model" and not q:
+                        network_s.append(grasps.meta["timing_s"]["network"])
+                    if kind in ("model", "screened"):  # the refined row refines the last of these
+                        sampled[wi] = grasps
+                    folders[name].append(write_run(grasps.run_content(), work / name / (f"{oid}_q{q}_r{j}" if q else f"{oid}_r{j}")))
+                    done += 1
+                    if progress:
+                        progress("generating", done, total_runs)
     return Generated(folders, regions, network_s, refine_s, time.perf_counter() - t_gen)

@@ -82,7 +82,7 @@ def run_benchmark(
                     "region_size": options.region_size, "seed": options.seed, "workers": options.workers,
                     "baselines": list(options.baselines), "weights": [str(w) for w in weights],
                     "refine_steps": None if options.refine is None else options.refine.steps,
-                    "oversample": options.oversample,
+                    "oversample": options.oversample, "rotations": options.rotations,
                     "ground_truth": None if options.ground_truth is None else str(options.ground_truth),
                     "simulate": metrics.simulate, "grip": metrics.grip, "strict": metrics.strict, "gravity_axis": metrics.sim.gravity_axis}
         result = BenchmarkResult(options.split, tuple(object_ids), generated.regions, tuple(rows), settings, seconds,
