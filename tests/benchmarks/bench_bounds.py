@@ -1,5 +1,8 @@
 """Resource bounds (issue 9): peak memory and time of `region` and `generate` on meshes of
-1 and 2 million faces, and of `generate -n 100` vs `-n 1000`.
+1 and 2 million faces, and of `generate -n 100` vs `-n 1000`; with --formats, generate on the
+2M-face sphere in every mesh format read (PLY, OBJ, binary STL, GLB), then `metrics` (the
+full report) and `render` on that run folder (bounds asked: 30 s / 2 GB for generate,
+60 s / 2 GB for metrics and render).
 
 Each figure is one fresh subprocess measured by /usr/bin/time -v (maximum resident set size,
 elapsed wall clock); the script prints the median of --runs runs. The bound asked for is
@@ -61,11 +64,14 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--keep", type=Path, default=None, help="work folder to keep (default: a temporary one)")
     ap.add_argument("--skip-big", action="store_true", help="only the -n 100 / 1000 rows")
+    ap.add_argument("--formats", action="store_true", help="only the 2M-face rows per format, metrics and render")
     args = ap.parse_args()
     work = args.keep or Path(tempfile.mkdtemp(prefix="bench-bounds-"))
     work.mkdir(parents=True, exist_ok=True)
     print(f"{'case':<44} {'wall':>10} {'peak RSS':>13}   (median of {args.runs}; /usr/bin/time -v)")
     base = ["--center", "0.05,0,0"]
+    if args.formats:
+        return formats(work, base, args.runs)
     if not args.skip_big:
         for faces in (1_000_000, 2_000_000):
             mesh = work / f"sphere-{faces // 1000}k.ply"
@@ -81,6 +87,24 @@ def main() -> None:
     row("generate -n 1 --no-metrics, mug", lambda i: [*mug, "-n", "1", "--out", f"n1-{i}"], args.runs, work)
     row("generate -n 100 --no-metrics, mug", lambda i: [*mug, "-n", "100", "--out", f"n100-{i}"], args.runs, work)
     row("generate -n 1000 --no-metrics, mug", lambda i: [*mug, "-n", "1000", "--out", f"n1000-{i}"], args.runs, work)
+
+
+def formats(work: Path, base: list[str], runs: int) -> None:
+    import trimesh
+
+    ply = work / "sphere-2000k.ply"
+    if not ply.exists():
+        big_sphere(ply, 2_000_000)
+    mesh = trimesh.load(ply, force="mesh", process=False)
+    for ext in ("ply", "obj", "stl", "glb"):
+        path = work / f"sphere-2000k.{ext}"
+        if not path.exists():
+            mesh.export(path)
+        out = f"fmt-{ext}"
+        row(f"generate -n 20 --no-metrics, 2M faces {ext.upper()}",
+            lambda i: ["generate", str(path), *base, "-n", "20", "--no-metrics", "--out", out, "--overwrite"], runs, work)
+    row("metrics (full report), 2M-face run folder", lambda i: ["metrics", "fmt-ply"], runs, work)
+    row("render, 2M-face run folder", lambda i: ["render", "fmt-ply"], runs, work)
 
 
 if __name__ == "__main__":
