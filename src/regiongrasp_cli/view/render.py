@@ -27,6 +27,7 @@ PNG = (".png", "a PNG image")  # the one format written (`outputs.check_suffix`)
 ANCHOR_RADIUS_M = 0.0025
 CONTEXT_M = 0.08
 MAX_COLS = 8
+DRAW_MAX_FACES = 60_000  # object faces drawn per tile at most (`drawable`)
 
 
 @dataclass(frozen=True)
@@ -177,6 +178,7 @@ def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, til
         raise InputError(f"--cols must be positive, got {cols}")
     rows, ncols = sheet_layout(len(indices), cols)
     cam = region_camera(scene)
+    scene = drawable(scene)
     dpi = 100
     fig = Figure(figsize=(ncols * tile_px / dpi, rows * tile_px / dpi), dpi=dpi, facecolor=BACKGROUND_RGB)
     FigureCanvasAgg(fig)
@@ -205,6 +207,25 @@ def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, til
     buf = _png_bytes(fig)
     atomic_write_bytes(out, buf)
     return out
+
+
+def drawable(scene: ViewScene, max_faces: int = DRAW_MAX_FACES) -> ViewScene:
+    """The scene with its object (outside the region patch) and the patch each decimated to
+    at most max_faces for drawing (`geometry.decimate`): a 2M-face mesh drawn whole in every tile took 14 GB
+    and 230 s for 20 tiles; at a few hundred pixels a tile, the difference cannot be seen."""
+    from dataclasses import replace
+
+    from regiongrasp_cli.geometry.decimate import cluster_decimate
+
+    if scene.object_vertices is None or len(scene.object_faces) + len(scene.patch_faces) <= max_faces:
+        return scene
+    keep = ~scene.patch_source if len(scene.patch_source) else slice(None)
+    v, f, _ = cluster_decimate(scene.object_vertices, scene.object_faces[keep], max_faces)
+    pv, pf, pw = scene.patch_vertices, scene.patch_faces, scene.patch_weight
+    if len(pf):
+        pv, pf, pw = cluster_decimate(pv, pf, max_faces, pw)
+    return replace(scene, object_vertices=v, object_faces=f, patch_source=np.zeros(0, dtype=bool),
+                   patch_vertices=pv, patch_faces=pf, patch_weight=np.asarray(pw, dtype=np.float32))
 
 
 def _png_bytes(fig) -> bytes:
