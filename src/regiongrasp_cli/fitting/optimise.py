@@ -148,7 +148,7 @@ def optimise_grasps(
     ang = joint_angles(hand_pose.detach(), hand.axes).clone()  # (B, 15, 3)
     lim = hand.limits.to(ang)  # (15, 3, 2)
     if config.project_limits:
-        ang = torch.minimum(torch.maximum(ang, lim[..., 0]), lim[..., 1])
+        ang = ang.clamp(lim[..., 0], lim[..., 1])
     ang.requires_grad_(True)
     tr = transl.detach().clone().requires_grad_(True)
     opt = Adam([(w, config.lr_rot), (tr, config.lr_transl), (ang, config.lr_pose)])
@@ -182,7 +182,7 @@ def optimise_grasps(
         opt.step()
         if config.project_limits:
             with torch.no_grad():
-                ang.copy_(torch.minimum(torch.maximum(ang, lim[..., 0]), lim[..., 1]))
+                ang.copy_(ang.clamp(lim[..., 0], lim[..., 1]))
     with torch.no_grad():
         final = evaluate(hand, scene, best_rot, best_hp, best_tr, target, target_normal, prior_mean, weights, betas)
     return OptimResult(

@@ -211,7 +211,8 @@ _NUDGE_DIR = np.array([0.48, 0.6, 0.64])
 def _boolean(operation: str, meshes) -> trimesh.Trimesh:
     op = trimesh.boolean.union if operation == "union" else trimesh.boolean.difference
     for nudge in _NUDGES_M:
-        parts = [meshes[0]] + [transformed(m, translation(_NUDGE_DIR * nudge * (i + 1))) for i, m in enumerate(meshes[1:])]
+        parts = list(meshes) if nudge == 0 else [meshes[0]] + [
+            transformed(m, translation(_NUDGE_DIR * nudge * (i + 1))) for i, m in enumerate(meshes[1:])]
         out = _oriented(op(parts, engine="manifold"))
         if out.is_watertight and out.is_winding_consistent:
             return out
