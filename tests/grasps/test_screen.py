@@ -71,6 +71,29 @@ def test_screen_values_on_a_slab():
     assert one_sided.opposition[0] == -1.0 and not screen(one_sided, 1).passed[0]
 
 
+def test_closure_check_on_a_slab():
+    """Force closure (closure=True): a pinch of two pads spread over both faces of the slab is
+    in closure and passes; two single opposite points pass the opposition check, yet their
+    wrenches span less than 6-D (epsilon 0) and fail once closure is checked."""
+    points, normals, region = _slab()
+    pad = np.array([[0.0, 0.0], [0.015, 0.0], [0.0, 0.015], [0.015, 0.015]]) - 0.03
+    hands = np.zeros((2, 8, 3))
+    hands[:, :, 2] = 0.03  # spare vertices far above
+    hands[0, :4, :2] = pad
+    hands[0, :4, 2] = 0.001
+    hands[0, 4:, :2] = pad
+    hands[0, 4:, 2] = -0.051
+    hands[1, :2] = [[-0.03, 0.0, 0.001], [-0.03, 0.0, 0.001]]
+    hands[1, 2] = [-0.03, 0.0, -0.051]
+    plain = screen_values(hands, np.array([0, 1]), points, normals, region)
+    assert plain.epsilon is None and passing(plain).tolist() == [True, True]
+    v = screen_values(hands, np.array([0, 1]), points, normals, region, closure=True)
+    assert v.epsilon[0] > 0.01 and v.epsilon[1] == 0.0
+    assert passing(v).tolist() == [True, False]
+    kept = screen_hands(hands[::-1].copy(), np.array([0, 1]), points, normals, region, 1, closure=True)
+    assert kept.kept.tolist() == [1] and kept.accepted == 1
+
+
 def test_contact_opposition_is_the_most_opposed_pair_of_contact_normals():
     """Contacts (signed distance <= MAX_GAP_M) on faces at 0, 90 and 135 degrees: -cos 135 deg;
     a far-off vertex on the opposite face does not count."""

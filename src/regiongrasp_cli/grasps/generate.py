@@ -72,16 +72,22 @@ def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
     return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
 
 
+SCREEN_CLOSURE = True  # the screen checks force closure (`grasps.screen`)
+
+
 def _screened(sampled: SampledHands, obj, region, asset, keep: int, probe: np.ndarray | None) -> tuple[SampledHands, dict]:
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did."""
     from regiongrasp_cli.grasps.screen import screen_hands
 
     start = time.perf_counter()
     result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
-                          obj.sample.normals, region.point_ids, keep, probe, np.asarray(asset.faces))
+                          obj.sample.normals, region.point_ids, keep, probe, np.asarray(asset.faces),
+                          closure=SCREEN_CLOSURE)
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
+    eps = result.values.epsilon
     meta = {"drawn": len(result.passed), "checked": int(np.isfinite(result.values.cr).sum()),
+            **({} if eps is None else {"closure_checked": int(np.isfinite(eps).sum())}),
             "kept_passing": result.accepted,
             "sample_index": kept.tolist(), "timing_s": {"screen": round(time.perf_counter() - start, 4)}}
     return out, meta

@@ -24,6 +24,11 @@ the object's resampled cloud alone (no mesh, no physics: 20-60 ms for 20 on the 
   contact area and 0.62 / 0.59 for fingers in contact. The limit was chosen on val, where
   0.5, 0.7 and 0.9 gave the same median GD (1.13-1.15 cm against 1.31 without the check):
   the least strict of them.
+- force closure (`closure=True`, what `generate` does): the Ferrari-Canny epsilon
+  (`physics.closure`, friction 0.5) of the checked vertices within 3 mm of their tangent
+  plane (or inside), at their projections onto it with the cloud's inward normals, torques
+  about the cloud's centroid scaled by its largest radius, exceeds `MIN_EPSILON`. Computed
+  last, only for hands that pass every other check (10-20 ms a hand).
 
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
@@ -61,6 +66,7 @@ class ScreenConfig:
     overlap_margin_m: float
     max_overlap_points: int
     min_opposition: float
+    min_epsilon: float
 
 
 SETTINGS = ScreenConfig()
@@ -71,6 +77,7 @@ MAX_DEPTH_M = SETTINGS.max_depth_m
 OVERLAP_MARGIN_M = SETTINGS.overlap_margin_m
 MAX_OVERLAP_POINTS = SETTINGS.max_overlap_points
 MIN_OPPOSITION = SETTINGS.min_opposition
+MIN_EPSILON = SETTINGS.min_epsilon
 
 
 @dataclass(frozen=True)
@@ -78,13 +85,15 @@ class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
     the hand (float; NaN when not checked: hands that fail another check are not);
-    opposition in [-1, 1] (`contact_opposition`)."""
+    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0, NaN where not computed: hands
+    that fail another check), or None when force closure is not checked."""
 
     cr: np.ndarray
     gap: np.ndarray
     depth: np.ndarray
     overlap: np.ndarray
     opposition: np.ndarray
+    epsilon: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -120,12 +129,13 @@ def _probe(vertices: np.ndarray, probe_ids: np.ndarray | None) -> np.ndarray:
 
 def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
                   region_point_ids: np.ndarray, tree=None, probe_ids: np.ndarray | None = None,
-                  faces: np.ndarray | None = None) -> ScreenValues:
+                  faces: np.ndarray | None = None, closure: bool = False) -> ScreenValues:
     """The check's numbers for each of M hands: vertices (M, V, 3), thumb_pulp (P,) vertex ids,
     points / normals (N, 3) in the hands' frame, region_point_ids (R,); `tree`: a cKDTree over
     `points` to reuse (built here when None); `probe_ids`: the vertices whose depth is checked
     (None: all; `generate` passes the model's H-Enc points, an even spread); `faces` (F, 3):
-    the hand's, for the overlap check (None: overlap not checked, 0).
+    the hand's, for the overlap check (None: overlap not checked, 0); `closure`: check force
+    closure too (epsilon NaN for the hands that fail another check).
     """
     from scipy.spatial import cKDTree
 
@@ -151,7 +161,37 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
         if len(rest):
             overlap[rest] = overlap_counts(np.asarray(vertices[rest], dtype=np.float64), np.asarray(faces, dtype=np.int64),
                                            points, probe)
-    return ScreenValues(cr, gap, depth, overlap, opposition)
+    values = ScreenValues(cr, gap, depth, overlap, opposition)
+    if not closure:
+        return values
+    epsilon = np.full(len(cr), np.nan)
+    centre = points.mean(0)
+    radius = float(np.linalg.norm(points - centre, axis=1).max())
+    normals = np.asarray(normals, dtype=np.float64)
+    for i in np.flatnonzero(_passes_geometry(values)):
+        epsilon[i] = cloud_epsilon(np.asarray(vertices[i, checked], dtype=np.float64), signed[i], normals[nearest[i]],
+                                   centre, radius)
+    return ScreenValues(cr, gap, depth, overlap, opposition, epsilon)
+
+
+def cloud_epsilon(vertices: np.ndarray, signed: np.ndarray, normals: np.ndarray, centre: np.ndarray,
+                  radius: float) -> float:
+    """Ferrari-Canny epsilon of one hand against the cloud: vertices (C, 3), their signed
+    tangent-plane distances (C,) and their nearest cloud points' outward normals (C, 3); the
+    contacts are the vertices within `physics.closure.THRESHOLD` (or inside), at most
+    `MAX_CONTACTS` of them (farthest point subset), moved onto their tangent planes."""
+    from regiongrasp_cli.physics.closure import MAX_CONTACTS, THRESHOLD, grasp_epsilon
+
+    near = np.flatnonzero(signed < THRESHOLD)
+    if len(near) > MAX_CONTACTS:
+        import torch
+
+        from regiongrasp_cli.ops.fps import farthest_point_sample
+
+        pick = farthest_point_sample(torch.as_tensor(vertices[near], dtype=torch.float64)[None], MAX_CONTACTS, 0)[0]
+        near = near[np.sort(pick.numpy())]
+    points = vertices[near] - signed[near, None] * normals[near]
+    return grasp_epsilon(points, -normals[near], centre, radius)
 
 
 def contact_opposition(signed: np.ndarray, nearest: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -167,7 +207,7 @@ def contact_opposition(signed: np.ndarray, nearest: np.ndarray, normals: np.ndar
 
 def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
                  region_point_ids: np.ndarray, keep: int, probe_ids: np.ndarray | None = None,
-                 faces: np.ndarray | None = None) -> ScreenResult:
+                 faces: np.ndarray | None = None, closure: bool = False) -> ScreenResult:
     """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
     have passed: the same choice as checking all M first, at the cost of the hands it needs.
     Values of hands never checked are NaN (and they do not pass)."""
@@ -177,11 +217,12 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
     tree = cKDTree(points)
     probe = _probe(vertices, probe_ids)
     count = len(vertices)
-    values = ScreenValues(*(np.full(count, np.nan) for _ in range(5)))
+    values = ScreenValues(*(np.full(count, np.nan) for _ in range(6 if closure else 5)))
+    names = ("cr", "gap", "depth", "overlap", "opposition") + (("epsilon",) if closure else ())
     for start in range(0, count, keep):
         part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree,
-                             probe, faces)
-        for name in ("cr", "gap", "depth", "overlap", "opposition"):
+                             probe, faces, closure)
+        for name in names:
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if passing(values).sum() >= keep:
             break
@@ -216,21 +257,29 @@ def _overlaps_for_fill_up(values: ScreenValues, keep: int, count_overlap) -> Non
             return
 
 
-def passing(values: ScreenValues) -> np.ndarray:
-    """(M,) bool: the candidates that pass every check (NaN: not checked, does not pass)."""
+def _passes_geometry(values: ScreenValues) -> np.ndarray:
+    """(M,) bool: every check but force closure passed."""
     return ((values.cr >= MIN_CR) & (values.gap <= MAX_GAP_M) & (values.depth <= MAX_DEPTH_M)
             & (values.overlap <= MAX_OVERLAP_POINTS) & (values.opposition >= MIN_OPPOSITION))
 
 
+def passing(values: ScreenValues) -> np.ndarray:
+    """(M,) bool: the candidates that pass every check (NaN: not checked, does not pass)."""
+    ok = _passes_geometry(values)
+    return ok if values.epsilon is None else ok & (values.epsilon > MIN_EPSILON)
+
+
 def screen_score(values: ScreenValues) -> np.ndarray:
     """(M,) higher is closer to passing: cr minus the gap, depth and overlap beyond their
-    limits, each in units of its limit, and minus the opposition's shortfall (an overlap not
-    counted, NaN, counts as none)."""
+    limits, each in units of its limit, minus the opposition's shortfall, and minus 0.25 for a
+    computed epsilon not above `MIN_EPSILON` (an overlap or epsilon not computed, NaN, counts
+    as none)."""
     gap_over = np.maximum(values.gap - MAX_GAP_M, 0.0) / MAX_GAP_M
     depth_over = np.maximum(values.depth - MAX_DEPTH_M, 0.0) / MAX_DEPTH_M
     overlap_over = np.nan_to_num(np.maximum(values.overlap - MAX_OVERLAP_POINTS, 0.0) / MAX_OVERLAP_POINTS)
     opp_short = np.nan_to_num(np.maximum(MIN_OPPOSITION - values.opposition, 0.0))
-    return values.cr - gap_over - depth_over - overlap_over - opp_short
+    no_closure = 0.0 if values.epsilon is None else 0.25 * (values.epsilon <= MIN_EPSILON)
+    return values.cr - gap_over - depth_over - overlap_over - opp_short - no_closure
 
 
 def screen(values: ScreenValues, keep: int) -> ScreenResult:
