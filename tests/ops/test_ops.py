@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from regiongrasp_cli.ops.fps import farthest_point_sample, farthest_point_sample_naive
+from regiongrasp_cli.ops.fps import farthest_point_indices, farthest_point_sample, farthest_point_sample_naive
 from regiongrasp_cli.ops.knn import knn_points, knn_points_naive
 from regiongrasp_cli.ops.rotations import (
     axis_angle_to_matrix,
@@ -17,6 +17,17 @@ from regiongrasp_cli.points.patches import group_patches
 def test_fps_matches_the_naive_reference():
     points = torch.rand(2, 300, 3, generator=torch.Generator().manual_seed(0))
     assert torch.equal(farthest_point_sample(points, 40), farthest_point_sample_naive(points, 40))
+
+
+def test_numpy_fps_picks_what_torch_picks():
+    g = torch.Generator().manual_seed(3)
+    for n, k in ((300, 64), (65, 64), (40, 1)):
+        cloud = torch.rand(n, 3, generator=g, dtype=torch.float64)
+        cloud[::7] = torch.round(cloud[::7] * 20) / 20  # repeated distances: ties
+        want = farthest_point_sample(cloud[None], k, 5 % n)[0].numpy()
+        assert (farthest_point_indices(cloud.numpy(), k, 5 % n) == want).all()
+    with pytest.raises(ValueError):
+        farthest_point_indices(torch.rand(10, 3).double().numpy(), 11)
 
 
 def test_fps_rejects_bad_sizes():

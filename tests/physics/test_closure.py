@@ -96,3 +96,21 @@ def test_degenerate_sets_give_zero():
     flat[:, 5] = 0.0  # rank 5
     assert wrench_epsilon(flat) == 0.0
     assert grasp_epsilon(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(3), 1.0) == 0.0
+
+
+def _random_grasp_wrenches(rng, contacts: int) -> np.ndarray:
+    """Wrenches of `contacts` contacts on a unit-radius sphere patch set, some on a cap only."""
+    p = rng.normal(size=(contacts, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    if rng.random() < 0.3:
+        p[:, 2] = np.abs(p[:, 2]) + 0.3  # a cap: often not in closure
+        p /= np.linalg.norm(p, axis=1, keepdims=True)
+    return contact_wrenches(0.04 * p, -p, np.zeros(3), 0.04)
+
+
+def test_expanding_polytope_matches_the_whole_hull_on_pyramids_of_many_contacts():
+    rng = np.random.default_rng(11)
+    for _ in range(6):
+        w = _random_grasp_wrenches(rng, 12)
+        off = ConvexHull(w).equations[:, -1].max()
+        assert abs(wrench_epsilon(w) - (-off if off < 0 else 0.0)) < 1e-12

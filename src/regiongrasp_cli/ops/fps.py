@@ -1,7 +1,9 @@
-"""Farthest point sampling in torch, batched (the patch centres of Point-BERT / Point-MAE)."""
+"""Farthest point sampling: batched in torch (the patch centres of Point-BERT / Point-MAE), and
+one small cloud in numpy (the same picks)."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 
@@ -50,3 +52,27 @@ def farthest_point_sample_naive(points: torch.Tensor, num_samples: int, start_in
             chosen.append(max(range(len(cloud)), key=lambda j: (best[j], -j)))
         out.append(chosen)
     return torch.tensor(out, dtype=torch.long)
+
+
+def farthest_point_indices(points: np.ndarray, num_samples: int, start_index: int = 0) -> np.ndarray:
+    """`farthest_point_sample` of one cloud in numpy, for small clouds where torch's per-op
+    cost dominates: (N, 3) float64 -> (G,) int64, the same picks in the same order (the same
+    squared distances, summed x, y, z in that order; ties to the lowest index)."""
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[-1] != 3:
+        raise ValueError(f"points must be (N, 3), got {pts.shape}")
+    n = len(pts)
+    if not 0 < num_samples <= n:
+        raise ValueError(f"num_samples must be in 1..{n}, got {num_samples}")
+    if not 0 <= start_index < n:
+        raise ValueError(f"start_index must be in 0..{n - 1}, got {start_index}")
+    idx = np.empty(num_samples, dtype=np.int64)
+    dist = np.full(n, np.inf)
+    current = start_index
+    for i in range(num_samples):
+        idx[i] = current
+        d = pts - pts[current]
+        d *= d
+        dist = np.minimum(dist, d[:, 0] + d[:, 1] + d[:, 2])
+        current = int(dist.argmax())
+    return idx

@@ -101,7 +101,9 @@ def wrench_epsilon(wrenches: np.ndarray, rank_tol: float = 1e-9, tol: float = 1e
     each facet's normal; when no wrench lies beyond the nearest facet, that facet supports
     the whole set, so its distance is exact (the inner hull lies inside the whole one, and
     the whole one reaches no further along that normal): epsilon, or 0 when the origin is
-    on or beyond it. Matches the whole hull to 1e-15 on the grasps tried.
+    on or beyond it. Matches the whole hull to 1e-15 on the grasps tried. Each round's hull is
+    rebuilt from scratch: an incremental Qhull ("Qt", points added) returned a facet nearer
+    than the whole hull's on a real grasp.
     """
     from scipy.spatial import QhullError
 
@@ -146,12 +148,9 @@ def grasp_epsilon(points: np.ndarray, normals: np.ndarray, centre: np.ndarray, r
 
 def _farthest_points(points: np.ndarray, k: int) -> np.ndarray:
     """Indices of k farthest-point picks from (N, 3), the first pick index 0 (ops.fps)."""
-    import torch
+    from regiongrasp_cli.ops.fps import farthest_point_indices
 
-    from regiongrasp_cli.ops.fps import farthest_point_sample
-
-    idx = farthest_point_sample(torch.as_tensor(points, dtype=torch.float64)[None], k, 0)[0]
-    return np.sort(idx.numpy())
+    return np.sort(farthest_point_indices(points, k, 0))
 
 
 def find_contacts(hand_vertices: np.ndarray, mesh, threshold: float = THRESHOLD,
