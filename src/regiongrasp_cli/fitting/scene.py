@@ -110,6 +110,14 @@ class Scene:
         return trimesh.Trimesh(self.vertices, self.faces, process=False)
 
     @cached_property
+    def distance(self):
+        """`geometry.distance.MeshDistance` of the object, its trees built once: the same values
+        as `signed_distance(points, vertices, faces)`, bit for bit."""
+        from regiongrasp_cli.geometry.distance import MeshDistance
+
+        return MeshDistance(self.vertices, self.faces)
+
+    @cached_property
     def sample_tree(self):
         """scipy cKDTree over `sample_points` (float64), built once."""
         from scipy.spatial import cKDTree

@@ -184,12 +184,9 @@ def cloud_epsilon(vertices: np.ndarray, signed: np.ndarray, normals: np.ndarray,
 
     near = np.flatnonzero(signed < THRESHOLD)
     if len(near) > MAX_CONTACTS:
-        import torch
+        from regiongrasp_cli.ops.fps import farthest_point_indices
 
-        from regiongrasp_cli.ops.fps import farthest_point_sample
-
-        pick = farthest_point_sample(torch.as_tensor(vertices[near], dtype=torch.float64)[None], MAX_CONTACTS, 0)[0]
-        near = near[np.sort(pick.numpy())]
+        near = near[np.sort(farthest_point_indices(vertices[near], MAX_CONTACTS, 0))]
     points = vertices[near] - signed[near, None] * normals[near]
     return grasp_epsilon(points, -normals[near], centre, radius)
 

@@ -145,10 +145,8 @@ def check_grasp(
     `regiongrasp synth` always simulates).
     """
     from regiongrasp_cli import metrics
-    from regiongrasp_cli.geometry.distance import signed_distance
-
     q: dict = {}
-    sd = signed_distance(vertices, scene.vertices, scene.faces)  # (V,)
+    sd = scene.distance.signed_distance(vertices)  # (V,)
     pulp = np.asarray(vertex_sets["thumb_pulp"])
     tree = scene.sample_tree
     mask = np.zeros(len(scene.sample_points), dtype=bool)
