@@ -7,7 +7,9 @@
   MAX_FACES, counted before the geometry is built where the format allows. A scene of
   several geometries is merged with each node's transform applied. A PLY with vertices but
   no faces is a point cloud.
-- Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows.
+- Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows;
+  an STL, which has no vertex list, has its equal corners welded into vertices numbered by
+  first appearance (`mesh.stl.weld_corners`).
 - Units: the file's coordinates times `UNIT_SCALE[units]` are metres. Implausible sizes for a
   hand-held object warn with the likely unit mistake.
 - Arrays (`mesh_from_arrays`, the Python API's input) pass the same checks as a file's geometry.
@@ -29,14 +31,14 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
 from regiongrasp_cli.mesh.obj import parse_plain_obj, read_obj_text, resolve_relative_indices
-from regiongrasp_cli.mesh.stl import binary_stl_face_count, read_binary_stl
+from regiongrasp_cli.mesh.stl import binary_stl_face_count, read_binary_stl, weld_corners
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 # Bounding-box diagonal of a plausible one-hand object, metres.
 PLAUSIBLE_DIAGONAL_M = (0.02, 0.60)
 # What a mesh may hold. 2 M faces run within 30 s and 2 GB (tests/benchmarks/bench_bounds.py);
-# a binary STL stores 3 corners a face, hence the vertex bound.
+# a triangle soup (an STL before welding, an OBJ without shared corners) has 3 vertices a face.
 MAX_FILE_BYTES = 600 * 2**20
 MAX_FACES = 2_500_000
 MAX_VERTICES = 3 * MAX_FACES
@@ -237,6 +239,8 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror or exc}") from exc
     vertices, faces = plain if plain is not None else _merge(_read_geometry(path, obj_text), path)
+    if path.suffix.lower() == ".stl" and plain is None and faces is not None:
+        vertices, faces = weld_corners(vertices[faces].reshape(-1, 3))  # an ASCII STL, as trimesh read it
     _check_counts(path, len(vertices), 0 if faces is None else len(faces))
     faces = _check(vertices, faces, path)
     scale = UNIT_SCALE[units]
