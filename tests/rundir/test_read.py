@@ -78,3 +78,20 @@ def test_missing_and_mangled_arrays_are_named(run):
     np.savez(folder / "grasps.npz", **data)
     with pytest.raises(InputError, match="region_point_ids has ids outside"):
         read_arrays(folder, ())
+
+
+def test_object_mesh_is_parsed_once_per_file_version(tmp_path, monkeypatch):
+    from regiongrasp_cli.rundir import read
+
+    path = tmp_path / "object.obj"
+    path.write_text("v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf 1 2 3\n")
+    calls = []
+    real = read._parse_object_mesh
+    monkeypatch.setattr(read, "_parse_object_mesh", lambda p: calls.append(p) or real(p))
+    v1, f1 = read.read_object_mesh(path)
+    v2, f2 = read.read_object_mesh(path)
+    assert len(calls) == 1 and v2 is v1 and f2 is f1
+    assert not v1.flags.writeable and not f1.flags.writeable  # shared: nobody may change them
+    path.write_text("v 0 0 0\nv 0.06 0 0\nv 0 0.05 0\nv 0 0 0.05\nf 1 2 3\nf 1 2 4\n")  # a new file
+    v3, f3 = read.read_object_mesh(path)
+    assert len(calls) == 2 and v3.shape == (4, 3) and f3.shape == (2, 3)

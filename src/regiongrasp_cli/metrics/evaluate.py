@@ -175,6 +175,8 @@ def evaluate_runs(
         for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
             results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
     elif workers <= 1 or len(tasks) <= 1:
+        for run in runs:  # in-process: the runs as the caller read them, not read again
+            _remember(run, options.cloud_only)
         for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
             results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
             if progress:

@@ -78,6 +78,25 @@ class ObjectGeometry:
         return cls(v, f, pts, ids.astype(np.int64), "winding", cKDTree(pts))
 
     @property
+    def distance(self):
+        """The mesh's winding-number signed distances (`geometry.distance.MeshDistance`), its
+        trees built on first use and kept: the values of `signed_distance(..., "winding")`."""
+        key = ("distance",)
+        if key not in self._cache:
+            from regiongrasp_cli.geometry.distance import MeshDistance
+
+            self._cache[key] = MeshDistance(self.vertices, self.faces)
+        return self._cache[key]
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """points : (Q, 3) -> (Q,) float64 metres, negative inside, by `sign`."""
+        if self.sign == "winding":
+            return self.distance.signed_distance(points)
+        from regiongrasp_cli.geometry.distance import signed_distance
+
+        return signed_distance(points, self.vertices, self.faces, self.sign)
+
+    @property
     def tree(self):
         """scipy cKDTree over `points` (built once)."""
         return self._tree
@@ -104,7 +123,8 @@ class ObjectGeometry:
             except Exception:  # zipfile/zlib/numpy errors, a refused pickle: a damaged cache is rebuilt
                 occ = None
         if occ is None:
-            occ = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign)
+            occ = ObjectOccupancy.build(self.vertices, self.faces, pitch, sign=self.sign,
+                                        distance=self.distance if self.sign == "winding" else None)
             if cache_file is not None:
                 save_cache_npz(cache_file, occ.to_arrays())
         self._cache[key] = occ

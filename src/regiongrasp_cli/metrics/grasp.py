@@ -14,7 +14,6 @@ from typing import Sequence
 
 import numpy as np
 
-from regiongrasp_cli.geometry.distance import signed_distance
 from regiongrasp_cli.metrics.contact import (
     condition_ratio,
     contact_area,
@@ -22,7 +21,6 @@ from regiongrasp_cli.metrics.contact import (
     region_contact,
     vertex_areas,
 )
-from regiongrasp_cli.geometry.distance import signed_distance
 from regiongrasp_cli.metrics.geometry import ObjectGeometry
 from regiongrasp_cli.metrics.holding import GripSetup, HoldingObject, closure_values, grip_values
 from regiongrasp_cli.metrics.penetration import interpenetration_volume, penetration_depth
@@ -82,7 +80,7 @@ def object_signed_distances(vertices: np.ndarray, obj: ObjectGeometry) -> np.nda
     AABB tree and winding-number hierarchy for every grasp.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    return signed_distance(v.reshape(-1, 3), obj.vertices, obj.faces, obj.sign).reshape(v.shape[:2])
+    return obj.signed_distance(v.reshape(-1, 3)).reshape(v.shape[:2])
 
 
 def evaluate_grasp(
@@ -142,7 +140,7 @@ def evaluate_grasp(
 
     t0 = time.perf_counter()
     if contact:
-        sd = signed_distance(verts, obj.vertices, obj.faces, obj.sign) if object_sd is None else np.asarray(object_sd)
+        sd = obj.signed_distance(verts) if object_sd is None else np.asarray(object_sd)
         if areas is None:
             areas = vertex_areas(verts, faces)
         groups = finger_groups(vertex_sets)
@@ -156,7 +154,7 @@ def evaluate_grasp(
             depth_cm=penetration_depth(sd),
         )
     else:  # the thumb pulp's signed distances alone: region contact, nothing else of the hand
-        pulp_sd = (signed_distance(verts[pulp_ids], obj.vertices, obj.faces, obj.sign) if object_sd is None
+        pulp_sd = (obj.signed_distance(verts[pulp_ids]) if object_sd is None
                    else np.asarray(object_sd))
         metrics = dict(region_contact=region_contact(verts[pulp_ids], pulp_sd, tree, region_mask, threshold),
                        in_contact=None, contact_area_cm2=None, finger_contact=None, num_fingers_in_contact=None,

@@ -16,6 +16,7 @@ the hand layer from the run's hand parameters (`hand_transforms`, in the calling
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -36,6 +37,13 @@ class HoldingObject:
     radius: float
     volume: float
 
+    @cached_property
+    def surface(self):
+        """The mesh's closest-point queries (`geometry.distance.ClosestSurface`), built on first use."""
+        from regiongrasp_cli.geometry.distance import ClosestSurface
+
+        return ClosestSurface(self.vertices, self.faces)
+
 
 _OBJECTS: dict[str, HoldingObject] = {}
 _TESTERS: dict[GripSettings, GripTester] = {}
@@ -47,9 +55,12 @@ def _closed(faces: np.ndarray) -> bool:
     if len(f) == 0:
         return False
     directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    key = directed[:, 0] * (int(f.max()) + 1) + directed[:, 1]
-    rev = directed[:, 1] * (int(f.max()) + 1) + directed[:, 0]
-    return len(np.unique(key)) == len(key) and bool(np.isin(rev, key).all())
+    base = int(f.max()) + 1
+    key = np.sort(directed[:, 0] * base + directed[:, 1])
+    if (key[1:] == key[:-1]).any():
+        return False  # a directed edge twice: not consistently oriented, or more than two faces
+    rev = np.sort(directed[:, 1] * base + directed[:, 0])
+    return bool(np.array_equal(key, rev))  # distinct keys: equal sets iff equal sorted arrays
 
 
 def mass_properties(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.ndarray]:
@@ -86,7 +97,7 @@ def closure_values(vertices: np.ndarray, obj: HoldingObject) -> dict:
     """epsilon and force_closure of one posed hand (V, 3) on the object."""
     from regiongrasp_cli.physics.closure import find_contacts, force_closure, grasp_epsilon
 
-    con = find_contacts(vertices, obj)
+    con = find_contacts(vertices, obj.surface)
     eps = grasp_epsilon(con.points, con.normals, obj.centre, obj.radius)
     return {"epsilon": float(eps), "force_closure": bool(force_closure(eps))}
 

@@ -102,13 +102,16 @@ class ObjectOccupancy:
 
     @classmethod
     def build(cls, vertices: np.ndarray, faces: np.ndarray, pitch: float = 1e-3, top_level: int = 3,
-              sign: str = "winding") -> "ObjectOccupancy":
+              sign: str = "winding", distance: MeshDistance | None = None) -> "ObjectOccupancy":
         """Occupancy by octree refinement of signed distances (winding-number sign).
 
         vertices : (Vo, 3) metres; faces : (Fo, 3). Costs about a second for a mug-sized
-        object; done once per object.
+        object; done once per object. distance: the object's `MeshDistance` when the caller
+        has one (the same values; its trees serve every level, else built here once).
         """
         v = np.asarray(vertices, dtype=np.float64)
+        if sign == "winding" and distance is None:
+            distance = MeshDistance(v, faces)
         origin = v.min(0)
         top = 2**top_level
         cells = np.maximum(np.ceil((v.max(0) - origin) / pitch).astype(np.int64), 1)
@@ -118,7 +121,8 @@ class ObjectOccupancy:
         starts = np.stack(np.meshgrid(*[np.arange(n) for n in nblocks], indexing="ij"), -1).reshape(-1, 3) * top
         size = top
         while len(starts):
-            sd = signed_distance(_centres(origin, starts, pitch, size), v, faces, sign)
+            centres = _centres(origin, starts, pitch, size)
+            sd = distance.signed_distance(centres) if sign == "winding" else signed_distance(centres, v, faces, sign)
             r = _radius(size, pitch)
             if size == 1:
                 hit = starts[sd < 0]

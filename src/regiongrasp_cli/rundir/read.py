@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -71,10 +72,29 @@ def read_arrays(folder: Path, required: Sequence[str], vertices_key: str = "vert
     return arrays
 
 
+_LAST_OBJECT: list = []  # [(file identity, (vertices, faces))]: the object.obj read last
+
+
 def read_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(V, 3) float64 vertices and (F, 3) int64 faces (F may be 0) of an object.obj, in file
     order: numpy for a plain triangle OBJ (what generate writes; `mesh.obj.read_plain_obj`,
-    the same arrays as trimesh), else trimesh without processing."""
+    the same arrays as trimesh), else trimesh without processing.
+
+    The arrays are read-only and kept for the next call on the same file (same inode, size
+    and modification time): `metrics`, the report and the viewer it rewrites read one run
+    folder several times, and a 2 M-face object.obj takes seconds to parse."""
+    info = os.stat(path)
+    identity = (os.path.realpath(path), info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
+    if _LAST_OBJECT and _LAST_OBJECT[0][0] == identity:
+        return _LAST_OBJECT[0][1]
+    vertices, faces = _parse_object_mesh(path)
+    vertices.setflags(write=False)
+    faces.setflags(write=False)
+    _LAST_OBJECT[:] = [(identity, (vertices, faces))]
+    return vertices, faces
+
+
+def _parse_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     from regiongrasp_cli.mesh.obj import read_plain_obj
 
     plain = read_plain_obj(path)
