@@ -66,6 +66,14 @@ class MeshDistance:
         self._aabb.init(self.vertices, self.faces)
         self._fwn = igl.FastWindingNumberBVH()
         self._fwn.init(self.vertices, self.faces, 2)
+        self._closest = None
+
+    def closest(self) -> "ClosestSurface":
+        """Closest points and pseudonormals on this mesh, sharing this AABB tree (one tree of a
+        2 M-face mesh is some hundred MB)."""
+        if self._closest is None:
+            self._closest = ClosestSurface(self.vertices, self.faces, aabb=self._aabb)
+        return self._closest
 
     def _winding(self, q: np.ndarray) -> np.ndarray:
         return self._fwn.winding_number(q, 2.0).astype(np.float32).astype(np.float64)
@@ -108,13 +116,16 @@ class ClosestSurface:
     vertices : (V, 3) float; faces : (F, 3) int.
     """
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, aabb=None) -> None:
+        """aabb: an `igl.AABB` already built on these vertices and faces (`MeshDistance.closest`)."""
         import igl
 
         self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         self.faces = np.ascontiguousarray(faces, dtype=np.int64)
-        self._aabb = igl.AABB()
-        self._aabb.init(self.vertices, self.faces)
+        if aabb is None:
+            aabb = igl.AABB()
+            aabb.init(self.vertices, self.faces)
+        self._aabb = aabb
         self._fn = igl.per_face_normals(self.vertices, self.faces, np.zeros(3))
         self._vn = igl.per_vertex_normals(self.vertices, self.faces, igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_ANGLE,
                                           self._fn)

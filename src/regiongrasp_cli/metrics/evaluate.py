@@ -107,7 +107,8 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
     if geom is not None and (options.closure or options.grip):
         # the convex parts (trimesh on a new object) only for the grip test
         shape = convex_parts(run, options.convex_hull_only) if options.grip and transforms is not None else None
-        holding = holding_object(run.object_key, run.object_vertices, run.object_faces, shape)
+        holding = holding_object(run.object_key, run.object_vertices, run.object_faces, shape,
+                                 distance=geom.distance if geom.sign == "winding" else None)
         if options.grip and transforms is not None:
             grip = GripSetup(open_hand_joints(), shape, options.grip_settings)
     cache = occupancy_cache_file(run) if geom is not None else None

@@ -36,13 +36,14 @@ class HoldingObject:
     centre: np.ndarray
     radius: float
     volume: float
+    distance: object = None  # the mesh's geometry.distance.MeshDistance, whose tree `surface` shares
 
     @cached_property
     def surface(self):
         """The mesh's closest-point queries (`geometry.distance.ClosestSurface`), built on first use."""
         from regiongrasp_cli.geometry.distance import ClosestSurface
 
-        return ClosestSurface(self.vertices, self.faces)
+        return self.distance.closest() if self.distance is not None else ClosestSurface(self.vertices, self.faces)
 
 
 _OBJECTS: dict[str, HoldingObject] = {}
@@ -74,10 +75,11 @@ def mass_properties(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.
     return volume, centre
 
 
-def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None) -> HoldingObject:
+def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None, distance=None) -> HoldingObject:
     """The object under `key` (cached per process). Closed: its volume and centre of mass;
     otherwise the vertices' mean as centre (as `physics.closure.object_frame`) and the volume
-    of `shape`'s convex parts (physics.simulate.ObjectShape; of the vertices' hull without it)."""
+    of `shape`'s convex parts (physics.simulate.ObjectShape; of the vertices' hull without it).
+    distance: the mesh's `MeshDistance` when the caller has one (its tree is shared)."""
     if key not in _OBJECTS:
         from scipy.spatial import ConvexHull
 
@@ -89,7 +91,7 @@ def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None
             hulls = [h for h, _ in shape.hulls] if shape is not None else [v]
             volume = float(sum(ConvexHull(h).volume for h in hulls))
         radius = float(np.linalg.norm(v - centre, axis=1).max())
-        _OBJECTS[key] = HoldingObject(v, f, np.asarray(centre), radius, volume)
+        _OBJECTS[key] = HoldingObject(v, f, np.asarray(centre), radius, volume, distance)
     return _OBJECTS[key]
 
 
