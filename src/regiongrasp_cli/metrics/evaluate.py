@@ -107,7 +107,8 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
     if geom is not None and (options.closure or options.grip):
         # the convex parts (trimesh on a new object) only for the grip test
         shape = convex_parts(run, options.convex_hull_only) if options.grip and transforms is not None else None
-        holding = holding_object(run.object_key, run.object_vertices, run.object_faces, shape)
+        holding = holding_object(run.object_key, run.object_vertices, run.object_faces, shape,
+                                 distance=geom.distance if geom.sign == "winding" else None)
         if options.grip and transforms is not None:
             grip = GripSetup(open_hand_joints(), shape, options.grip_settings)
     cache = occupancy_cache_file(run) if geom is not None else None
@@ -175,6 +176,8 @@ def evaluate_runs(
         for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
             results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
     elif workers <= 1 or len(tasks) <= 1:
+        for run in runs:  # in-process: the runs as the caller read them, not read again
+            _remember(run, options.cloud_only)
         for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
             results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
             if progress:

@@ -16,6 +16,7 @@ the hand layer from the run's hand parameters (`hand_transforms`, in the calling
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -35,6 +36,14 @@ class HoldingObject:
     centre: np.ndarray
     radius: float
     volume: float
+    distance: object = None  # the mesh's geometry.distance.MeshDistance, whose tree `surface` shares
+
+    @cached_property
+    def surface(self):
+        """The mesh's closest-point queries (`geometry.distance.ClosestSurface`), built on first use."""
+        from regiongrasp_cli.geometry.distance import ClosestSurface
+
+        return self.distance.closest() if self.distance is not None else ClosestSurface(self.vertices, self.faces)
 
 
 _OBJECTS: dict[str, HoldingObject] = {}
@@ -47,9 +56,12 @@ def _closed(faces: np.ndarray) -> bool:
     if len(f) == 0:
         return False
     directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    key = directed[:, 0] * (int(f.max()) + 1) + directed[:, 1]
-    rev = directed[:, 1] * (int(f.max()) + 1) + directed[:, 0]
-    return len(np.unique(key)) == len(key) and bool(np.isin(rev, key).all())
+    base = int(f.max()) + 1
+    key = np.sort(directed[:, 0] * base + directed[:, 1])
+    if (key[1:] == key[:-1]).any():
+        return False  # a directed edge twice: not consistently oriented, or more than two faces
+    rev = np.sort(directed[:, 1] * base + directed[:, 0])
+    return bool(np.array_equal(key, rev))  # distinct keys: equal sets iff equal sorted arrays
 
 
 def mass_properties(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.ndarray]:
@@ -63,10 +75,11 @@ def mass_properties(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.
     return volume, centre
 
 
-def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None) -> HoldingObject:
+def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None, distance=None) -> HoldingObject:
     """The object under `key` (cached per process). Closed: its volume and centre of mass;
     otherwise the vertices' mean as centre (as `physics.closure.object_frame`) and the volume
-    of `shape`'s convex parts (physics.simulate.ObjectShape; of the vertices' hull without it)."""
+    of `shape`'s convex parts (physics.simulate.ObjectShape; of the vertices' hull without it).
+    distance: the mesh's `MeshDistance` when the caller has one (its tree is shared)."""
     if key not in _OBJECTS:
         from scipy.spatial import ConvexHull
 
@@ -78,7 +91,7 @@ def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None
             hulls = [h for h, _ in shape.hulls] if shape is not None else [v]
             volume = float(sum(ConvexHull(h).volume for h in hulls))
         radius = float(np.linalg.norm(v - centre, axis=1).max())
-        _OBJECTS[key] = HoldingObject(v, f, np.asarray(centre), radius, volume)
+        _OBJECTS[key] = HoldingObject(v, f, np.asarray(centre), radius, volume, distance)
     return _OBJECTS[key]
 
 
@@ -86,7 +99,7 @@ def closure_values(vertices: np.ndarray, obj: HoldingObject) -> dict:
     """epsilon and force_closure of one posed hand (V, 3) on the object."""
     from regiongrasp_cli.physics.closure import find_contacts, force_closure, grasp_epsilon
 
-    con = find_contacts(vertices, obj)
+    con = find_contacts(vertices, obj.surface)
     eps = grasp_epsilon(con.points, con.normals, obj.centre, obj.radius)
     return {"epsilon": float(eps), "force_closure": bool(force_closure(eps))}
 
