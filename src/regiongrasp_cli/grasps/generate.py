@@ -72,9 +72,6 @@ def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
     return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
 
 
-SCREEN_CLOSURE = True  # the screen checks force closure (`grasps.screen`)
-
-
 def _screened(sampled: SampledHands, obj, region, asset, keep: int, probe: np.ndarray | None) -> tuple[SampledHands, dict]:
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did."""
     from regiongrasp_cli.grasps.screen import screen_hands
@@ -82,7 +79,7 @@ def _screened(sampled: SampledHands, obj, region, asset, keep: int, probe: np.nd
     start = time.perf_counter()
     result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
                           obj.sample.normals, region.point_ids, keep, probe, np.asarray(asset.faces),
-                          closure=SCREEN_CLOSURE)
+                          closure=True)
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
     eps = result.values.epsilon
