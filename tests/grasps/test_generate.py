@@ -185,3 +185,33 @@ def test_generate_metrics_import_neither_trimesh_nor_matplotlib(tmp_path, random
                                          {"REGIONGRASP_CACHE": str(tmp_path / "cache")}) == []
     run = tmp_path / "run"
     assert (run / "report.json").is_file() and (run / "report_histograms.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_long_object_is_resampled_within_reach_of_the_region(tmp_path, random_weights):
+    """A 40 cm rod with the region at one end: the model's cloud is the surface within the
+    reach (default 15 cm), grasps.json says so; --reach-cm 0 gives the whole rod."""
+    rod = tmp_path / "rod.obj"
+    trimesh.creation.box((0.4, 0.03, 0.03)).export(rod)
+    clouds, centres = {}, {}
+    for reach in (None, "0", "10"):
+        out = tmp_path / f"run-{reach}"
+        args = ["generate", str(rod), "--center", "0.2,0,0", "-n", "2", "--weights", str(random_weights),
+                "--out", str(out), "--metrics", "none", *([] if reach is None else ["--reach-cm", reach])]
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        doc = json.loads((out / "grasps.json").read_text())
+        clouds[reach] = np.load(out / "grasps.npz")["object_points"]
+        centres[reach] = np.asarray(doc["region"]["center"])  # the crop's centre: the resampled point it snapped to
+        assert doc["region"]["points_within_m"] == {None: 0.15, "0": None, "10": 0.1}[reach]
+    assert np.linalg.norm(clouds[None] - centres[None], axis=1).max() <= 0.15 + 1e-3  # about the first snap, 1 mm from the second
+    assert np.linalg.norm(clouds["10"] - centres["10"], axis=1).max() <= 0.10 + 1e-3
+    assert clouds["0"][:, 0].min() < -0.19  # the whole rod, both ends
+
+
+@pytest.mark.parametrize("reach", ["2", "nan", "-1", "inf"])
+def test_a_reach_out_of_bounds_is_refused(tmp_path, random_weights, reach):
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["generate", str(MUG), "--center", "0,-0.04,0.045", "-n", "2", "--weights",
+                                 str(random_weights), "--out", str(out), "--reach-cm", reach])
+    assert result.exit_code == 2 and "--reach-cm must be 0" in result.output
+    assert not out.exists()

@@ -68,6 +68,7 @@ def generate(
     refine_steps: Annotated[Optional[int], typer.Option("--refine-steps", help="Adam steps of --refine (0: refine nothing, no push-out either) [default: steps in configs/refine.toml].", show_default=False)] = None,
     top_k: Annotated[Optional[int], typer.Option("--top-k", help="Sample -n grasps, keep the best K (1..N) by the quality score (its formula: src/regiongrasp_cli/metrics/README.md), numbered 0..K-1 in rank order, each with its score and sample_index. All N are measured with the full metrics whatever --metrics says (also with --no-metrics); with --no-grip the score has no grip term.", show_default=False)] = None,
     oversample: Annotated[Optional[int], typer.Option("--oversample", metavar="M", help="Decode M x N latent samples and keep, in the order drawn, the first N that pass a quick check on the resampled cloud (the thumb pulp on the region and touching the surface, no hand point the model was trained on sunk deep, few cloud points inside the hand, contacts on opposite sides; limits in src/regiongrasp_cli/configs/screen.toml); short of N, the closest failures fill up and a warning says so. 1: the network's samples as they are. grasps.json's `screen` says how many passed. [default: oversample in configs/screen.toml]", show_default=False)] = None,
+    reach_cm: Annotated[Optional[float], typer.Option("--reach-cm", metavar="CM", help="On an object larger than a hand, resample only the surface within CM of the region's centre, so the model sees (and its frame centres on) the part a hand at the region can reach; an object within CM of the centre everywhere is used whole. 0: always the whole object. grasps.json's region.points_within_m says which was used. [default: 15]", show_default=False)] = None,
     preview: Annotated[bool, typer.Option("--preview", help="Also draw a PNG contact sheet of the grasps (sheet.png).")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print a summary of every run as JSON on stdout.")] = False,
     quiet: Quiet = False,
@@ -84,7 +85,7 @@ def generate(
         num_grasps=num_grasps, region_size=region_size, seed=seed, units=units, out=out, overwrite=overwrite,
         weights=weights, hand=hand, mano_model=mano_model, device=device, threads=threads,
         metrics=_metrics_choice(metrics, no_metrics), simulate=simulate, grip=grip, refine=refine, refine_steps=refine_steps,
-        top_k=top_k, oversample=oversample, preview=preview, command=shlex.join(["regiongrasp", *sys.argv[1:]]),
+        top_k=top_k, oversample=oversample, reach_cm=reach_cm, preview=preview, command=shlex.join(["regiongrasp", *sys.argv[1:]]),
     )
     options.check()  # every option before any file is read
     paths = mesh_paths(meshes or [], mesh_list)

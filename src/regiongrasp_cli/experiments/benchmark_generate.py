@@ -155,6 +155,7 @@ def generate_rows(
     from regiongrasp_cli.experiments.dataset import library_object
     from regiongrasp_cli.grasps.generate import GenerateOptions, grasp_set_for
     from regiongrasp_cli.rundir.write import write_run
+    from regiongrasp_cli.points.crop import region_within_reach
     from regiongrasp_cli.points.region import select_region
 
     m = samplers[0].config
@@ -192,7 +193,8 @@ def generate_rows(
                                               mask_region=mask, extra_meta=tag,
                                               oversample=options.oversample if kind == "screened" else 1,
                                               command=f"regiongrasp metrics --benchmark {options.split}")
-                        grasps = grasp_set_for(samplers[wi], variant, region, gen, seed)
+                        near, near_region = (variant, region) if mask else region_within_reach(variant, region, gen.reach_m)
+                        grasps = grasp_set_for(samplers[wi], near, near_region, gen, seed)
                     if kind == "model" and not q:
                         network_s.append(grasps.meta["timing_s"]["network"])
                     if kind in ("model", "screened"):  # the refined row refines the last of these

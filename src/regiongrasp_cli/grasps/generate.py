@@ -27,6 +27,7 @@ from regiongrasp_cli.errors import InputError, RegionGraspWarning
 from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
 from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+from regiongrasp_cli.points.crop import HAND_REACH_M
 
 if TYPE_CHECKING:
     from regiongrasp_cli.grasps.refine import RefineConfig
@@ -60,6 +61,7 @@ class GenerateOptions:
     top_k: int | None = None  # keep the best K of num_grasps; None: keep all
     rank_metrics: "MetricsOptions | None" = None  # how --top-k measures (default: MetricsOptions())
     oversample: int = DEFAULT_OVERSAMPLE  # decode oversample x num_grasps, keep num_grasps that pass `grasps.screen`; 1: all as decoded
+    reach_m: float | None = HAND_REACH_M  # resample only the surface within this of the region (`points.crop`); None: the whole object
 
 
 def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
@@ -172,6 +174,7 @@ def generate(
     so adding a mesh does not change the grasps of the others' earlier runs.
     progress(stage, done, total): "refining" after each step of `options.refine`'s refinement."""
     from regiongrasp_cli.mesh.load import LoadedMesh
+    from regiongrasp_cli.points.crop import region_within_reach
     from regiongrasp_cli.points.prepare import prepare_object
     from regiongrasp_cli.points.region import select_region
 
@@ -200,7 +203,7 @@ def generate(
                                        region_size=options.region_size)
             except InputError as exc:
                 raise InputError(f"{path.name}, {request.label()}: {exc}") from None
-            jobs.append((path, request, obj, region))
+            jobs.append((path, request, *region_within_reach(obj, region, options.reach_m, seed=options.seed)))
     if refine is None and options.refine is not None:
         on_step = (lambda done, total: progress("refining", done, total)) if progress else None
         refine = refiner(sampler, options.refine, on_step)

@@ -20,13 +20,16 @@ from regiongrasp_cli.points.sample import SurfaceSample, resample
 class ObjectInput:
     """mesh : the file as loaded; sample : N points + normals in metres, mesh frame;
     frame : mesh frame <-> model frame; center_idx : (G,) patch centres (indices into N);
-    patch_idx : (G, S) each patch's points, nearest to its centre first."""
+    patch_idx : (G, S) each patch's points, nearest to its centre first; within_m : None for
+    the whole surface, or the radius (m) of the region-centred crop the points come from
+    (`points.crop`)."""
 
     mesh: LoadedMesh
     sample: SurfaceSample
     frame: ObjectFrame
     center_idx: np.ndarray
     patch_idx: np.ndarray
+    within_m: float | None = None
 
     @property
     def points_model(self) -> np.ndarray:

@@ -119,6 +119,7 @@ def _json_doc(grasps: RunContent) -> dict:
             "patch_ids": region.patch_ids.tolist(),
             "point_ids": region.point_ids.tolist(),
             "num_points": int(len(obj.sample.points)),
+            "points_within_m": obj.within_m,
         },
         "grasps": [
             {
