@@ -155,3 +155,20 @@ def test_version_and_info():
     assert result.exit_code == 0
     facts = json.loads(result.stdout)
     assert facts["version"] == __version__ and facts["torch"].startswith("2.")
+
+
+def test_region_on_a_long_object_shows_the_cloud_generate_uses(tmp_path):
+    """A 40 cm rod: the written cloud is the surface within the reach, as generate's."""
+    rod = tmp_path / "rod.obj"
+    trimesh.creation.box((0.4, 0.03, 0.03)).export(rod)
+    for reach, within in ((None, 0.15), ("0", None)):
+        out = tmp_path / f"r-{reach}.ply"
+        result = invoke("region", rod, "--center", "0.2,0,0", "--out", out, "--json",
+                        *([] if reach is None else ["--reach-cm", reach]))
+        assert result.exit_code == 0, result.output
+        data = json.loads(result.stdout)
+        assert data["points_within_m"] == within
+        x = np.asarray(trimesh.load(out).vertices)[:, 0]
+        assert (x.min() > 0.2 - 0.151) if within else (x.min() < -0.19)
+    result = invoke("region", rod, "--center", "0.2,0,0", "--out", tmp_path / "bad.ply", "--reach-cm", "2")
+    assert result.exit_code == 2 and "--reach-cm must be 0" in result.output and not (tmp_path / "bad.ply").exists()

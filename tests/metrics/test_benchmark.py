@@ -240,7 +240,9 @@ def test_rotations_add_a_twin_row_on_turned_copies(tiny, tmp_path, monkeypatch):
         assert not np.allclose(vq, v0, atol=1e-3)
         # the region asked for at the turned centre; it snaps to the copy's own sample (resampled,
         # so another even sample of the surface: its nearest point within the spacing, ~2 mm)
-        want = (np.asarray(meta0["region"]["center"]) - v0.mean(0)) @ rot.T + vq.mean(0)
+        # (the upright run's requested centre is the anchor itself; its `center` is the snap
+        # on the cloud the model saw, which is the crop within reach on a long object)
+        want = (np.asarray(meta0["region"]["requested_center"]) - v0.mean(0)) @ rot.T + vq.mean(0)
         assert np.allclose(meta["region"]["requested_center"], want, atol=1e-6)
         assert np.linalg.norm(np.asarray(meta["region"]["center"]) - want) < 5e-3
     bad = CliRunner().invoke(app, ["metrics", "--benchmark", "test", "--rotations", "-1"])

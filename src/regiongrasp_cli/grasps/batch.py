@@ -102,11 +102,10 @@ class BatchOptions:
             raise InputError(f"--region-size must be positive, got {self.region_size}")
         if self.oversample is not None and self.oversample < 1:
             raise InputError(f"--oversample must be at least 1, got {self.oversample}")
-        from regiongrasp_cli.points.crop import MAX_REACH_M, MIN_REACH_M
+        if self.reach_cm is not None:
+            from regiongrasp_cli.points.crop import check_reach
 
-        if self.reach_cm is not None and not (self.reach_cm == 0 or 100 * MIN_REACH_M <= self.reach_cm <= 100 * MAX_REACH_M):
-            raise InputError(f"--reach-cm must be 0 (the whole object) or between {100 * MIN_REACH_M:g} and "
-                             f"{100 * MAX_REACH_M:g}, got {self.reach_cm:g}")
+            check_reach(self.reach_cm / 100.0)
         if self.hand not in HANDS:
             raise InputError(f"--hand must be open or mano, got {self.hand!r}")
         if self.weights is not None and not Path(self.weights).is_file():
@@ -132,7 +131,7 @@ class BatchOptions:
             command=self.command, refine=self.refine_config() if self.refine else None,
             top_k=self.top_k, rank_metrics=MetricsOptions(simulate=simulate, grip=grip, seed=self.seed),
             **({} if self.oversample is None else {"oversample": self.oversample}),
-            **({} if self.reach_cm is None else {"reach_m": self.reach_cm / 100.0 or None}),
+            **({} if self.reach_cm is None else {"reach_m": float(self.reach_cm) / 100.0 or None}),
         )
 
     def metric_options(self) -> "MetricsOptions | None":

@@ -105,6 +105,34 @@ class GraspSampler:
         if len(obj.center_idx) != m.o_enc.num_patches or obj.patch_idx.shape[1] != m.o_enc.patch_size:
             raise InputError("the object's patches do not match the weights' config")
 
+    def _within_limits(self, rotmats):
+        """(B, 16, 3, 3) decoded rotations with every finger joint projected into the hand's
+        anatomical limits (its angles about the joint's flexion, abduction and twist axes
+        clamped, `hand.limits`); hands already within them are returned bit for bit. Decoded
+        hands are a little outside now and then (bundled v12 on the benchmark: mean 0.04-0.08
+        rad summed over joints, a quarter of the hands over 0.05)."""
+        import torch
+
+        from regiongrasp_cli.hand.limits import joint_angles, pose_from_angles
+        from regiongrasp_cli.ops.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+
+        axes = getattr(self.asset, "joint_axes", None)
+        limits = getattr(self.asset, "joint_limits", None)
+        if axes is None or limits is None:
+            return rotmats
+        axes = torch.as_tensor(np.asarray(axes), dtype=rotmats.dtype, device=rotmats.device)
+        lim = torch.as_tensor(np.asarray(limits), dtype=rotmats.dtype, device=rotmats.device)
+        pose = matrix_to_axis_angle(rotmats[:, 1:]).reshape(len(rotmats), 45)
+        ang = joint_angles(pose, axes)
+        clamped = torch.maximum(torch.minimum(ang, lim[..., 1]), lim[..., 0])
+        outside = (clamped != ang).flatten(1).any(1)
+        if not bool(outside.any()):
+            return rotmats
+        fixed = axis_angle_to_matrix(pose_from_angles(clamped[outside], axes).reshape(-1, 15, 3))
+        out = rotmats.clone()
+        out[outside, 1:] = fixed
+        return out
+
     def sample(self, obj, region, num_grasps: int, seed: int = 0, mask_region: bool = False) -> SampledHands:
         """Decode `num_grasps` (K) grasps for one object and region.
 
@@ -128,6 +156,7 @@ class GraspSampler:
                 part = noise[start:start + self.decode_batch]  # (B, L): memory is bounded by B, not K
                 decoded = self.model.decode(part, z_c.expand(len(part), -1))
                 betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
-                out = self.hand_model(rotmats=decoded.rotmats, betas=betas, transl=decoded.transl)
-                chunks.append(_to_numpy(decoded.rotmats, decoded.transl, betas, out.vertices))
+                rotmats = self._within_limits(decoded.rotmats)
+                out = self.hand_model(rotmats=rotmats, betas=betas, transl=decoded.transl)
+                chunks.append(_to_numpy(rotmats, decoded.transl, betas, out.vertices))
         return SampledHands(*(np.concatenate(parts) for parts in zip(*chunks)))

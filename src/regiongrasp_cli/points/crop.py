@@ -38,6 +38,15 @@ MIN_REACH_M, MAX_REACH_M = 0.05, 10.0
 MAX_CANDIDATES = 8_000_000
 
 
+def check_reach(reach_m: float) -> float | None:
+    """A user's reach in metres -> the reach to use (None for 0: the whole object); InputError
+    naming --reach-cm when it is neither 0 nor within [MIN_REACH_M, MAX_REACH_M]."""
+    if not (reach_m == 0 or MIN_REACH_M <= reach_m <= MAX_REACH_M):
+        raise InputError(f"--reach-cm must be 0 (the whole object) or between {100 * MIN_REACH_M:g} and "
+                         f"{100 * MAX_REACH_M:g}, got {100 * reach_m:g}")
+    return float(reach_m) or None
+
+
 def needs_crop(obj, center_m: np.ndarray, radius: float) -> bool:
     """Whether any resampled point of `obj` lies farther than `radius` (m) from `center_m`."""
     d = np.linalg.norm(np.asarray(obj.sample.points, dtype=np.float64) - np.asarray(center_m, dtype=np.float64), axis=1)

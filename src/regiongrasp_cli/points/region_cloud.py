@@ -1,7 +1,8 @@
 """The condition region as a coloured point cloud: what `regiongrasp region` writes and prints.
 
-The mesh is resampled as `generate` resamples it, the region chosen at a centre or a vertex
-index, and the cloud written as a PLY in the file's coordinates and units: region points
+The mesh is resampled as `generate` resamples it (within reach of the region on an object
+larger than a hand: `points.crop`), the region chosen at a centre or a vertex index, and the
+cloud written as a PLY in the file's coordinates and units: region points
 orange, the anchor point blue, the rest grey.
 """
 
@@ -34,10 +35,11 @@ def write_region_cloud(
     seed: int = 0,
     units: str = "m",
     overwrite: bool = False,
+    reach_m: float | None = None,
 ) -> RegionCloud:
     """Resample `mesh`, select the region at `center` (file coordinates) or `point_index` (one
     of the two), and write the coloured cloud to `out` (default MESH_STEM.region.ply here).
-    InputError for bad options, before anything is read or written."""
+    reach_m: as `generate`'s (None: `points.crop.HAND_REACH_M`; 0: the whole object). InputError for bad options, before anything is read or written."""
     from regiongrasp_cli.mesh.load import UNIT_SCALE
     from regiongrasp_cli.outputs import check_output_file
 
@@ -49,6 +51,9 @@ def write_region_cloud(
         raise InputError(f"--num-points must be positive, got {num_points}")
     if region_size <= 0:
         raise InputError(f"--region-size must be positive, got {region_size}")
+    from regiongrasp_cli.points.crop import HAND_REACH_M, check_reach
+
+    reach_m = HAND_REACH_M if reach_m is None else check_reach(reach_m)
     out = check_output_file(out if out is not None else Path(f"{mesh.stem}.region.ply"), overwrite,
                             suffix=(".ply", "a PLY point cloud"))
 
@@ -60,6 +65,9 @@ def write_region_cloud(
 
     obj = prepare_object(mesh, units=units, num_points=num_points, seed=seed)
     reg = select_region(obj, center=center, point_index=point_index, region_size=region_size)
+    from regiongrasp_cli.points.crop import region_within_reach
+
+    obj, reg = region_within_reach(obj, reg, reach_m, seed=seed)
 
     colors = np.tile(np.array(OBJECT_RGB8, dtype=np.uint8), (num_points, 1))
     colors[reg.point_ids] = REGION_RGB8
@@ -78,6 +86,7 @@ def write_region_cloud(
         "region_size": region_size,
         "patch_ids": reg.patch_ids.tolist(),
         "num_region_points": int(len(reg.point_ids)),
+        "points_within_m": obj.within_m,
         "ply": str(out),
     }
     return RegionCloud(info, len(obj.center_idx))
