@@ -114,3 +114,22 @@ def test_expanding_polytope_matches_the_whole_hull_on_pyramids_of_many_contacts(
         w = _random_grasp_wrenches(rng, 12)
         off = ConvexHull(w).equations[:, -1].max()
         assert abs(wrench_epsilon(w) - (-off if off < 0 else 0.0)) < 1e-12
+
+
+def test_enough_stops_early_with_a_lower_bound_and_the_same_verdict():
+    """`enough` (the screen's pass/fail use): the value returned is at most the exact epsilon,
+    above `enough` exactly when the exact one is; a set that does not close still gives 0."""
+    rng = np.random.default_rng(5)
+    for trial in range(8):
+        p = rng.normal(size=(12, 3))
+        p /= np.linalg.norm(p, axis=1, keepdims=True)
+        if trial % 4 == 3:
+            p[:, 2] = np.abs(p[:, 2]) + 0.2  # one side only: not in closure
+        w = contact_wrenches(0.03 * p, -p, np.zeros(3), 0.03)
+        exact = wrench_epsilon(w)
+        for enough in (1e-3, 0.5 * exact, 2.0 * exact + 1e-3):
+            got = wrench_epsilon(w, enough=enough)
+            assert got <= exact + 1e-12
+            assert (got > enough) == (exact > enough)
+            if exact <= enough:
+                assert abs(got - exact) < 1e-12  # not sure early: the exact value

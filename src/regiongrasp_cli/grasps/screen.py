@@ -85,8 +85,9 @@ class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
     the hand (float; NaN when not checked: hands that fail another check are not);
-    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0, NaN where not computed: hands
-    that fail another check), or None when force closure is not checked."""
+    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0; above MIN_EPSILON only a lower
+    bound, as the check stops once it is sure; NaN where not computed: hands that fail
+    another check), or None when force closure is not checked."""
 
     cr: np.ndarray
     gap: np.ndarray
@@ -170,16 +171,18 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     normals = np.asarray(normals, dtype=np.float64)
     for i in np.flatnonzero(_passes_geometry(values)):
         epsilon[i] = cloud_epsilon(np.asarray(vertices[i, checked], dtype=np.float64), signed[i], normals[nearest[i]],
-                                   centre, radius)
+                                   centre, radius, enough=MIN_EPSILON)
     return ScreenValues(cr, gap, depth, overlap, opposition, epsilon)
 
 
 def cloud_epsilon(vertices: np.ndarray, signed: np.ndarray, normals: np.ndarray, centre: np.ndarray,
-                  radius: float) -> float:
+                  radius: float, enough: float | None = None) -> float:
     """Ferrari-Canny epsilon of one hand against the cloud: vertices (C, 3), their signed
     tangent-plane distances (C,) and their nearest cloud points' outward normals (C, 3); the
     contacts are the vertices within `physics.closure.THRESHOLD` (or inside), at most
-    `MAX_CONTACTS` of them (farthest point subset), moved onto their tangent planes."""
+    `MAX_CONTACTS` of them (farthest point subset), moved onto their tangent planes. With
+    `enough` (the screen passes MIN_EPSILON), a lower bound once it exceeds that: the screen's
+    epsilon only says pass or fail."""
     from regiongrasp_cli.physics.closure import MAX_CONTACTS, THRESHOLD, grasp_epsilon
 
     near = np.flatnonzero(signed < THRESHOLD)
@@ -188,7 +191,7 @@ def cloud_epsilon(vertices: np.ndarray, signed: np.ndarray, normals: np.ndarray,
 
         near = near[np.sort(farthest_point_indices(vertices[near], MAX_CONTACTS, 0))]
     points = vertices[near] - signed[near, None] * normals[near]
-    return grasp_epsilon(points, -normals[near], centre, radius)
+    return grasp_epsilon(points, -normals[near], centre, radius, enough=enough)
 
 
 def contact_opposition(signed: np.ndarray, nearest: np.ndarray, normals: np.ndarray) -> np.ndarray:

@@ -89,10 +89,14 @@ def _hull(points: np.ndarray):
 
 
 def wrench_epsilon(wrenches: np.ndarray, rank_tol: float = 1e-9, tol: float = 1e-10,
-                   batch: int = 4, max_rounds: int = 500) -> float:
+                   batch: int = 4, max_rounds: int = 500, enough: float | None = None) -> float:
     """Distance from the origin to the nearest facet of the convex hull of `wrenches` (M, 6)
     when the origin is strictly inside, else 0 (also for a set of rank < 6 or one Qhull
     refuses).
+
+    enough: stop as soon as the inner polytope below already has every facet farther than
+    `enough` from the origin, and return that distance: a lower bound on epsilon, above
+    `enough`, which is all a pass/fail test against `enough` needs (the screen's check).
 
     Computed without the whole hull (in 6-D, 512 wrenches have 10^4-10^5 facets: 0.2-2.5 s
     with Qhull here), by expanding an inner polytope (the expanding-polytope idea of GJK/EPA):
@@ -127,6 +131,8 @@ def wrench_epsilon(wrenches: np.ndarray, rank_tol: float = 1e-9, tol: float = 1e
         eq = hull.equations  # unit normals; inside means normal . x + offset <= 0
         near = np.argsort(-eq[:, -1], kind="stable")[:batch]  # nearest facets first
         dist = float(-eq[near[0], -1])
+        if enough is not None and dist > enough:
+            break  # the inner hull lies inside the whole one: epsilon >= dist > enough
         reach = w @ eq[near, :6].T  # (M, batch)
         best = reach.argmax(0)
         beyond = reach[best, np.arange(len(near))] > -eq[near, -1] + tol
@@ -138,12 +144,13 @@ def wrench_epsilon(wrenches: np.ndarray, rank_tol: float = 1e-9, tol: float = 1e
 
 
 def grasp_epsilon(points: np.ndarray, normals: np.ndarray, centre: np.ndarray, radius: float,
-                  mu: float = MU, sides: int = SIDES) -> float:
+                  mu: float = MU, sides: int = SIDES, enough: float | None = None) -> float:
     """Ferrari-Canny epsilon of contacts at `points` (N, 3) with inward `normals` (N, 3) on an
-    object with centre of mass `centre` (3,) and largest radius `radius` (metres)."""
+    object with centre of mass `centre` (3,) and largest radius `radius` (metres); with
+    `enough`, a lower bound once it exceeds that (`wrench_epsilon`)."""
     if len(points) == 0:
         return 0.0
-    return wrench_epsilon(contact_wrenches(points, normals, centre, radius, mu, sides))
+    return wrench_epsilon(contact_wrenches(points, normals, centre, radius, mu, sides), enough=enough)
 
 
 def _farthest_points(points: np.ndarray, k: int) -> np.ndarray:
