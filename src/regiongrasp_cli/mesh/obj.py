@@ -125,3 +125,31 @@ def _numbers(lines: list[str], kind) -> np.ndarray | None:
     except ValueError:
         return None
     return values.reshape(len(lines), 3)
+
+
+def _rows(fmt: str, values: np.ndarray, chunk: int = 65536) -> str:
+    """`fmt` (one row, ending in a newline) applied to every row of (R, C) values, formatted
+    a chunk at a time by one %-operation each (no Python loop per row: 1M-vertex meshes)."""
+    parts = []
+    for start in range(0, len(values), chunk):
+        block = values[start:start + chunk]
+        parts.append((fmt * len(block)) % tuple(block.ravel().tolist()))
+    return "".join(parts)
+
+
+def face_rows(faces: np.ndarray) -> str:
+    """The `f` lines of (F, 3) 0-based faces (written 1-based)."""
+    return _rows("f %d %d %d\n", np.asarray(faces, dtype=np.int64) + 1)
+
+
+def obj_text(vertices: np.ndarray, faces: np.ndarray, name: str, rows_of_faces: str | None = None) -> str:
+    """OBJ text of one mesh, named `name`: vertices (V, 3) at float32's precision, or float64's
+    for positions far from their origin (`outputs.obj_float_format`); `rows_of_faces` =
+    `face_rows(faces)` when the caller has it (every hand of a run shares its faces). What
+    `parse_plain_obj` reads back."""
+    from regiongrasp_cli.outputs import obj_float_format
+
+    head = f"# {name}, written by regiongrasp\no {name}\n"
+    number = obj_float_format(vertices)
+    return (head + _rows(f"v {number} {number} {number}\n", np.asarray(vertices, dtype=np.float64))
+            + (face_rows(faces) if rows_of_faces is None else rows_of_faces))

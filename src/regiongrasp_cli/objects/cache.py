@@ -84,13 +84,6 @@ def mesh_key_arrays(vertices: np.ndarray, faces: np.ndarray) -> str:
     return h.hexdigest()
 
 
-def _obj_text(mesh: trimesh.Trimesh) -> str:
-    import trimesh
-
-    return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
-                                           include_texture=False, digits=8, header=None)
-
-
 def _convex_obj_text(parts: list[trimesh.Trimesh]) -> str:
     lines, offset = [], 1
     for i, part in enumerate(parts):
@@ -104,6 +97,7 @@ def _convex_obj_text(parts: list[trimesh.Trimesh]) -> str:
 def _build_into(folder: Path, mesh: trimesh.Trimesh, what: str, key: str) -> None:
     from safetensors.numpy import save_file
 
+    from regiongrasp_cli.mesh.obj import obj_text
     from regiongrasp_cli.objects.convex import convex_parts
     from regiongrasp_cli.objects.repair import make_solid
     from regiongrasp_cli.objects.sdf import build_sdf_values
@@ -130,7 +124,7 @@ def _build_into(folder: Path, mesh: trimesh.Trimesh, what: str, key: str) -> Non
     save_file(tensors, str(folder / "geometry.safetensors"),
               metadata={"regiongrasp": json.dumps({"format": FORMAT_VERSION, "sdf_spacing": float(spacing), "key": key})})
     # (one metadata entry: safetensors writes several in no fixed order, which would break identical rebuilds)
-    (folder / "mesh.obj").write_text(_obj_text(solid))
+    (folder / "mesh.obj").write_text(obj_text(solid.vertices, solid.faces, "solid"))
     (folder / "convex.obj").write_text(_convex_obj_text(parts))
     info = {
         "key": key, "settings": _settings(), "repair": list(repaired.steps),

@@ -29,7 +29,8 @@ import numpy as np
 
 from regiongrasp_cli.colors import ANCHOR_RGB8, HAND_RGB8, OBJECT_RGB8, REGION_RGB8
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.outputs import atomic_folder, obj_float_format, point_cloud_ply, position_dtype, scene_glb
+from regiongrasp_cli.mesh.obj import face_rows, obj_text
+from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply, position_dtype, scene_glb
 from regiongrasp_cli.rundir.content import RunContent
 from regiongrasp_cli.rundir.format import (BEFORE_REFINE, FORMAT, GRASPS_JSON, GRASPS_NPZ, HANDS, OBJECT_OBJ,
                                            REGION_PLY, SCENE_GLB, hand_name)
@@ -138,36 +139,13 @@ def _json_doc(grasps: RunContent) -> dict:
     }
 
 
-def _rows(fmt: str, values: np.ndarray, chunk: int = 65536) -> str:
-    """`fmt` (one row, ending in a newline) applied to every row of (R, C) values, formatted
-    a chunk at a time by one %-operation each (no Python loop per row: 1M-vertex meshes)."""
-    parts = []
-    for start in range(0, len(values), chunk):
-        block = values[start:start + chunk]
-        parts.append((fmt * len(block)) % tuple(block.ravel().tolist()))
-    return "".join(parts)
-
-
-def _obj_text(vertices: np.ndarray, faces: np.ndarray, name: str, face_rows: str | None = None) -> str:
-    """OBJ text of one mesh; `face_rows` = `_face_rows(faces)` when the caller has it (every
-    hand of a run shares its faces)."""
-    head = f"# {name}, written by regiongrasp\no {name}\n"
-    number = obj_float_format(vertices)
-    return (head + _rows(f"v {number} {number} {number}\n", np.asarray(vertices, dtype=np.float64))
-            + (_face_rows(faces) if face_rows is None else face_rows))
-
-
-def _face_rows(faces: np.ndarray) -> str:
-    return _rows("f %d %d %d\n", np.asarray(faces, dtype=np.int64) + 1)
-
-
 def _write_all(grasps: RunContent, folder: Path) -> None:
     obj = grasps.obj
     hands_file = grasps.hands.vertices  # (K, V, 3) file units
     (folder / HANDS).mkdir()
-    hand_faces = _face_rows(grasps.faces)  # the same for every hand: formatted once
+    hand_faces = face_rows(grasps.faces)  # the same for every hand: formatted once
     for i, verts in enumerate(hands_file):
-        (folder / HANDS / f"{hand_name(i)}.obj").write_text(_obj_text(verts, grasps.faces, hand_name(i), hand_faces))
+        (folder / HANDS / f"{hand_name(i)}.obj").write_text(obj_text(verts, grasps.faces, hand_name(i), hand_faces))
     points_file = obj.sample.points / obj.mesh.scale
     (folder / REGION_PLY).write_bytes(point_cloud_ply(points_file, obj.sample.normals, _region_colors(grasps)))
     if obj.mesh.is_point_cloud:
@@ -175,7 +153,7 @@ def _write_all(grasps: RunContent, folder: Path) -> None:
         object_rgba[:, :3] = OBJECT_RGB8
         parts = [("object", obj.mesh.vertices, None, object_rgba)]
     else:
-        (folder / OBJECT_OBJ).write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
+        (folder / OBJECT_OBJ).write_text(obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
         parts = [("object", obj.mesh.vertices, obj.mesh.faces, _mesh_vertex_colors(grasps))]
     hand_rgba = np.tile(np.array([*HAND_RGB8, 255], dtype=np.uint8), (hands_file.shape[1], 1))
     parts += [(hand_name(i), verts, grasps.faces, hand_rgba) for i, verts in enumerate(hands_file)]
@@ -191,7 +169,7 @@ def write_measurable(grasps: RunContent, folder: str | Path) -> Path:
     folder = Path(folder)
     obj = grasps.obj
     if not obj.mesh.is_point_cloud:
-        (folder / OBJECT_OBJ).write_text(_obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
+        (folder / OBJECT_OBJ).write_text(obj_text(obj.mesh.vertices, obj.mesh.faces, "object"))
     np.savez(folder / GRASPS_NPZ, **_arrays(grasps))
     (folder / GRASPS_JSON).write_text(json.dumps(_json_doc(grasps), indent=1) + "\n")
     return folder
