@@ -51,3 +51,27 @@ def test_the_crop_does_not_depend_on_where_the_mesh_sits():
     na, nb = crop_object(a, ra.center, 0.15, seed=0), crop_object(b, rb.center, 0.15, seed=0)
     np.testing.assert_allclose(nb.sample.points - shift, na.sample.points, atol=1e-9)
     np.testing.assert_array_equal(na.center_idx, nb.center_idx)
+
+
+def test_a_crop_too_small_for_the_points_keeps_the_object_whole():
+    """A cloud with fewer points within the reach than the model needs is used whole."""
+    rod = trimesh.creation.box((0.5, 0.03, 0.03))
+    pts, _ = trimesh.sample.sample_surface(rod, 1500, seed=0)
+    obj = prepare_object(mesh_from_arrays(pts, None), num_points=512, num_patches=32, patch_size=16)
+    region = select_region(obj, center=(0.25, 0.0, 0.0), region_size=4)
+    near, again = region_within_reach(obj, region, 0.05)  # ~150 of the 1500 points lie within 5 cm
+    assert near is obj and again is region
+
+
+def test_big_faces_around_a_small_crop_are_sampled_within_it():
+    """A 2 m box of 12 triangles, region at a corner: the crop is filled from the few big faces."""
+    obj = _prepared(trimesh.creation.box((2.0, 0.5, 0.3)))
+    corner = (1.0, 0.25, 0.15)
+    region = select_region(obj, center=corner, region_size=4)
+    near, _ = region_within_reach(obj, region, 0.15)
+    assert near.within_m == 0.15
+    assert np.linalg.norm(near.sample.points - region.center, axis=1).max() <= 0.15 + 1e-9
+    # the three faces meeting at the corner all get points
+    p = near.sample.points
+    assert (np.abs(p[:, 0] - 1.0) < 1e-9).sum() > 50 and (np.abs(p[:, 1] - 0.25) < 1e-9).sum() > 50
+    assert (np.abs(p[:, 2] - 0.15) < 1e-9).sum() > 50

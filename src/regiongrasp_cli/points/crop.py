@@ -23,9 +23,11 @@ from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.points.frame import ObjectFrame
 from regiongrasp_cli.points.sample import SurfaceSample, _fps, sample_triangles, triangle_areas_normals
 
-# Area-weighted candidates per kept point (as `points.sample`), and the most candidates drawn
-# over the whole surface to find them in the crop (bounds memory: 8 M x 3 float64 = 192 MB).
+# Area-weighted candidates per kept point, as `points.sample`; at most MAX_CANDIDATES drawn
+# (about 0.4 GB while they are drawn) when the faces reaching into the ball are much larger
+# than it (a long box of a few big triangles).
 OVERSAMPLE = 8
+MAX_CANDIDATES = 4_000_000
 
 # The default reach: 15 cm from the region's centre covers the whole open hand around a thumb
 # tip on the region (thumb tip to wrist or to the little fingertip: 12-15 cm), and leaves every
@@ -35,7 +37,6 @@ OVERSAMPLE = 8
 HAND_REACH_M = 0.15
 # A reach the user may choose: under 5 cm the crop is smaller than a fingertip grasp's span.
 MIN_REACH_M, MAX_REACH_M = 0.05, 10.0
-MAX_CANDIDATES = 8_000_000
 
 
 def check_reach(reach_m: float) -> float | None:
@@ -53,34 +54,44 @@ def needs_crop(obj, center_m: np.ndarray, radius: float) -> bool:
     return bool(d.max() > radius)
 
 
-def _crop_surface(loaded, center: np.ndarray, radius: float, num_points: int, seed: int) -> SurfaceSample:
+def _crop_surface(loaded, center: np.ndarray, radius: float, num_points: int, seed: int) -> SurfaceSample | None:
+    """N points spread over the surface within `radius` of `center`: area-weighted candidates
+    on the faces that reach into the ball (only those: memory stays bounded by the crop, not
+    the whole mesh), those inside the ball kept, farthest-point sampled to N; None when
+    MAX_CANDIDATES candidates put fewer than N inside."""
     vertices = np.asarray(loaded.vertices_m, dtype=np.float64) - center
     faces = np.asarray(loaded.faces, dtype=np.int64)
+    tri = vertices[faces]  # (F, 3, 3)
+    centroid = tri.mean(axis=1)
+    reach = np.sqrt(((tri - centroid[:, None]) ** 2).sum(-1).max(1))  # (F,) each face's bounding radius
+    near = np.flatnonzero(np.sqrt((centroid ** 2).sum(1)) - reach <= radius)  # every face meeting the ball
+    del tri, centroid, reach
+    faces = faces[near]
     areas, face_normals = triangle_areas_normals(vertices, faces)
     want = num_points * OVERSAMPLE
-    count = want
-    while True:
+    count, points, inside = want, None, np.zeros(0, dtype=np.int64)
+    for _ in range(4):  # the candidates on the near faces mostly fall inside: one or two rounds
         points, face_ids = sample_triangles(vertices, faces, count, seed, areas=areas)
         inside = np.flatnonzero((points ** 2).sum(axis=1) <= radius * radius)
         if len(inside) >= want or count >= MAX_CANDIDATES:
             break
-        share = max(len(inside), 1) / count
-        count = int(min(MAX_CANDIDATES, np.ceil(want / share * 1.1)))
+        count = int(min(MAX_CANDIDATES, np.ceil(count * want / max(len(inside), 1) * 1.1)))
     if len(inside) < num_points:
-        raise InputError(f"the surface within {radius * 100:g} cm of the region has too few points to resample")
+        return None
     keep = inside[_fps(points[inside], num_points)]
     return SurfaceSample(points=points[keep] + center, normals=np.asarray(face_normals[face_ids[keep]], dtype=np.float32),
-                         face_ids=np.asarray(face_ids[keep], dtype=np.int64))
+                         face_ids=np.asarray(near[face_ids[keep]], dtype=np.int64))
 
 
-def _crop_cloud(loaded, obj, center: np.ndarray, radius: float, num_points: int) -> SurfaceSample:
+def _crop_cloud(loaded, center: np.ndarray, radius: float, num_points: int) -> SurfaceSample | None:
+    """N of a point cloud's points within `radius` of `center` (farthest-point sampled);
+    None when fewer than N lie there."""
+    from regiongrasp_cli.points.sample import estimate_normals
+
     points = np.asarray(loaded.vertices_m, dtype=np.float64) - center
     inside = np.flatnonzero((points ** 2).sum(axis=1) <= radius * radius)
     if len(inside) < num_points:
-        raise InputError(f"the point cloud has {len(inside)} points within {radius * 100:g} cm of the region, "
-                         f"fewer than --num-points {num_points}")
-    from regiongrasp_cli.points.sample import estimate_normals
-
+        return None
     keep = inside[_fps(points[inside], num_points)]
     return SurfaceSample(points=points[keep] + center, normals=np.asarray(estimate_normals(points[keep]), dtype=np.float32),
                          face_ids=None)
@@ -89,7 +100,8 @@ def _crop_cloud(loaded, obj, center: np.ndarray, radius: float, num_points: int)
 def crop_object(obj, center_m: np.ndarray, radius: float, seed: int = 0):
     """The `points.prepare.ObjectInput` of the surface within `radius` (m) of `center_m` (mesh
     frame, metres): N points resampled there (N, patches and patch size as `obj`'s), the frame
-    centred on them; `obj` itself when none of its points is farther than `radius`."""
+    centred on them; `obj` itself when none of its points is farther than `radius`, or when
+    the surface within it is too small a share of far larger faces to resample."""
     from regiongrasp_cli.points.prepare import group_points
 
     center = np.asarray(center_m, dtype=np.float64)
@@ -97,8 +109,10 @@ def crop_object(obj, center_m: np.ndarray, radius: float, seed: int = 0):
         return obj
     n = len(obj.sample.points)
     loaded = obj.mesh
-    sample = (_crop_cloud(loaded, obj, center, radius, n) if loaded.is_point_cloud
+    sample = (_crop_cloud(loaded, center, radius, n) if loaded.is_point_cloud
               else _crop_surface(loaded, center, radius, n, seed))
+    if sample is None:
+        return obj
     frame = ObjectFrame.from_points(sample.points, scale=loaded.scale)
     center_idx, patch_idx = group_points(sample.points - frame.offset, len(obj.center_idx), obj.patch_idx.shape[1])
     return replace(obj, sample=sample, frame=frame, center_idx=center_idx, patch_idx=patch_idx,
@@ -115,5 +129,7 @@ def region_within_reach(obj, region, reach_m: float | None, seed: int = 0):
     if reach_m is None or not needs_crop(obj, region.center, reach_m):
         return obj, region
     near = crop_object(obj, region.center, reach_m, seed=seed)
+    if near is obj:
+        return obj, region
     again = select_region(near, center=tuple(region.center / obj.mesh.scale), region_size=len(region.patch_ids))
     return near, replace(again, requested=region.requested, off_surface=region.off_surface)
