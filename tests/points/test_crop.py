@@ -63,6 +63,7 @@ def test_a_crop_too_small_for_the_points_keeps_the_object_whole():
     assert near is obj and again is region
 
 
+@pytest.mark.filterwarnings("ignore:mesh arrays is 2.083 m across")  # large on purpose
 def test_big_faces_around_a_small_crop_are_sampled_within_it():
     """A 2 m box of 12 triangles, region at a corner: the crop is filled from the few big faces."""
     obj = _prepared(trimesh.creation.box((2.0, 0.5, 0.3)))
