@@ -39,7 +39,8 @@ def write_region_cloud(
 ) -> RegionCloud:
     """Resample `mesh`, select the region at `center` (file coordinates) or `point_index` (one
     of the two), and write the coloured cloud to `out` (default MESH_STEM.region.ply here).
-    reach_m: as `generate`'s (None: `points.crop.HAND_REACH_M`; 0: the whole object). InputError for bad options, before anything is read or written."""
+    reach_m: as `generate`'s (None: `points.crop.HAND_REACH_M`; 0: the whole object).
+    InputError for bad options, before anything is read or written."""
     from regiongrasp_cli.mesh.load import UNIT_SCALE
     from regiongrasp_cli.outputs import check_output_file
 
