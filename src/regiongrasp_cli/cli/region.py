@@ -21,7 +21,7 @@ def region(
     seed: Annotated[int, typer.Option("--seed", help="Seed of the surface resampling.")] = 0,
     units: Annotated[str, typer.Option("--units", help="Units of the mesh file: m, cm or mm.")] = "m",
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PLY file to write (default: MESH_STEM.region.ply here).")] = None,
-    reach_cm: Annotated[float, typer.Option("--reach-cm", metavar="CM", help="As generate's --reach-cm: on an object reaching farther than CM from the centre, resample only the surface within CM of it (0: the whole object).")] = 15.0,
+    reach_cm: Annotated[Optional[float], typer.Option("--reach-cm", metavar="CM", help="As generate's --reach-cm: on an object reaching farther than CM from the centre, resample only the surface within CM of it (0: the whole object). [default: 15]", show_default=False)] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the region as JSON on stdout.")] = False,
 ) -> None:
@@ -32,7 +32,7 @@ def region(
     centre = parse_vector(center, "--center") if center is not None else None
     cloud = write_region_cloud(mesh, out, center=centre, point_index=point_index, region_size=region_size,
                                num_points=num_points, seed=seed, units=units, overwrite=overwrite,
-                               reach_m=reach_cm / 100.0)
+                               reach_m=None if reach_cm is None else reach_cm / 100.0)
     result = cloud.info
     if json_out:
         print_json(result)

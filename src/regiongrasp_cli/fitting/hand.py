@@ -126,9 +126,6 @@ class FitHand:
 
     def clamp_pose(self, hand_pose: torch.Tensor) -> torch.Tensor:
         """Project poses into the limits (per-axis angles clamped): (B, 45) -> (B, 45)."""
-        from regiongrasp_cli.hand.limits import joint_angles, pose_from_angles
+        from regiongrasp_cli.hand.limits import clamp_pose
 
-        ang = joint_angles(hand_pose, self.axes)
-        lim = self.limits.to(ang)
-        ang = torch.minimum(torch.maximum(ang, lim[..., 0]), lim[..., 1])
-        return pose_from_angles(ang, self.axes)
+        return clamp_pose(hand_pose, self.axes, self.limits)

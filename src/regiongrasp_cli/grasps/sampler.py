@@ -113,7 +113,7 @@ class GraspSampler:
         rad summed over joints, a quarter of the hands over 0.05)."""
         import torch
 
-        from regiongrasp_cli.hand.limits import joint_angles, pose_from_angles
+        from regiongrasp_cli.hand.limits import clamp_pose, joint_limit_violation
         from regiongrasp_cli.ops.rotations import axis_angle_to_matrix, matrix_to_axis_angle
 
         axes = getattr(self.asset, "joint_axes", None)
@@ -123,12 +123,10 @@ class GraspSampler:
         axes = torch.as_tensor(np.asarray(axes), dtype=rotmats.dtype, device=rotmats.device)
         lim = torch.as_tensor(np.asarray(limits), dtype=rotmats.dtype, device=rotmats.device)
         pose = matrix_to_axis_angle(rotmats[:, 1:]).reshape(len(rotmats), 45)
-        ang = joint_angles(pose, axes)
-        clamped = torch.maximum(torch.minimum(ang, lim[..., 1]), lim[..., 0])
-        outside = (clamped != ang).flatten(1).any(1)
+        outside = joint_limit_violation(pose, axes, lim) > 0
         if not bool(outside.any()):
             return rotmats
-        fixed = axis_angle_to_matrix(pose_from_angles(clamped[outside], axes).reshape(-1, 15, 3))
+        fixed = axis_angle_to_matrix(clamp_pose(pose[outside], axes, lim).reshape(-1, 15, 3))
         out = rotmats.clone()
         out[outside, 1:] = fixed
         return out

@@ -80,3 +80,17 @@ def joint_limit_violation(hand_pose: torch.Tensor, axes: torch.Tensor, limits: t
     lim = limits.to(ang)
     over = torch.relu(lim[..., 0] - ang) + torch.relu(ang - lim[..., 1])
     return over.flatten(1).sum(1)
+
+
+def clamp_pose(hand_pose: torch.Tensor, axes: torch.Tensor, limits: torch.Tensor) -> torch.Tensor:
+    """Project poses into the limits, each joint's angle about each axis clamped to its range.
+
+    Args:
+        hand_pose: (B, 45); axes: (15, 3, 3); limits: (15, 3, 2) radians.
+    Returns:
+        (B, 45).
+    """
+    ang = joint_angles(hand_pose, axes)
+    lim = limits.to(ang)
+    ang = torch.minimum(torch.maximum(ang, lim[..., 0]), lim[..., 1])
+    return pose_from_angles(ang, axes)
