@@ -144,3 +144,20 @@ def test_accepted_grasp_holds_when_rechecked_from_stored_parameters(hand, box_sc
     holding.close()
     assert eps > 0.001
     assert held == 6 and worst < 2.0
+
+
+def test_recheck_reproduces_the_acceptance_measurement_exactly(hand, box_scene):
+    # the grip test is chaotic, so a re-check only agrees with acceptance when both pose the
+    # hand identically (`stored_hand`): same float32 columns, the hand evaluated alone
+    from regiongrasp_cli.synth.holding import ObjectHolding, recheck, stored_hand
+
+    acc = _tiny_run(hand, box_scene).accepted
+    mesh = _box()
+    holding = ObjectHolding.build(box_scene.object_id, box_scene.mesh, [mesh.convex_hull], hand.model,
+                                  sdf=box_scene.sdf)
+    [(eps, held, worst)] = recheck(holding, hand.model, acc, [0])
+    holding.close()
+    assert np.float32(worst) == acc["q_grip_max_cm"][0]
+    assert np.float32(eps) == acc["q_epsilon"][0] and held == acc["q_grip_held"][0]
+    v, t = stored_hand(hand.model, acc, 0)
+    assert v.dtype == np.float64 and v.shape == (len(hand.model.v_template), 3) and t.shape == (16, 4, 4)

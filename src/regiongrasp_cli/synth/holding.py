@@ -71,20 +71,31 @@ class ObjectHolding:
             self.tester = None
 
 
+HAND_COLUMNS = ("global_orient", "hand_pose", "betas", "transl")
+
+
+def stored_hand(hand_model, arrays: dict, row: int) -> tuple[np.ndarray, np.ndarray]:
+    """The posed hand of one stored grasp as every holding check sees it: vertices (V, 3)
+    and joint transforms (16, 4, 4), float64, from row `row` of the float32 dataset columns
+    (global_orient, hand_pose, betas, transl), the hand evaluated alone. Acceptance and
+    re-check both go through here because the grip test is chaotic: evaluating the hand in a
+    batch of another size changes its float32 vertices by up to 3e-8 m, and that alone moved
+    one stored grasp's largest displacement from 1.81 to 2.03 cm (held -> dropped)."""
+    import torch
+
+    with torch.no_grad():
+        out = hand_model(*(torch.as_tensor(np.asarray(arrays[k][row:row + 1], dtype=np.float32))
+                           for k in HAND_COLUMNS))
+    return out.vertices.numpy()[0].astype(np.float64), out.transforms.numpy()[0].astype(np.float64)
+
+
 def recheck(holding: ObjectHolding, hand_model, arrays: dict, rows) -> list[tuple[float, int, float]]:
     """Re-measure stored grasps from their parameters: arrays, dataset columns (global_orient,
     hand_pose, betas, transl); rows: indices -> per row (epsilon, directions held of six,
-    largest displacement cm), all six directions run."""
-    import torch
-
-    rows = list(rows)
-    if not rows:
-        return []
-    with torch.no_grad():
-        out = hand_model(*(torch.as_tensor(np.asarray(arrays[k])[rows])
-                           for k in ("global_orient", "hand_pose", "betas", "transl")))
+    largest displacement cm), all six directions run, each hand posed by `stored_hand`."""
     res = []
-    for v, t in zip(out.vertices.numpy().astype(np.float64), out.transforms.numpy()):
+    for r in rows:
+        v, t = stored_hand(hand_model, arrays, int(r))
         eps, _ = holding.epsilon(v)
         g = holding.grip(v, t)
         res.append((eps, int(sum(g.held.values())), float(max(g.displacement_cm.values()))))

@@ -28,7 +28,7 @@ from regiongrasp_cli.fitting.energies import EnergyWeights
 from regiongrasp_cli.fitting.optimise import OptimConfig, optimise_grasps
 from regiongrasp_cli.dataset.format import concat, empty_arrays
 from regiongrasp_cli.synth.filters import QUALITY_NAMES, FilterConfig, GraspQuality, check_grasp
-from regiongrasp_cli.synth.holding import ObjectHolding
+from regiongrasp_cli.synth.holding import ObjectHolding, stored_hand
 from regiongrasp_cli.synth.init import InitConfig, initial_grasps
 
 
@@ -182,8 +182,12 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
                 out = hand.model(global_orient=res.global_orient, hand_pose=pose, betas=cb, transl=res.transl)
                 jv = hand.limit_fn(pose).numpy()
                 sp = hand.self_pen_fn(out.joints).numpy()
-            verts = out.vertices.numpy().astype(np.float64)
-            tfs = out.transforms.numpy().astype(np.float64)
+            # the columns as they would be stored; the filters see the hand posed from them
+            # (`stored_hand`), so a re-check from the dataset gives the same verdict
+            stored = {"global_orient": res.global_orient.numpy().astype(np.float32),
+                      "hand_pose": pose.numpy().astype(np.float32),
+                      "betas": betas_column(cb, list(range(hi - lo))),
+                      "transl": res.transl.numpy().astype(np.float32)}
             for j in range(hi - lo):
                 if n_acc + len(keep) >= m:
                     break
@@ -191,7 +195,8 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
                 a = int(tid[i])
                 if a not in regions:
                     regions[a] = scene.region(a, config.region_size).point_ids
-                q = check_grasp(verts[j], tfs[j], float(jv[j]), float(sp[j]), scene, regions[a], hand.vertex_sets,
+                v, t = stored_hand(hand.model, stored, j)
+                q = check_grasp(v, t, float(jv[j]), float(sp[j]), scene, regions[a], hand.vertex_sets,
                                 sealed, holding, config.filters, simulate=config.simulate)
                 cand_q.append(q)
                 if q.accepted:
