@@ -161,3 +161,31 @@ def test_recheck_reproduces_the_acceptance_measurement_exactly(hand, box_scene):
     assert np.float32(eps) == acc["q_epsilon"][0] and held == acc["q_grip_held"][0]
     v, t = stored_hand(hand.model, acc, 0)
     assert v.dtype == np.float64 and v.shape == (len(hand.model.v_template), 3) and t.shape == (16, 4, 4)
+
+
+def test_grip_filter_wants_a_margin_under_the_drop_distance(hand, box_scene):
+    # held in all six directions but with 1.8 cm of travel: a chaotic simulation would drop it
+    # for a perturbation of the hand's float32 rounding, so acceptance wants < max_grip_cm
+    from types import SimpleNamespace
+
+    from regiongrasp_cli.synth.filters import FilterConfig, check_grasp
+
+    ok = _accepted_box_grasp(hand, box_scene)
+    dirs = ("+x", "-x", "+y", "-y", "+z", "-z")
+
+    class Held:
+        def __init__(self, worst):
+            self.worst = worst
+
+        def epsilon(self, vertices):
+            return 0.05, 20
+
+        def grip(self, *a, **k):
+            return SimpleNamespace(held={d: True for d in dirs}, displacement_cm={d: self.worst for d in dirs})
+
+    args = (ok["v"], ok["t"], 0.0, 0.0, box_scene, ok["region"], hand.vertex_sets, hand.sealed_faces.numpy())
+    margin = FilterConfig().max_grip_cm
+    assert 1.0 <= margin < 2.0
+    assert check_grasp(*args, Held(margin - 0.1), FilterConfig()).accepted
+    q = check_grasp(*args, Held(margin + 0.3), FilterConfig())
+    assert q.failed == "grip" and q.grip_held == 6 and q.grip_max_cm == pytest.approx(margin + 0.3)

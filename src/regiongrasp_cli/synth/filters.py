@@ -22,8 +22,10 @@ expensive ones; their values are then NaN and the grasp is rejected):
 8. grip:    the articulated grip test (`physics.grip`): the fingers squeeze 0.15 rad
             under 0.3 N m torque limits, effective friction 0.8, gravity along each of
             +-x, +-y, +-z in turn; a direction is held when the object moves < 2 cm; the
-            grasp passes when held along `min_grip_directions` (all six). The expensive
-            one (0.3-2 s a grasp), last; it stops at the first direction that drops.
+            grasp passes when held along `min_grip_directions` (all six) with the largest
+            displacement under `max_grip_cm` (1.5 cm, a margin below the 2 cm of "held").
+            The expensive one (0.3-2 s a grasp), last; it stops at the first direction that
+            drops.
 """
 
 from __future__ import annotations
@@ -68,6 +70,13 @@ class FilterConfig:
         the hand's opening; DexGraspNet, BODex and UniDexGrasp require all six directions
         with such a squeeze. The grip test's own constants and their reasons are in
         `physics.grip` (effective friction 0.8: skin on household materials).
+    max_grip_cm = 1.5: a margin under the 2 cm at which a direction counts as dropped. The
+        simulated grip is chaotic: moving the hand's vertices by 3e-8 m (float32 rounding)
+        moved one stored grasp's largest displacement from 1.88 cm to anywhere in 1.46-2.48
+        cm, while most grasps moved by under 0.05 cm. A grasp that only just holds in this
+        simulator would drop in another (an outside evaluator's, or a real hand), so
+        acceptance asks for 0.5 cm to spare; it costs 9.5 % of the grasps held in all six
+        (14 021 v3 grasps, 1332 with 1.5-2 cm).
     """
 
     contact_m: float = CONTACT_M
@@ -78,6 +87,7 @@ class FilterConfig:
     max_volume_cm3: float = 2.0
     min_epsilon: float = 0.001
     min_grip_directions: int = 6
+    max_grip_cm: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -184,6 +194,6 @@ def check_grasp(
     g = holding.grip(vertices, transforms, stop_on_drop=True)
     q["grip_held"] = float(sum(g.held.values()))
     q["grip_max_cm"] = float(max(g.displacement_cm.values()))
-    if q["grip_held"] < config.min_grip_directions:
+    if q["grip_held"] < config.min_grip_directions or not q["grip_max_cm"] < config.max_grip_cm:
         return GraspQuality(**q, failed="grip")
     return GraspQuality(**q)
