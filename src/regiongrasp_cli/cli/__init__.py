@@ -12,6 +12,7 @@ import typer
 
 from regiongrasp_cli import __version__
 from regiongrasp_cli.cli import _common
+from regiongrasp_cli.cli.assemble import assemble
 from regiongrasp_cli.cli.generate import generate
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
@@ -59,7 +60,7 @@ def _root(
 
 # In pipeline order: what most users run first comes first in --help.
 COMMANDS = {"generate": generate, "region": region, "hand": hand, "objects": objects_app, "synth": synth,
-            "pretrain": pretrain, "train": train, "metrics": metrics, "view": view, "render": render, "info": info}
+            "assemble": assemble, "pretrain": pretrain, "train": train, "metrics": metrics, "view": view, "render": render, "info": info}
 
 
 def _register(target: typer.Typer, names) -> typer.Typer:

@@ -198,12 +198,12 @@ def run_synth(
         "synth_seconds": float(sum(r["synth_seconds"] for r in reports)),
         "candidates": int(sum(r["candidates"] for r in reports)),
     })
-    write_manifest(out, hand.hand_id, made, dict(_QUALITY_DOCS), manifest_extra() if manifest_extra else None)
+    write_manifest(out, hand.hand_id, made, dict(QUALITY_DOCS), manifest_extra() if manifest_extra else None)
     return RunSummary(str(out), len(ids), done_before, int(len(accepted["object_id"])), int(len(failed)), rates,
                       time.perf_counter() - t0, synth_seconds)
 
 
-_QUALITY_DOCS = {
+QUALITY_DOCS = {
     "thumb_sd_mm": "signed distance of the closest thumb-pulp vertex to the object (mm, negative inside)",
     "thumb_region": "1 when strict region contact holds (pulp vertex within 5 mm, nearest sample point in the region)",
     "cr": "the paper's condition ratio of the thumb pulp (fraction)",
