@@ -43,6 +43,20 @@ def test_cache_holds_mesh_sample_sdf_and_parts(tmp_path, monkeypatch, box):
     assert len(scene.geometry) == len(geo.convex)
 
 
+def test_parts_alone_are_the_parts_a_build_stores(tmp_path, monkeypatch):
+    # metrics needs only the convex parts: made without a build they must be the cache's own,
+    # so a run scored before and after `generate` built the cache simulates the same shape
+    mesh = make_object("mug", 3)
+    monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path))
+    alone = cache.convex_parts_of(mesh)
+    assert not (tmp_path / "objects").exists() or not any((tmp_path / "objects").iterdir())
+    cache.ensure_geometry(mesh)
+    built = cache.convex_parts_of(mesh)
+    assert alone and len(alone) == len(built)
+    for (va, fa), (vb, fb) in zip(alone, built):
+        assert np.array_equal(va, vb) and np.array_equal(fa, fb)
+
+
 def test_rebuild_gives_identical_files(tmp_path, monkeypatch, box):
     monkeypatch.setenv("REGIONGRASP_CACHE", str(tmp_path / "a"))
     first = _digest(cache.ensure_geometry(box))

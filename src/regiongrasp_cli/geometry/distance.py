@@ -64,18 +64,25 @@ class MeshDistance:
         self.faces = np.ascontiguousarray(faces, dtype=np.int64)
         self._aabb = igl.AABB()
         self._aabb.init(self.vertices, self.faces)
-        self._fwn = igl.FastWindingNumberBVH()
-        self._fwn.init(self.vertices, self.faces, 2)
+        self._fwn = None  # built on the first winding query (see `closest`)
         self._closest = None
 
     def closest(self) -> "ClosestSurface":
         """Closest points and pseudonormals on this mesh, sharing this AABB tree (one tree of a
-        2 M-face mesh is some hundred MB)."""
+        2 M-face mesh is some hundred MB). On 2 M faces the AABB tree holds 427 MB, the
+        winding-number tree 422 MB, and these normals 229 MB after a build that needs 390 MB
+        more for a moment: a caller that will need both asks for this first, before the
+        winding tree exists, and peaks 390 MB lower."""
         if self._closest is None:
             self._closest = ClosestSurface(self.vertices, self.faces, aabb=self._aabb)
         return self._closest
 
     def _winding(self, q: np.ndarray) -> np.ndarray:
+        if self._fwn is None:
+            import igl
+
+            self._fwn = igl.FastWindingNumberBVH()
+            self._fwn.init(self.vertices, self.faces, 2)
         return self._fwn.winding_number(q, 2.0).astype(np.float32).astype(np.float64)
 
     def _squared(self, q: np.ndarray) -> np.ndarray:

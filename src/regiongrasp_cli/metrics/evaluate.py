@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -14,7 +15,9 @@ import numpy as np
 
 from regiongrasp_cli.metrics.geometry import ObjectGeometry
 from regiongrasp_cli.metrics.grasp import evaluate_grasp, object_signed_distances
-from regiongrasp_cli.metrics.holding import GripSetup, hand_transforms, holding_object, open_hand_joints
+from regiongrasp_cli.metrics.holding import (
+    GripSetup, forget_objects, hand_transforms, held_object_keys, holding_object, open_hand_joints,
+)
 from regiongrasp_cli.metrics.options import MetricsOptions
 from regiongrasp_cli.metrics.shapes import convex_parts, occupancy_cache_file
 from regiongrasp_cli.rundir.format import GRASPS_NPZ
@@ -68,6 +71,22 @@ def _remember(run: RunInput, cloud_only: bool) -> None:
         _RUNS[key] = (run, _geometry(run))
 
 
+@contextmanager
+def _remembered(runs: Sequence[RunInput], cloud_only: bool):
+    """The runs as this process's state while the block evaluates them, forgotten after with
+    the holding objects made for them: an object's distance trees are the largest thing
+    metrics holds, and the report and viewer written next need the memory."""
+    before, objects = set(_RUNS), held_object_keys()
+    try:
+        for run in runs:
+            _remember(run, cloud_only)
+        yield
+    finally:
+        for key in set(_RUNS) - before:
+            del _RUNS[key]
+        forget_objects(objects)
+
+
 def _geometry(run: RunInput) -> ObjectGeometry | None:
     if run.is_point_cloud:
         return None
@@ -111,6 +130,7 @@ def evaluate_indices(folder: str, indices: Sequence[int], options: MetricsOption
                                  distance=geom.distance if geom.sign == "winding" else None)
         if options.grip and transforms is not None:
             grip = GripSetup(open_hand_joints(), shape, options.grip_settings)
+        _ = holding.surface  # the closure's normals before the winding tree: a lower peak (`MeshDistance.closest`)
     cache = occupancy_cache_file(run) if geom is not None else None
     object_sd, sd_share = None, 0.0
     if geom is not None and len(indices):
@@ -171,17 +191,15 @@ def evaluate_runs(
             if m[4] is not None:
                 m[4].append(tf)
         tasks = [(f, i, j, v, None if tf is None else np.concatenate(tf)) for f, i, j, v, tf in merged.values()]
-        for run in runs:
-            _remember(run, options.cloud_only)
-        for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
-            results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
+        with _remembered(runs, options.cloud_only):
+            for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
+                results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
     elif workers <= 1 or len(tasks) <= 1:
-        for run in runs:  # in-process: the runs as the caller read them, not read again
-            _remember(run, options.cloud_only)
-        for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
-            results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
-            if progress:
-                progress(len(idx))
+        with _remembered(runs, options.cloud_only):  # in-process: the runs as the caller read them
+            for t, (folder, idx, jl, variant, tf) in enumerate(tasks):
+                results[t] = evaluate_indices(folder, idx, options, jl, variant, tf)
+                if progress:
+                    progress(len(idx))
     else:
         import multiprocessing
 

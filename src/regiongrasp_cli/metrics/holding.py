@@ -95,6 +95,17 @@ def holding_object(key: str, vertices: np.ndarray, faces: np.ndarray, shape=None
     return _OBJECTS[key]
 
 
+def forget_objects(keep) -> None:
+    """Drop the cached holding objects whose keys are not in `keep` (their distance trees)."""
+    for key in set(_OBJECTS) - set(keep):
+        del _OBJECTS[key]
+
+
+def held_object_keys() -> set:
+    """Keys of the holding objects cached in this process."""
+    return set(_OBJECTS)
+
+
 def closure_values(vertices: np.ndarray, obj: HoldingObject) -> dict:
     """epsilon and force_closure of one posed hand (V, 3) on the object."""
     from regiongrasp_cli.physics.closure import find_contacts, force_closure, grasp_epsilon

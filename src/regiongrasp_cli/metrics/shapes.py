@@ -22,10 +22,10 @@ def convex_parts(run: RunInput, hull_only: bool):
     """The run's object as the simulator takes it (physics.simulate.ObjectShape: convex parts'
     hulls and centre of mass), cached per process and on disk.
 
-    The parts come from the objects package's on-disk geometry cache (`objects.cache.
-    ensure_geometry`: V-HACD parts of at most 64 vertices, built once per mesh, shared between
-    processes and runs), read with safetensors' numpy loader so that worker processes need not
-    import torch; without that package, the convex hull capped at 64 vertices. The shape made
+    The parts are the objects package's (`objects.cache.convex_parts_of`: V-HACD parts of at
+    most 64 vertices of the repaired solid, read from its geometry cache when a run built it,
+    else made the same way without building the rest of that cache), read without importing
+    torch; without that package, the convex hull capped at 64 vertices. The shape made
     from them is kept in the user cache (keyed by the object file's hash and the parts'
     source), so that later runs on the same object skip trimesh (~0.3 s of import) and get the
     same arrays, hence the same simulation.
@@ -68,16 +68,9 @@ def _object_shape(run: RunInput, hull_only: bool):
     mesh = trimesh.Trimesh(run.object_vertices, run.object_faces, process=False)
     parts = None
     if not hull_only and convex_decomposition_available():
-        from safetensors.numpy import load_file
+        from regiongrasp_cli.objects.cache import convex_parts_of
 
-        from regiongrasp_cli.objects.cache import ensure_geometry
-
-        t = load_file(str(ensure_geometry(mesh) / "geometry.safetensors"))
-        parts, v0, f0 = [], 0, 0
-        for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
-            parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf],
-                                         process=False))
-            v0, f0 = v0 + nv, f0 + nf
+        parts = [trimesh.Trimesh(v, f, process=False) for v, f in convex_parts_of(mesh)]
     shape = ObjectShape.from_parts(parts if parts else [trimesh.convex.convex_hull(capped_hull_points(mesh.vertices, 64))])
     save_cache_npz(str(cache), shape.to_arrays())
     return shape
@@ -85,7 +78,7 @@ def _object_shape(run: RunInput, hull_only: bool):
 
 def convex_decomposition_available() -> bool:
     try:
-        from regiongrasp_cli.objects.cache import ensure_geometry  # noqa: F401
+        from regiongrasp_cli.objects.cache import convex_parts_of  # noqa: F401
     except ImportError:
         return False
     return True

@@ -19,6 +19,7 @@ rebuild gives byte-identical files.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import json
 import shutil
@@ -94,11 +95,54 @@ def _convex_obj_text(parts: list[trimesh.Trimesh]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _solid_parts(solid: trimesh.Trimesh) -> list[trimesh.Trimesh]:
+    """The cache's convex parts of a closed solid (V-HACD, hulls of at most 64 vertices)."""
+    from regiongrasp_cli.objects.convex import convex_parts
+
+    return convex_parts(solid, max_hull_vertices=MAX_HULL_VERTICES)
+
+
+def _split_parts(t: dict) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(vertices, faces) of each convex part in a geometry.safetensors' arrays."""
+    parts, v0, f0 = [], 0, 0
+    for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
+        parts.append((t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf]))
+        v0, f0 = v0 + nv, f0 + nf
+    return parts
+
+
+def convex_parts_of(mesh: trimesh.Trimesh, what: str = "mesh") -> list[tuple[np.ndarray, np.ndarray]]:
+    """(vertices, faces) of the convex parts the cache holds for `mesh`, read from its folder
+    when that is built; else made exactly as a build makes them (the repaired solid's V-HACD
+    parts) without the rest of the build (sample, signed-distance grid), for callers that need
+    only the parts: on a 2-million-face mesh the grid is 19 of a build's 32 s."""
+    from regiongrasp_cli.objects.repair import make_solid
+
+    final = objects_cache_dir() / mesh_key(mesh)
+    if all((final / f).is_file() for f in FILES):
+        try:
+            from safetensors.numpy import load_file  # numpy only: metrics' workers skip torch
+
+            return _split_parts(load_file(str(final / "geometry.safetensors")))
+        except Exception:  # a damaged folder: the parts are made below, the folder left to `geometry`
+            pass
+    import trimesh
+
+    # on a copy, whose caches (the repair's adjacency and edges: 470 MB for 2 million faces)
+    # die with it here: trimesh's caches form reference cycles, which array allocations never
+    # trigger a collection of, so they would otherwise outlive this call into the metrics'
+    # distance-tree build
+    copy = trimesh.Trimesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), process=False)
+    parts = [(np.asarray(p.vertices), np.asarray(p.faces)) for p in _solid_parts(make_solid(copy, what).mesh)]
+    del copy
+    gc.collect()
+    return parts
+
+
 def _build_into(folder: Path, mesh: trimesh.Trimesh, what: str, key: str) -> None:
     from safetensors.numpy import save_file
 
     from regiongrasp_cli.mesh.obj import obj_text
-    from regiongrasp_cli.objects.convex import convex_parts
     from regiongrasp_cli.objects.repair import make_solid
     from regiongrasp_cli.objects.sdf import build_sdf_values
     from regiongrasp_cli.points.sample import sample_surface
@@ -107,7 +151,7 @@ def _build_into(folder: Path, mesh: trimesh.Trimesh, what: str, key: str) -> Non
     solid = repaired.mesh
     sample = sample_surface(solid, NUM_POINTS, seed=0)
     values, origin, spacing = build_sdf_values(solid, spacing=SDF_SPACING)
-    parts = convex_parts(solid, max_hull_vertices=MAX_HULL_VERTICES)
+    parts = _solid_parts(solid)
     tensors = {
         "mesh_vertices": np.ascontiguousarray(solid.vertices, dtype=np.float64),
         "mesh_faces": np.ascontiguousarray(solid.faces, dtype=np.int64),
@@ -170,10 +214,7 @@ def read_geometry(folder: Path) -> ObjectGeometry:
     with safe_open(str(path), framework="numpy") as fh:
         meta = fh.metadata() or {}
     mesh = trimesh.Trimesh(t["mesh_vertices"], t["mesh_faces"], process=False)
-    parts, v0, f0 = [], 0, 0
-    for nv, nf in zip(t["convex_vertex_counts"].tolist(), t["convex_face_counts"].tolist()):
-        parts.append(trimesh.Trimesh(t["convex_vertices"][v0:v0 + nv], t["convex_faces"][f0:f0 + nf], process=False))
-        v0, f0 = v0 + nv, f0 + nf
+    parts = [trimesh.Trimesh(v, f, process=False) for v, f in _split_parts(t)]
     sdf = SDFGrid(torch.from_numpy(t["sdf_values"].astype(np.float32)), torch.from_numpy(t["sdf_origin"].astype(np.float32)),
                   float(json.loads(meta["regiongrasp"])["sdf_spacing"]))
     info = json.loads((folder / "info.json").read_text())
