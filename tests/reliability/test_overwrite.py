@@ -30,6 +30,33 @@ def test_a_previous_run_folder_may_be_replaced(tmp_path):
         check_output_dir(run, overwrite=False)
 
 
+def test_a_run_folder_holding_a_file_of_the_users_is_refused_and_kept(tmp_path):
+    run = tmp_path / "run"
+    (run / "hands").mkdir(parents=True)
+    (run / "grasps.json").write_text(json.dumps({"format": FORMAT, "grasps": []}, indent=1))
+    (run / "hands" / "grasp_000.obj").write_text("v 0 0 0\n")
+    for name in ("report.json", "viewer.html", "sheet.png"):
+        (run / name).write_text("x")
+    assert check_output_dir(run, overwrite=True) == run  # only what the tool writes
+    (run / "input.obj").write_text("v 1 2 3\n")
+    with pytest.raises(InputError, match="holds input.obj, which regiongrasp did not write"):
+        check_output_dir(run, overwrite=True)
+    (run / "input.obj").unlink()
+    (run / "hands" / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="notes.txt, which regiongrasp did not write"):
+        check_output_dir(run, overwrite=True)
+    assert (run / "hands" / "notes.txt").read_text() == "mine"
+
+
+def test_run_files_name_what_the_writers_write():
+    from regiongrasp_cli.metrics.report import HISTOGRAMS
+    from regiongrasp_cli.rundir.format import RUN_FILES
+    from regiongrasp_cli.view.html import VIEWER_NAME
+    from regiongrasp_cli.view.render import default_sheet
+
+    assert {HISTOGRAMS, VIEWER_NAME, default_sheet(".").name} <= RUN_FILES
+
+
 def test_a_fake_marker_elsewhere_in_the_file_does_not_count(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
@@ -86,3 +113,22 @@ def test_cli_overwrite_keeps_a_non_run_folder(tmp_path):
                                       "-o", str(mine), "--overwrite", "--metrics", "none"])
     assert result.exit_code == 2 and "not a regiongrasp run folder" in result.stderr
     assert (mine / "mesh.obj").read_text() == "v 0 0 0\n"
+
+
+def test_cli_overwrite_keeps_the_input_mesh_inside_a_run_folder(tmp_path):
+    # the probe's case: the mesh and a notes file copied into a previous run folder, then
+    # that folder overwritten: exit 0 and both gone; now refused and kept
+    import shutil
+
+    from typer.testing import CliRunner
+
+    from regiongrasp_cli.cli import app
+
+    mug = Path(__file__).resolve().parents[2] / "examples" / "mug.obj"
+    run = tmp_path / "R"
+    args = ["--center", "0,-0.04,0.045", "-n", "1", "--metrics", "none", "-o", str(run)]
+    assert CliRunner().invoke(app, ["generate", str(mug), *args]).exit_code == 0
+    shutil.copy(mug, run / "input.obj")
+    result = CliRunner().invoke(app, ["generate", str(run / "input.obj"), *args, "--overwrite"])
+    assert result.exit_code == 2 and "holds input.obj, which regiongrasp did not write" in result.stderr
+    assert (run / "input.obj").read_bytes() == mug.read_bytes()

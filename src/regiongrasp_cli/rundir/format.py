@@ -14,6 +14,11 @@ HANDS = "hands"
 BEFORE_REFINE = "before_refine"
 """npz prefix (and grasps.json key) of the unrefined hands' arrays (with --refine)."""
 
+RUN_FILES = frozenset({GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ, REGION_PLY, SCENE_GLB, HANDS,
+                       "report.json", "report.md", "report_histograms.png", "viewer.html", "sheet.png"})
+"""Every name this tool writes at a run folder's top level (generate, then metrics' reports,
+view's page and render's default sheet); `--overwrite` replaces only a folder holding no other."""
+
 
 def hand_name(i: int) -> str:
     """The name of grasp `i`: its node in scene.glb, its mesh hands/<name>.obj."""

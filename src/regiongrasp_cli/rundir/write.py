@@ -32,7 +32,7 @@ from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.mesh.obj import face_rows, obj_text
 from regiongrasp_cli.outputs import atomic_folder, point_cloud_ply, position_dtype, scene_glb
 from regiongrasp_cli.rundir.content import RunContent
-from regiongrasp_cli.rundir.format import (BEFORE_REFINE, FORMAT, GRASPS_JSON, GRASPS_NPZ, HANDS, OBJECT_OBJ,
+from regiongrasp_cli.rundir.format import (BEFORE_REFINE, FORMAT, GRASPS_JSON, GRASPS_NPZ, HANDS, OBJECT_OBJ, RUN_FILES,
                                            REGION_PLY, SCENE_GLB, hand_name)
 
 
@@ -50,12 +50,26 @@ def is_run_folder(path: str | Path) -> bool:
         return False
 
 
+def foreign_entry(path: Path) -> Path | None:
+    """The first entry of run folder `path` that this tool does not write (`RUN_FILES`; a
+    user's notes file or input mesh, say), looking into hands/ too; None if there is none."""
+    for entry in sorted(path.iterdir()):
+        if entry.name not in RUN_FILES:
+            return entry
+        if entry.name == HANDS and entry.is_dir() and not entry.is_symlink():
+            for hand in sorted(entry.iterdir()):
+                if not (hand.name.startswith("grasp_") and hand.suffix == ".obj"):
+                    return hand
+    return None
+
+
 def check_output_dir(path: str | Path, overwrite: bool, *, holds_runs: bool = False) -> Path:
     """Refuse, before any work, an output folder that exists (without overwrite) or can't be made.
 
     With overwrite, a non-empty folder is replaced only if it is a previous run folder
-    (`is_run_folder`): anything else of the user's is never deleted. holds_runs: the folder is
-    a batch's root, which holds run folders and is itself never replaced."""
+    (`is_run_folder`) holding nothing but what this tool writes (`RUN_FILES`): anything else of
+    the user's is never deleted. holds_runs: the folder is a batch's root, which holds run
+    folders and is itself never replaced."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"--out {path} exists and is not a folder")
@@ -65,6 +79,10 @@ def check_output_dir(path: str | Path, overwrite: bool, *, holds_runs: bool = Fa
         if not is_run_folder(path):
             raise InputError(f"--out {path} is not a regiongrasp run folder (no {GRASPS_JSON} of {FORMAT}); "
                              "--overwrite replaces only those, so remove or rename it yourself")
+        other = foreign_entry(path)
+        if other is not None:
+            raise InputError(f"--out {path} holds {other.relative_to(path)}, which regiongrasp did not write; "
+                             "--overwrite would delete it, so move it out first")
     parent = path.resolve().parent
     if not parent.is_dir():
         raise InputError(f"--out parent folder {parent} does not exist")
