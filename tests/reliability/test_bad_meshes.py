@@ -112,6 +112,11 @@ def face_index_out_of_range(env):
     return region(env, env.file("faces.off", "OFF\n3 1 0\n0 0 0\n0.05 0 0\n0 0.05 0\n3 0 1 7\n"))
 
 
+def repeated_point_cloud(env):
+    """A million-line cloud of one point: it hung the normal estimate for minutes."""
+    return region(env, env.file("same.obj", "v 0.1 0.2 0.3\n" * 200_000))
+
+
 def far_from_origin(env):
     """A box 1,000 km from its origin (float32 would collapse it): a complete run."""
     mesh = box()
@@ -131,6 +136,7 @@ CASES = cases(MODULE, [
     ("NaN vertex in mesh", "region", nan_vertices_mesh),
     ("face indexes a missing vertex", "region", face_index_out_of_range),
     ("zero-area mesh", "region", zero_area),
+    ("point cloud of one point repeated", "region", repeated_point_cloud),
     ("non-manifold open mesh, with metrics", "generate", non_manifold, OK),
     ("mesh 1,000 km from its origin, with metrics", "generate", far_from_origin, OK),
     ("--center 5 m off the surface", "generate", far_center),

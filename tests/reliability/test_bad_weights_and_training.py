@@ -81,6 +81,26 @@ def _without(tensors, name):
     return {k: v for k, v in tensors.items() if k != name}
 
 
+def _with_nan(tensors, name):
+    t = tensors[name].clone()
+    t.view(-1)[0] = float("nan")
+    return {**tensors, name: t}
+
+
+def hand_params_fifo(env):
+    import os
+
+    path = env.inputs / "params.json"
+    os.mkfifo(path)
+    return ["hand", "--params", str(path), "--export", str(env.outs / "h.obj")]
+
+
+def weights_directory(env):
+    path = env.inputs / "dir.safetensors"
+    path.mkdir()
+    return with_weights(env, path)
+
+
 def malicious_mano(env):
     path = env.file("MANO_RIGHT.pkl", evil_pickle())
     return ["hand", "--hand", "mano", "--mano-model", str(path)]
@@ -205,6 +225,9 @@ CASES = cases(MODULE, [
     ("--weights with a bool tensor", "generate", _weights_edited(_as("bool")), NAMES_TENSOR + "bool, the model's is float32"),
     ("--weights with a tensor of another shape", "generate", _weights_edited(_narrower), NAMES_TENSOR + r"\(\d+, \d+\), the model's is"),
     ("--weights lacking a tensor", "generate", _weights_edited(_without), r"tensor '[\w.]+' is missing\)$"),
+    ("--weights with a NaN value", "generate", _weights_edited(_with_nan), r"tensor '[\w.]+' has NaN or infinite values\)$"),
+    ("--weights names a directory", "generate", weights_directory, r"weights path is a directory"),
+    ("--params names a FIFO", "hand", hand_params_fifo, r"parameters path is a FIFO, not a regular file"),
     ("malicious MANO pickle", "hand", malicious_mano),
     ("truncated MANO pickle", "hand", truncated_mano),
     ("--params JSON with a string in hand_pose", "hand", hand_params_bad_json),

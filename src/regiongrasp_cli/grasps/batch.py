@@ -32,8 +32,9 @@ NO_REGION = "give a region: --center x,y,z, --point-index I or --centers-csv FIL
 
 def read_lines(path: Path, what: str) -> list[str]:
     """The lines of a list file (`what` names it in errors), blank and '#' lines left out."""
-    if not path.is_file():
-        raise InputError(f"{what} file not found: {path}")
+    from regiongrasp_cli.inputs import regular_file_size
+
+    regular_file_size(path, what)
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
@@ -108,8 +109,10 @@ class BatchOptions:
             check_reach(self.reach_cm / 100.0)
         if self.hand not in HANDS:
             raise InputError(f"--hand must be open or mano, got {self.hand!r}")
-        if self.weights is not None and not Path(self.weights).is_file():
-            raise InputError(f"--weights file not found: {self.weights}")
+        if self.weights is not None:
+            from regiongrasp_cli.inputs import regular_file_size
+
+            regular_file_size(self.weights, "--weights")
         tier = self.tier
         if tier not in TIERS:
             raise InputError(f"--metrics must be quick, full or none, got {tier!r}")

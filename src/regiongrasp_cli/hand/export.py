@@ -18,7 +18,10 @@ PARAM_SIZES = {"global_orient": 3, "hand_pose": 45, "betas": None, "transl": 3}
 def read_params(path: str | os.PathLike, num_betas: int) -> dict[str, np.ndarray]:
     """A parameters JSON -> arrays: an object with any of global_orient (3), hand_pose (45),
     betas (<= num_betas) and transl (3), each a list of finite numbers (axis-angle, metres)."""
+    from regiongrasp_cli.inputs import regular_file_size
+
     path = Path(path)
+    regular_file_size(path, "parameters")
     try:
         data = json.loads(path.read_text())
     except FileNotFoundError:

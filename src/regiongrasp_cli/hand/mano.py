@@ -189,9 +189,10 @@ def load_mano(path: str | os.PathLike):
     from regiongrasp_cli import resources
     from regiongrasp_cli.hand.asset import read_asset, write_asset
 
+    from regiongrasp_cli.inputs import regular_file_size
+
     path = Path(path).expanduser()
-    if not path.is_file():
-        raise InputError(f"MANO model file not found: {path}")
+    regular_file_size(path, "MANO model")
     data = path.read_bytes()
     digest = hashlib.sha256(data).hexdigest()
     hand_id = f"mano-{digest[:8]}"

@@ -17,11 +17,8 @@
 
 from __future__ import annotations
 
-import errno
 import hashlib
 import io
-import os
-import stat
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
@@ -30,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
+from regiongrasp_cli.inputs import regular_file_size
 from regiongrasp_cli.mesh.obj import parse_plain_obj, read_obj_text, resolve_relative_indices
 from regiongrasp_cli.mesh.stl import binary_stl_face_count, read_binary_stl, weld_corners
 
@@ -81,24 +79,6 @@ class LoadedMesh:
         """Refuse a point cloud where a surface is needed (metrics, simulation)."""
         if self.faces is None:
             raise InputError(f"{self.path.name} is a point cloud (no faces): {what} needs a surface mesh")
-
-
-def _regular_file_size(path: Path) -> int:
-    """The size of `path` if it is a regular file (after symlinks); InputError naming what it is."""
-    try:
-        info = os.stat(path)
-    except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            raise InputError(f"mesh path is a symlink loop: {path}") from None
-        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
-            raise InputError(f"mesh file not found: {path}") from None
-        raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
-    if stat.S_ISDIR(info.st_mode):
-        raise InputError(f"mesh path is a directory, not a file: {path}")
-    if not stat.S_ISREG(info.st_mode):
-        kind = "a FIFO" if stat.S_ISFIFO(info.st_mode) else "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) else "a socket" if stat.S_ISSOCK(info.st_mode) else "not a regular file"
-        raise InputError(f"mesh path is {kind}, not a regular file: {path}")
-    return info.st_size
 
 
 def _sha256(path: Path) -> str:
@@ -176,7 +156,7 @@ def _check(vertices: np.ndarray, faces: np.ndarray | None, path: Path) -> np.nda
         bad = int((~np.isfinite(vertices)).any(axis=1).sum())
         raise InputError(f"{path.name} has {bad} vertices with NaN or infinite coordinates")
     if faces is None:
-        if len(vertices) < 32:
+        if len(vertices) < MIN_CLOUD_POINTS:
             raise InputError(f"{path.name} is a point cloud of only {len(vertices)} points")
         return None
     if faces.ndim != 2 or faces.shape[1] != 3:
@@ -189,6 +169,21 @@ def _check(vertices: np.ndarray, faces: np.ndarray | None, path: Path) -> np.nda
     if not (area2 > (extent * 1e-9) ** 2).any():
         raise InputError(f"{path.name} has only degenerate (zero-area) faces")
     return faces
+
+
+MIN_CLOUD_POINTS = 32
+
+
+def distinct_cloud(vertices: np.ndarray, path: Path) -> np.ndarray:
+    """A point cloud's points with exact repeats dropped (first occurrences, in order): a
+    repeated point adds nothing, and a cloud of many copies of a few points stalls the
+    neighbour searches (a million copies of one point hung the normal estimate for minutes).
+    InputError when fewer than MIN_CLOUD_POINTS distinct points remain."""
+    _, first = np.unique(vertices, axis=0, return_index=True)
+    if len(first) < MIN_CLOUD_POINTS:
+        raise InputError(f"{path.name} is a point cloud of only {len(first)} distinct points "
+                         f"({len(vertices)} given); at least {MIN_CLOUD_POINTS} are needed")
+    return vertices if len(first) == len(vertices) else vertices[np.sort(first)]
 
 
 def _warn_units(vertices_m: np.ndarray, units: str, name: str) -> None:
@@ -219,7 +214,7 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
     path = Path(path)
     if units not in UNIT_SCALE:
         raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
-    size = _regular_file_size(path)
+    size = regular_file_size(path, "mesh")
     if path.suffix.lower() not in SUPPORTED_SUFFIXES:
         raise InputError(
             f"unsupported mesh format {path.suffix or '(no extension)'!r} for {path.name}; "
@@ -243,6 +238,8 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
         vertices, faces = weld_corners(vertices[faces].reshape(-1, 3))  # an ASCII STL, as trimesh read it
     _check_counts(path, len(vertices), 0 if faces is None else len(faces))
     faces = _check(vertices, faces, path)
+    if faces is None:
+        vertices = distinct_cloud(vertices, path)
     scale = UNIT_SCALE[units]
     _warn_units(vertices * scale, units, path.name)
     return LoadedMesh(path=path, sha256=sha, vertices=vertices, faces=faces, units=units, scale=scale)
@@ -276,6 +273,8 @@ def mesh_from_arrays(vertices, faces=None, units: str = "m", name: str = "mesh a
         f = f.astype(np.int64)
     _check_counts(path, len(v), 0 if f is None else len(f))
     f = _check(v, f, path)
+    if f is None:
+        v = distinct_cloud(v, path)
     scale = UNIT_SCALE[units]
     _warn_units(v * scale, units, path.name)
     digest = hashlib.sha256(np.ascontiguousarray(v).tobytes())

@@ -35,9 +35,10 @@ def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict
     from safetensors import safe_open
     from safetensors.torch import load_file
 
+    from regiongrasp_cli.inputs import regular_file_size
+
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"weights file {path} does not exist")
+    regular_file_size(path, "weights")
     try:
         with safe_open(str(path), framework="pt") as f:
             meta = dict(f.metadata() or {})
@@ -49,7 +50,7 @@ def load_weights(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict
 def state_mismatch(module: torch.nn.Module, state: dict[str, torch.Tensor]) -> str | None:
     """What keeps `state` from loading into `module`, naming the first tensor at fault (in the
     module's order; then tensors the module lacks), or None when it fits: a tensor missing,
-    of another shape, or of a kind that does not cast. A floating parameter takes any floating
+    of another shape, of a kind that does not cast, or holding NaN or infinite values. A floating parameter takes any floating
     dtype (float16 bundles are cast up), never integers or booleans; any other tensor (an
     index buffer) must have its own dtype. `load_state_dict` would cast an int32 or bool
     tensor into a float parameter without a word."""
@@ -67,6 +68,8 @@ def state_mismatch(module: torch.nn.Module, state: dict[str, torch.Tensor]) -> s
               or (not want.is_floating_point() and got.dtype != want.dtype)):
             problems.append(f"tensor {name!r} is {str(got.dtype).removeprefix('torch.')}, "
                             f"the model's is {str(want.dtype).removeprefix('torch.')}")
+        elif got.is_floating_point() and not bool(torch.isfinite(got).all()):
+            problems.append(f"tensor {name!r} has NaN or infinite values")
     problems += [f"tensor {name!r} is not in the model" for name in state if name not in expected]
     if not problems:
         return None

@@ -1,0 +1,37 @@
+"""Input files a user names: each is checked to be a regular file before it is opened.
+
+A directory, FIFO, device, socket or symlink loop given where a file is expected gets one
+line naming what it is (a FIFO would otherwise block a reader forever), and a missing file
+"not found"; `what` names the role in the message ("mesh", "--weights", "parameters").
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+from pathlib import Path
+
+from regiongrasp_cli.errors import InputError
+
+
+def regular_file_size(path: str | os.PathLike, what: str) -> int:
+    """The size in bytes of `path` if it is a regular file (after symlinks); else InputError
+    naming `what` and what the path is."""
+    path = Path(path)
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InputError(f"{what} path is a symlink loop: {path}") from None
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            raise InputError(f"{what} file not found: {path}") from None
+        raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{what} path is a directory, not a file: {path}")
+    if not stat.S_ISREG(info.st_mode):
+        mode = info.st_mode
+        kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+        raise InputError(f"{what} path is {kind}, not a regular file: {path}")
+    return info.st_size
