@@ -4,6 +4,8 @@ on disk (tests/reliability/bad_inputs.py)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from tests.reliability.bad_inputs import (cases, enospc, gen_box, ids, mesh_bytes, region, run_case, small_fs)
@@ -67,6 +69,18 @@ def gen_bad_device(env):
 
 def region_bad_num_points(env):
     return region(env, env.file("box.obj", mesh_bytes(".obj")), "--num-points", "0")
+
+
+def region_huge_num_points(env):
+    return region(env, env.file("box.obj", mesh_bytes(".obj")), "--num-points", "1000000000")
+
+
+def region_negative_seed(env):
+    return region(env, env.file("box.obj", mesh_bytes(".obj")), "--seed", "-1")
+
+
+def benchmark_negative_seed(env):
+    return ["metrics", "--benchmark", "val", "--seed", "-1", "--out", str(env.outs / "bench")]
 
 
 def _region_out(name):
@@ -148,6 +162,9 @@ CASES = cases(MODULE, [
     ("--units inch", "generate", gen_bad_units),
     ("--device tpu", "generate", gen_bad_device),
     ("--num-points 0", "region", region_bad_num_points),
+    ("--num-points 1e9", "region", region_huge_num_points, r"--num-points must be 1\.\.100000"),
+    ("--seed -1", "region", region_negative_seed, r"--seed must be 0\.\.4294967295"),
+    ("--benchmark --seed -1", "metrics", benchmark_negative_seed, r"--seed must be 0\.\.4294967295"),
     ("--out r.obj (writes PLY only)", "region", _region_out("r.obj"), r"writes a PLY point cloud, not \.obj; give a \.ply"),
     ("--out is an existing file", "generate", gen_out_is_file),
     ("unknown option", "info", info_extra_arg),
@@ -163,3 +180,15 @@ CASES = cases(MODULE, [
 @pytest.mark.parametrize("kind,command,setup,expect", CASES, ids=ids(CASES))
 def test_bad_input_gives_one_line(kind, command, setup, expect, env, capsys):
     run_case(MODULE, kind, command, setup, expect, env, capsys)
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_stdout_on_a_full_device_is_one_line_exit_2():
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "regiongrasp_cli", "info", "--json"], stdout=full,
+                              stderr=subprocess.PIPE, text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == ["error: cannot write the output: No space left on device"]

@@ -87,6 +87,11 @@ def _with_nan(tensors, name):
     return {**tensors, name: t}
 
 
+def hand_params_huge(env):
+    path = env.file("params.json", json.dumps({"global_orient": [0, 0, 0], "hand_pose": [0] * 45, "transl": [1e300, 0, 0]}))
+    return ["hand", "--params", str(path), "--export", str(env.outs / "h.obj")]
+
+
 def hand_params_fifo(env):
     import os
 
@@ -228,6 +233,7 @@ CASES = cases(MODULE, [
     ("--weights with a NaN value", "generate", _weights_edited(_with_nan), r"tensor '[\w.]+' has NaN or infinite values\)$"),
     ("--weights names a directory", "generate", weights_directory, r"weights path is a directory"),
     ("--params names a FIFO", "hand", hand_params_fifo, r"parameters path is a FIFO, not a regular file"),
+    ("--params with transl 1e300 (past float32)", "hand", hand_params_huge, r"transl must be finite numbers of at most"),
     ("malicious MANO pickle", "hand", malicious_mano),
     ("truncated MANO pickle", "hand", truncated_mano),
     ("--params JSON with a string in hand_pose", "hand", hand_params_bad_json),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import functools
 import json
 import os
@@ -41,7 +42,9 @@ def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
         previous = warnings.showwarning
         warnings.showwarning = _show_warning
         try:
-            return func(*args, **kwargs)
+            result = func(*args, **kwargs)
+            sys.stdout.flush()  # a full or closed stdout fails here, inside the handlers below
+            return result
         except (typer.Exit, typer.Abort):
             raise
         except KeyboardInterrupt:  # (typer would turn it into a silent exit 130)
@@ -52,20 +55,44 @@ def guarded(func: Callable[..., Any]) -> Callable[..., Any]:
                 raise
             print(f"error: {one_line(str(exc))}", file=sys.stderr)
             raise typer.Exit(exc.exit_code) from None
+        except OSError as exc:
+            if STATE.debug or exc.errno not in _OUTPUT_ERRNOS:
+                return _internal(exc)
+            _silence_stdout()
+            print(f"error: cannot write the output: {exc.strerror or exc}", file=sys.stderr)
+            raise typer.Exit(2) from None
         except MemoryError:
             if STATE.debug:
                 raise
             print("error: out of memory", file=sys.stderr)
             raise typer.Exit(1) from None
         except Exception as exc:  # an unexpected failure: still one line, traceback on --debug
-            if STATE.debug:
-                raise
-            print(f"error: internal error: {type(exc).__name__}: {one_line(str(exc))} (rerun with --debug)", file=sys.stderr)
-            raise typer.Exit(1) from None
+            return _internal(exc)
         finally:
             warnings.showwarning = previous
 
     return wrapper
+
+
+def _internal(exc: Exception):
+    if STATE.debug:
+        raise exc
+    print(f"error: internal error: {type(exc).__name__}: {one_line(str(exc))} (rerun with --debug)", file=sys.stderr)
+    raise typer.Exit(1) from None
+
+
+_OUTPUT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EPIPE, errno.EIO, errno.EFBIG}  # the output's device, not us
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's own flush at exit, on a full or
+    closed stdout, neither fails again nor prints a traceback."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError):
+        pass
 
 
 class Terminated(BaseException):

@@ -50,7 +50,7 @@ def metrics(
     from regiongrasp_cli.errors import InputError
     from regiongrasp_cli.experiments.score import check_scoring_options
 
-    check_scoring_options(workers, gravity_axis)
+    check_scoring_options(workers, gravity_axis, seed)
     given = {"--objects": objects, "--regions": regions, "--samples": samples, "--weights": weights,
              "--baseline": baseline, "--refine": refine or None, "--refine-steps": refine_steps,
              "--oversample": oversample, "--rotations": rotations}

@@ -31,10 +31,14 @@ class ScoreResult:
         return headline(self.report["summary"])
 
 
-def check_scoring_options(workers: int | None, gravity_axis: str) -> None:
-    """InputError for --workers below 1 or an unknown --gravity-axis."""
+def check_scoring_options(workers: int | None, gravity_axis: str, seed: int | None = None) -> None:
+    """InputError for --workers below 1, an unknown --gravity-axis or a --seed out of range."""
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    if seed is not None:
+        from regiongrasp_cli.limits import check_seed
+
+        check_seed(seed)
     from regiongrasp_cli.physics.simulate import GRAVITY_DIRECTIONS
 
     if gravity_axis not in GRAVITY_DIRECTIONS:
@@ -47,7 +51,7 @@ def report_seed(folder: Path) -> int:
 
     try:
         seed = json.loads((folder / "report.json").read_text())["settings"]["seed"]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         return 0
     return seed if isinstance(seed, int) else 0
 
@@ -72,7 +76,7 @@ def score_folders(
     replaces. progress(grasps done, grasps in all), first with 0 done."""
     import tempfile
 
-    check_scoring_options(workers, gravity_axis)
+    check_scoring_options(workers, gravity_axis, seed)
     outdirs = [Path(p) for p in outdirs]
     if out is None:
         if len(outdirs) != 1:

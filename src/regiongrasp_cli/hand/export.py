@@ -12,6 +12,7 @@ import numpy as np
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.outputs import atomic_write_text
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 PARAM_SIZES = {"global_orient": 3, "hand_pose": 45, "betas": None, "transl": 3}
 
 
@@ -40,8 +41,8 @@ def read_params(path: str | os.PathLike, num_betas: int) -> dict[str, np.ndarray
         size = PARAM_SIZES[key] if key != "betas" else None
         if not isinstance(value, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
             raise InputError(f"parameters file {path}: {key} must be a list of numbers")
-        if not all(math.isfinite(x) for x in value):
-            raise InputError(f"parameters file {path}: {key} must be finite numbers")
+        if not all(math.isfinite(x) and abs(x) <= FLOAT32_MAX for x in value):  # they are posed in float32
+            raise InputError(f"parameters file {path}: {key} must be finite numbers of at most {FLOAT32_MAX:.3g}")
         if size is not None and len(value) != size:
             raise InputError(f"parameters file {path}: {key} needs {size} numbers, got {len(value)}")
         if key == "betas" and not 0 < len(value) <= num_betas:

@@ -57,8 +57,9 @@ def prepare_object(
     patch_size: int = 32,
 ) -> ObjectInput:
     """Load (if given a path), resample and group an object."""
-    if num_points <= 0:
-        raise InputError(f"--num-points must be positive, got {num_points}")
+    from regiongrasp_cli.limits import MAX_POINTS, check_count
+
+    check_count(num_points, "--num-points", MAX_POINTS)
     if num_patches > num_points or patch_size > num_points:
         raise InputError(
             f"--num-points {num_points} is too few for {num_patches} patches of {patch_size} points"

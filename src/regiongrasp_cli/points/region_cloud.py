@@ -48,8 +48,10 @@ def write_region_cloud(
         raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {units!r}")
     if (center is None) == (point_index is None):
         raise InputError("give exactly one of --center or --point-index")
-    if num_points <= 0:
-        raise InputError(f"--num-points must be positive, got {num_points}")
+    from regiongrasp_cli.limits import MAX_POINTS, check_count, check_seed
+
+    check_count(num_points, "--num-points", MAX_POINTS)
+    check_seed(seed)
     if region_size <= 0:
         raise InputError(f"--region-size must be positive, got {region_size}")
     from regiongrasp_cli.points.crop import HAND_REACH_M, check_reach
