@@ -29,9 +29,17 @@ def regular_file_size(path: str | os.PathLike, what: str) -> int:
         raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
     if stat.S_ISDIR(info.st_mode):
         raise InputError(f"{what} path is a directory, not a file: {path}")
-    if not stat.S_ISREG(info.st_mode):
-        mode = info.st_mode
-        kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
-                else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+    kind = file_kind(info.st_mode)
+    if kind is not None:
         raise InputError(f"{what} path is {kind}, not a regular file: {path}")
     return info.st_size
+
+
+def file_kind(mode: int) -> str | None:
+    """What a stat mode is when it is not a regular file ("a directory", "a FIFO", ...); None
+    for a regular file."""
+    if stat.S_ISREG(mode):
+        return None
+    return ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+            else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "not a regular file")

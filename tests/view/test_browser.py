@@ -5,6 +5,7 @@ Needs Debian's `chromium` (/usr/bin/chromium, or REGIONGRASP_CHROMIUM); skipped 
 Screenshots go to the test's tmp folder, or to REGIONGRASP_VIEW_SHOTS when that is set.
 """
 
+import json
 import os
 import threading
 from pathlib import Path
@@ -119,7 +120,10 @@ def test_a_page_without_webgl_says_so(run_copy, run_scene):
 def test_a_point_cloud_run_shows_its_points(run_copy, tmp_path):
     from regiongrasp_cli.view.html import write_viewer
 
-    (run_copy / "object.obj").unlink()  # what a point-cloud input leaves: no object mesh
+    doc = json.loads((run_copy / "grasps.json").read_text())  # what a point-cloud input leaves:
+    doc["mesh"]["is_point_cloud"] = True  # grasps.json says so, and there is no object mesh
+    (run_copy / "grasps.json").write_text(json.dumps(doc))
+    (run_copy / "object.obj").unlink()
     page = write_viewer(run_copy)
     with Browser(width=900, height=600) as browser:
         browser.goto(page.resolve().as_uri())

@@ -69,10 +69,24 @@ def test_region_weight_ignores_the_far_side_of_a_thin_wall():
     assert 0.2 < blind[0] < 0.8  # without normals the wall bleeds through
 
 
+def _as_point_cloud_run(folder):
+    """What a point-cloud input leaves: grasps.json says so, and there is no object mesh."""
+    doc = json.loads((folder / "grasps.json").read_text())
+    doc["mesh"]["is_point_cloud"] = True
+    (folder / "grasps.json").write_text(json.dumps(doc))
+    (folder / "object.obj").unlink()
+
+
 def test_point_cloud_folder_has_no_object_mesh(run_copy):
-    (run_copy / "object.obj").unlink()
+    _as_point_cloud_run(run_copy)
     scene = load_view_scene(run_copy)
     assert scene.object_vertices is None and len(scene.patch_faces) == 0
+
+
+def test_a_mesh_run_without_its_object_mesh_is_an_input_error(run_copy):
+    (run_copy / "object.obj").unlink()
+    with pytest.raises(InputError, match="object.obj does not exist"):
+        load_view_scene(run_copy)
 
 
 @pytest.mark.parametrize("breakage, message", [

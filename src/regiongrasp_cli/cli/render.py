@@ -8,6 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from regiongrasp_cli.cli._common import guarded, print_json
+from regiongrasp_cli.limits import MAX_TILE_PX
 
 
 @guarded
@@ -16,7 +17,7 @@ def render(
     *,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PNG file to write (default: OUTDIR/sheet.png, refreshed; also when --out names it).")] = None,
     cols: Annotated[Optional[int], typer.Option("--cols", help="Tiles per row (default: about a square sheet).")] = None,
-    tile_px: Annotated[int, typer.Option("--tile-px", help="Width and height of one tile in pixels.")] = 320,
+    tile_px: Annotated[int, typer.Option("--tile-px", help=f"Width and height of one tile in pixels, 32..{MAX_TILE_PX}.")] = 320,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the sheet's path as JSON on stdout.")] = False,
 ) -> None:

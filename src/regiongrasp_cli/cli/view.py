@@ -16,7 +16,7 @@ def view(
     *,
     open_page: Annotated[bool, typer.Option("--open", help="Open the page in the system's web browser.")] = False,
     serve: Annotated[bool, typer.Option("--serve", help="Serve the folder on 127.0.0.1 until Ctrl-C.")] = False,
-    port: Annotated[int, typer.Option("--port", help="Port for --serve (0: any free port).")] = 0,
+    port: Annotated[int, typer.Option("--port", help="Port for --serve, 0..65535 (0: any free port).")] = 0,
     serve_seconds: Annotated[Optional[float], typer.Option("--serve-seconds", help="Stop serving after this many seconds.")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the page's path (and URL) as JSON on stdout.")] = False,
 ) -> None:
@@ -27,7 +27,10 @@ def view(
 
     from regiongrasp_cli.errors import RegionGraspWarning
     from regiongrasp_cli.view.html import write_viewer
+    from regiongrasp_cli.view.serve import check_serve_options, serve_folder
 
+    if serve:
+        check_serve_options(port, serve_seconds)  # before the page is written
     page = write_viewer(outdir)
     if not serve:
         if json_out:
@@ -40,8 +43,6 @@ def view(
             if not webbrowser.open(page.resolve().as_uri()):
                 warnings.warn(f"no web browser found; open {page} yourself", RegionGraspWarning, stacklevel=1)
         return
-
-    from regiongrasp_cli.view.serve import serve_folder
 
     def ready(url: str) -> None:
         if json_out:

@@ -11,11 +11,13 @@ OBJECT_OBJ = "object.obj"
 REGION_PLY = "region.ply"
 SCENE_GLB = "scene.glb"
 HANDS = "hands"
+REPORT_JSON = "report.json"
+"""The metrics report beside a run's files (`metrics.report.write_report`)."""
 BEFORE_REFINE = "before_refine"
 """npz prefix (and grasps.json key) of the unrefined hands' arrays (with --refine)."""
 
 RUN_FILES = frozenset({GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ, REGION_PLY, SCENE_GLB, HANDS,
-                       "report.json", "report.md", "report_histograms.png", "viewer.html", "sheet.png"})
+                       REPORT_JSON, "report.md", "report_histograms.png", "viewer.html", "sheet.png"})
 """Every name this tool writes at a run folder's top level (generate, then metrics' reports,
 view's page and render's default sheet); `--overwrite` replaces only a folder holding no other."""
 

@@ -1,11 +1,13 @@
-"""Read a run folder: its files one by one (`read_doc`, `read_arrays`, `read_object_mesh`,
-each checked by `rundir.check`; one-line InputError otherwise), and the whole folder in
-metres as the metrics take it (`load_run` -> `RunInput`; `find_runs` finds folders).
+"""Read a run folder: its files one by one (`read_doc`, `read_report`, `read_arrays`,
+`read_object`, each checked by `rundir.check`; one-line InputError naming the file otherwise),
+and the whole folder in metres as the metrics take it (`load_run` -> `RunInput`; `find_runs`
+finds folders). Every JSON file of a run folder is parsed by `read_json` (bounded nesting).
 
 What the metrics read: `grasps.npz` (vertices (K, V, 3), faces, sealed_faces, object_points
 (N, 3), region_point_ids (P,), vs_<set>, hand parameters, and `unit_scale`, metres per file
-unit), `object.obj` (absent when the object was a point cloud) and `grasps.json`. One folder
-is one object and one region.
+unit), `object.obj` (absent when the object was a point cloud: grasps.json's
+mesh.is_point_cloud says which, `read_object`), `grasps.json` and, checked only, `report.json`.
+One folder is one object and one region.
 """
 
 from __future__ import annotations
@@ -21,29 +23,56 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.limits import MAX_JSON_DEPTH, check_npz, json_depth
+from regiongrasp_cli.inputs import file_kind
 from regiongrasp_cli.outputs import far_from_origin
 from regiongrasp_cli.rundir.check import check_run_arrays, check_run_counts, check_run_doc
-from regiongrasp_cli.rundir.format import FORMAT, GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ
+from regiongrasp_cli.rundir.format import FORMAT, GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ, REPORT_JSON
 
 
-def read_doc(folder: Path, required: bool = True) -> dict:
-    """grasps.json of a run folder, checked (`check_run_doc`).
 
-    required: the folder must have one, of this FORMAT, with a "grasps" list (what the viewer
-    draws); else a missing file reads as {} and the format is not asked (the metrics need
-    only the arrays)."""
-    path = Path(folder) / GRASPS_JSON
-    if not path.is_file():
-        if required:
-            raise InputError(f"{folder} is not a generate output folder: it has no {GRASPS_JSON}")
-        return {}
+def _require_regular(path: Path, context: str = "") -> None:
+    """InputError unless `path` is a regular file (or a link to one), saying what it is instead;
+    context ends the message."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise InputError(f"{path} does not exist{context}") from None
+    except OSError as exc:
+        raise InputError(f"{path} cannot be read ({exc.strerror or exc}){context}") from None
+    kind = file_kind(mode)
+    if kind is not None:
+        raise InputError(f"{path} is {kind}, not a regular file{context}")
+
+
+def read_json(path: Path):
+    """The parsed content of a run folder's JSON file at `path` (grasps.json, report.json),
+    nested at most MAX_JSON_DEPTH levels (`limits.json_depth`); one-line InputError naming the
+    file when it is not a regular file, not JSON, or nested deeper."""
+    path = Path(path)
+    _require_regular(path)
     try:
         doc = json.loads(path.read_text())
         json_depth(doc)
     except (OSError, ValueError) as exc:  # ValueError: a JSON or UTF-8 decoding error
         raise InputError(f"{path} is not readable JSON: {exc}") from None
-    except (RecursionError, InputError):
-        raise InputError(f"{path} is nested deeper than {MAX_JSON_DEPTH} levels: not a grasps.json") from None
+    except (RecursionError, InputError):  # json.loads recurses once per level
+        raise InputError(f"{path} is nested deeper than {MAX_JSON_DEPTH} levels: not a {path.name} "
+                         "this tool wrote") from None
+    return doc
+
+
+def read_doc(folder: Path, required: bool = True) -> dict:
+    """grasps.json of a run folder (`read_json`), checked (`check_run_doc`).
+
+    required: the folder must have one, of this FORMAT, with a "grasps" list (what the viewer
+    draws); else a missing file reads as {} and the format is not asked (the metrics need
+    only the arrays)."""
+    path = Path(folder) / GRASPS_JSON
+    if not os.path.lexists(path):
+        if required:
+            raise InputError(f"{folder} is not a generate output folder: it has no {GRASPS_JSON}")
+        return {}
+    doc = read_json(path)
     if required:
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
@@ -51,6 +80,18 @@ def read_doc(folder: Path, required: bool = True) -> dict:
         if not isinstance(doc.get("grasps"), list):
             raise InputError(f"{path} has no 'grasps' list")
     return check_run_doc(doc, path)
+
+
+def read_report(folder: Path) -> dict:
+    """report.json of a run folder (the metrics report, `read_json`): a JSON object, or {}
+    when the folder has none."""
+    path = Path(folder) / REPORT_JSON
+    if not os.path.lexists(path):
+        return {}
+    doc = read_json(path)
+    if not isinstance(doc, dict):
+        raise InputError(f"{path}: expected a JSON object, got {type(doc).__name__}")
+    return doc
 
 
 def read_arrays(folder: Path, required: Sequence[str], vertices_key: str = "vertices") -> dict[str, np.ndarray]:
@@ -72,6 +113,29 @@ def read_arrays(folder: Path, required: Sequence[str], vertices_key: str = "vert
     return arrays
 
 
+def read_object(folder: Path, doc: dict) -> tuple[np.ndarray, np.ndarray] | None:
+    """The object mesh of a run folder: object.obj's vertices and faces (`read_object_mesh`),
+    or None when the object is a point cloud. doc: the folder's grasps.json (`read_doc`).
+
+    - mesh.is_point_cloud true: a point cloud; object.obj is not read.
+    - false: a mesh; an object.obj that is missing, not a regular file, unreadable or without
+      triangle faces is an InputError naming it (never drawn or measured as a point cloud).
+    - absent (no grasps.json): a mesh when object.obj exists (checked the same), else a cloud.
+    """
+    path = Path(folder) / OBJECT_OBJ
+    declared = doc.get("mesh", {}).get("is_point_cloud")
+    if declared is not None and not isinstance(declared, bool):
+        raise InputError(f"{Path(folder) / GRASPS_JSON}: mesh.is_point_cloud must be true or false, got {declared!r}")
+    if declared or (declared is None and not os.path.lexists(path)):
+        return None
+    said = "; grasps.json says the object is a mesh" if declared is False else ""
+    _require_regular(path, said)
+    vertices, faces = read_object_mesh(path)
+    if len(faces) == 0:
+        raise InputError(f"{path} holds no triangle faces ({len(vertices)} vertices read: not an OBJ mesh){said}")
+    return vertices, faces
+
+
 _LAST_OBJECT: list = []  # [(file identity, (vertices, faces))]: the object.obj read last
 
 
@@ -88,6 +152,10 @@ def read_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if _LAST_OBJECT and _LAST_OBJECT[0][0] == identity:
         return _LAST_OBJECT[0][1]
     vertices, faces = _parse_object_mesh(path)
+    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise InputError(f"{path}: a face indexes past the {len(vertices)} vertices")
+    if not np.isfinite(vertices).all():
+        raise InputError(f"{path}: object vertices contain NaN or infinity")
     vertices.setflags(write=False)
     faces.setflags(write=False)
     _LAST_OBJECT[:] = [(identity, (vertices, faces))]
@@ -97,7 +165,10 @@ def read_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
 def _parse_object_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     from regiongrasp_cli.mesh.obj import read_plain_obj
 
-    plain = read_plain_obj(path)
+    try:
+        plain = read_plain_obj(path)
+    except (OSError, ValueError) as exc:  # ValueError: not UTF-8 text, or a number numpy cannot parse
+        raise InputError(f"{path}: cannot read the object mesh ({type(exc).__name__}: {exc})") from None
     if plain is not None:
         return np.asarray(plain[0], dtype=np.float64), np.asarray(plain[1], dtype=np.int64)
     import trimesh
@@ -185,27 +256,23 @@ def load_run(folder: str | Path, cloud_only: bool = False, variant: str = "") ->
     points = np.asarray(data["object_points"], dtype=np.float64) * scale
     region = np.asarray(data["region_point_ids"]).reshape(-1)
 
-    obj_path = folder / OBJECT_OBJ
-    is_cloud = bool(meta.get("mesh", {}).get("is_point_cloud", False))
+    read_report(folder)  # checked with the rest: `metrics` reads the seed of the report it replaces
+    obj = read_object(folder, meta)
     ov = of = None
-    if obj_path.is_file() and not is_cloud:
-        ov, of = read_object_mesh(obj_path)
-        ov = ov * scale
+    if obj is None:
+        if not cloud_only:
+            why = "grasps.json says so" if meta.get("mesh", {}).get("is_point_cloud") else f"it has no {OBJECT_OBJ}"
+            raise InputError(
+                f"{folder}: the object is a point cloud ({why}): contact, penetration and simulation need a "
+                "triangle mesh; pass --cloud-only for CR and diversity only"
+            )
+        key = hashlib.sha256(np.ascontiguousarray(points).tobytes()).hexdigest()
+    else:
+        obj_path = folder / OBJECT_OBJ
+        ov, of = obj[0] * scale, obj[1]
         if not np.isfinite(ov).all():
             raise InputError(f"{obj_path}: object vertices contain NaN or infinity")
         key = hashlib.sha256(obj_path.read_bytes() + f"|scale={scale!r}".encode()).hexdigest()
-        if len(of) == 0:
-            is_cloud = True
-    else:
-        is_cloud = True
-        key = hashlib.sha256(np.ascontiguousarray(points).tobytes()).hexdigest()
-    if is_cloud:
-        ov = of = None
-        if not cloud_only:
-            raise InputError(
-                f"{folder}: the object is a point cloud (no triangle faces in object.obj): contact, "
-                "penetration and simulation need a triangle mesh; pass --cloud-only for CR and diversity only"
-            )
     # A far object's centre, from its content alone (the caches keyed by `key` hold it centred).
     basis = points if ov is None else ov
     origin = (basis.min(axis=0) + basis.max(axis=0)) / 2.0 if far_from_origin(basis) else np.zeros(3)

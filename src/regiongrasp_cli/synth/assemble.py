@@ -77,10 +77,11 @@ def recheck_object(src: Path, object_id: str, accepted: dict, config: FilterConf
     path = Path(src) / RECHECK_DIR / f"{object_id}.npz"
     m = len(accepted["object_id"])
     if path.is_file():
-        with np.load(path) as z:
-            done = {k: z[k] for k in RECHECK_KEYS}
-        if all(len(v) == m for v in done.values()):
-            return done
+        from regiongrasp_cli.dataset.format import read_npz
+
+        stored = read_npz(path)
+        if all(k in stored and len(stored[k]) == m for k in RECHECK_KEYS):
+            return {k: stored[k] for k in RECHECK_KEYS}
     out = {k: np.full(m, np.nan) for k in RECHECK_KEYS}
     rows = np.flatnonzero(within_margin(accepted, config))
     if len(rows):

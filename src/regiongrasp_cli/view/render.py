@@ -16,12 +16,16 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import MAX_TILE_PX, check_count
 from regiongrasp_cli.colors import ANCHOR_RGB, BACKGROUND_RGB, HAND_RGB, OBJECT_RGB, REGION_RGB
 from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 
 # The camera sits this far (degrees) off the region normal, tilted towards world up.
 VIEW_TILT_DEG = 55.0
 TILE_PX = 320
+MIN_TILE_PX = 32  # --tile-px at least (the most is limits.MAX_TILE_PX)
+MAX_SHEET_SIDE_PX = 65_535  # a sheet's width or height at most (what PNG readers take)
+MAX_SHEET_PIXELS = 128_000_000  # a sheet's pixels at most: a 512 MB RGBA canvas
 SHEET = "sheet.png"  # an output folder's contact sheet
 PNG = (".png", "a PNG image")  # the one format written (`outputs.check_suffix`)
 ANCHOR_RADIUS_M = 0.0025
@@ -160,6 +164,26 @@ def sheet_layout(num: int, cols: int | None) -> tuple[int, int]:
     return math.ceil(num / cols), cols
 
 
+def check_tile_px(tile_px: int) -> int:
+    """tile_px if MIN_TILE_PX <= tile_px <= MAX_TILE_PX, else InputError naming --tile-px."""
+    return check_count(tile_px, "--tile-px", MAX_TILE_PX, minimum=MIN_TILE_PX)
+
+
+def check_sheet(num: int, cols: int | None, tile_px: int) -> tuple[int, int]:
+    """(rows, cols) of `sheet_layout` once the tile size and the whole sheet are within bounds
+    (MAX_SHEET_SIDE_PX a side, MAX_SHEET_PIXELS in all); InputError naming the option otherwise."""
+    check_tile_px(tile_px)
+    if cols is not None and (isinstance(cols, bool) or not isinstance(cols, int) or cols <= 0):
+        raise InputError(f"--cols must be positive, got {cols}")
+    rows, ncols = sheet_layout(num, cols)
+    width, height = ncols * tile_px, rows * tile_px
+    if max(width, height) > MAX_SHEET_SIDE_PX or width * height > MAX_SHEET_PIXELS:
+        raise InputError(f"a sheet of {num} tiles of {tile_px} px in {ncols} columns is {width} x {height} pixels; "
+                         f"the limit is {MAX_SHEET_SIDE_PX} a side and {MAX_SHEET_PIXELS // 10**6} Mpx in all: "
+                         "pass a smaller --tile-px (or another --cols)")
+    return rows, ncols
+
+
 def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, tile_px: int = TILE_PX,
                  grasps: list[int] | None = None) -> Path:
     """Draw a contact sheet of `scene` to the PNG file `out` (written atomically)."""
@@ -174,9 +198,7 @@ def render_scene(scene: ViewScene, out: str | Path, cols: int | None = None, til
     indices = list(range(scene.num_grasps)) if grasps is None else list(grasps)
     if not indices:
         raise InputError(f"{scene.folder} has no grasps to render")
-    if cols is not None and cols <= 0:
-        raise InputError(f"--cols must be positive, got {cols}")
-    rows, ncols = sheet_layout(len(indices), cols)
+    rows, ncols = check_sheet(len(indices), cols, tile_px)
     cam = region_camera(scene)
     scene = drawable(scene)
     dpi = 100
@@ -244,8 +266,8 @@ def default_sheet(folder: str | Path) -> Path:
 
 def render_sheet(folder: str | Path, out: str | Path | None = None, cols: int | None = None,
                  tile_px: int = TILE_PX) -> Path:
-    """Read an output folder and draw its contact sheet (default `default_sheet(folder)`)."""
+    """Read an output folder and draw its contact sheet (default `default_sheet(folder)`);
+    tile_px: MIN_TILE_PX..MAX_TILE_PX (checked before the folder is read)."""
+    check_tile_px(tile_px)
     scene = load_view_scene(folder)
-    if tile_px < 32:
-        raise InputError(f"tile size must be at least 32 pixels, got {tile_px}")
     return render_scene(scene, default_sheet(folder) if out is None else out, cols=cols, tile_px=tile_px)

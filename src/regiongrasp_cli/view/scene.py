@@ -15,9 +15,9 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.geometry.normals import vertex_normals
-from regiongrasp_cli.rundir.format import GRASPS_NPZ, OBJECT_OBJ
+from regiongrasp_cli.rundir.format import GRASPS_NPZ
 from regiongrasp_cli.rundir.check import check_run_counts
-from regiongrasp_cli.rundir.read import read_arrays, read_doc, read_object_mesh
+from regiongrasp_cli.rundir.read import read_arrays, read_doc, read_object
 
 NPZ_KEYS = ("vertices", "faces", "object_points", "object_normals", "region_point_ids")
 # Overlay patch: faces within PATCH_MARGIN_SPACING region-point spacings of the region, split
@@ -84,15 +84,6 @@ class ViewScene:
             parts.append(self.object_vertices)
         allp = np.concatenate(parts).astype(np.float64)
         return np.stack([allp.min(axis=0), allp.max(axis=0)])
-
-
-def _read_object(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
-    """object.obj's vertices and faces; None for a point cloud (no file, or no faces)."""
-    path = folder / OBJECT_OBJ
-    if not path.is_file():
-        return None
-    vertices, faces = read_object_mesh(path)
-    return (vertices, faces) if len(faces) else None
 
 
 def point_spacing(points: np.ndarray) -> float:
@@ -221,7 +212,8 @@ def _is_closed(faces: np.ndarray) -> bool:
 
 
 def load_view_scene(folder: str | Path) -> ViewScene:
-    """Read grasps.json, grasps.npz and object.obj of an output folder; InputError if not one."""
+    """Read grasps.json, grasps.npz and object.obj of an output folder (`rundir.read`);
+    InputError if not one."""
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"{folder} is not a folder")
@@ -254,7 +246,7 @@ def load_view_scene(folder: str | Path) -> ViewScene:
     norm = np.linalg.norm(normal)
     normal = normal / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
 
-    obj = _read_object(folder)
+    obj = read_object(folder, doc)  # None: a point cloud (an unreadable mesh is an InputError)
     if obj is None:
         ov = of = None
         pv, pf, pw, ps = np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.float32), np.zeros(0, bool)

@@ -19,6 +19,7 @@ from urllib.parse import unquote, urlsplit
 from regiongrasp_cli.errors import InputError
 
 INDEX = "viewer.html"
+MAX_PORT = 65535
 
 
 def _handler_for(root: Path):
@@ -69,12 +70,20 @@ def _handler_for(root: Path):
     return FolderHandler
 
 
+def check_serve_options(port: int = 0, seconds: float | None = None) -> None:
+    """InputError unless port is 0..MAX_PORT and seconds (when given) a positive finite number:
+    `view --serve` checks them before it writes the page."""
+    if not 0 <= port <= MAX_PORT:
+        raise InputError(f"--port must be 0..{MAX_PORT}, got {port}")
+    if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
+        raise InputError(f"--serve-seconds must be a positive number, got {seconds}")
+
+
 def make_server(folder: str | Path, port: int = 0):
     """A threading HTTP server for `folder` on 127.0.0.1:port (0 = any free port); GET and HEAD."""
     from http.server import ThreadingHTTPServer
 
-    if not 0 <= port <= 65535:
-        raise InputError(f"--port must be 0..65535, got {port}")
+    check_serve_options(port)
     try:
         server = ThreadingHTTPServer(("127.0.0.1", port), _handler_for(Path(folder).resolve()))
     except OSError as exc:
@@ -88,8 +97,7 @@ def serve_folder(folder: str | Path, port: int = 0, seconds: float | None = None
     """Serve `folder` until Ctrl-C (KeyboardInterrupt, re-raised) or for `seconds`.
 
     on_ready gets the page's URL once the socket listens."""
-    if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
-        raise InputError(f"--serve-seconds must be a positive number, got {seconds}")
+    check_serve_options(port, seconds)
     server = make_server(folder, port)
     host, bound = server.server_address[:2]
     thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.2}, daemon=True)
