@@ -30,11 +30,14 @@ def pretrain(
 ) -> None:
     """Mask 60% of each object's patches (pretrain.mask_ratio) and learn to restore them."""
     from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.limits import check_seed
     from regiongrasp_cli.train.config import load_config
     from regiongrasp_cli.train.pretrain import run_pretraining
 
     set_torch_threads(threads)
     require_positive(max_steps, "--max-steps")
+    if seed is not None:
+        check_seed(seed)
     sets = config_overrides("pretrain", overrides, seed, None if resume else max_steps)
     if resume and sets:
         raise InputError("--resume continues with the run's own config; drop --set/--seed (--max-steps N extends it)")

@@ -39,12 +39,15 @@ def train(
     (then exits 130 / 143). A frozen O-Enc (cpu config) is the bundled pretrained one unless
     train.o_enc_init or train.init names another."""
     from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.limits import check_seed
     from regiongrasp_cli.train.config import load_config
     from regiongrasp_cli.train.handspec import load_hand_spec
     from regiongrasp_cli.train.loop import run_training
 
     set_torch_threads(threads)
     require_positive(max_steps, "--max-steps")
+    if seed is not None:
+        check_seed(seed)
     sets = config_overrides("train", overrides, seed, None if resume else max_steps)
     if hand is not None:
         sets.append(f'train.hand="{hand}"')

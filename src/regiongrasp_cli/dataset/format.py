@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.limits import check_npz
+from regiongrasp_cli.limits import MAX_JSON_DEPTH, check_npz, json_depth
 from regiongrasp_cli.outputs import atomic_savez, atomic_write_bytes
 
 FORMAT = "regiongrasp-grasps/1"
@@ -192,14 +192,18 @@ def write_grasp_dataset(
 
 
 def read_manifest(root: str | os.PathLike) -> dict:
-    """manifest.json of a dataset folder, checked to be this format."""
+    """manifest.json of a dataset folder, checked to be this format (and at most
+    `limits.MAX_JSON_DEPTH` levels deep, as every JSON file the tool reads back)."""
     path = Path(root) / "manifest.json"
     if not path.is_file():
         raise InputError(f"{root} is not a grasp dataset (no manifest.json)")
     try:
         manifest = json.loads(path.read_text())
+        json_depth(manifest)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not valid JSON ({exc})") from None
+    except (RecursionError, InputError):
+        raise InputError(f"{path} is nested deeper than {MAX_JSON_DEPTH} levels: not a manifest.json") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         got = manifest.get("format") if isinstance(manifest, dict) else None
         raise InputError(f"{path}: format {got!r}, expected {FORMAT!r}")

@@ -26,7 +26,8 @@ from regiongrasp_cli.errors import InputError
 
 
 def is_grasp_dataset(path: str | Path) -> bool:
-    """True when `path` is a folder with a manifest.json of format "regiongrasp-grasps/1"."""
+    """True when `path` is a folder with a manifest.json of format "regiongrasp-grasps/1"; a
+    manifest.json nested too deeply to be one is an InputError naming it."""
     manifest = Path(path) / "manifest.json"
     if not manifest.is_file():
         return False
@@ -34,6 +35,11 @@ def is_grasp_dataset(path: str | Path) -> bool:
         return json.loads(manifest.read_text()).get("format") == DATASET_FORMAT
     except (OSError, ValueError, AttributeError):
         return False
+    except RecursionError:
+        from regiongrasp_cli.dataset.format import read_manifest
+
+        read_manifest(path)  # names the file and the limit
+        raise
 
 
 def library_object(object_id: str, *, num_points: int = 2048, num_patches: int = 128, patch_size: int = 32,

@@ -46,14 +46,13 @@ def check_scoring_options(workers: int | None, gravity_axis: str, seed: int | No
 
 
 def report_seed(folder: Path) -> int:
-    """The seed of FOLDER/report.json (generate's: its --seed), or 0 without a readable one."""
-    import json
+    """The seed of FOLDER/report.json (generate's: its --seed), or 0 without one; a report.json
+    that is not JSON (or nested too deeply) is an InputError naming it (`rundir.read.read_report`)."""
+    from regiongrasp_cli.rundir.read import read_report
 
-    try:
-        seed = json.loads((folder / "report.json").read_text())["settings"]["seed"]
-    except (OSError, ValueError, KeyError, TypeError, RecursionError):
-        return 0
-    return seed if isinstance(seed, int) else 0
+    settings = read_report(folder).get("settings")
+    seed = settings.get("seed") if isinstance(settings, dict) else None
+    return seed if isinstance(seed, int) and not isinstance(seed, bool) else 0
 
 
 def score_folders(

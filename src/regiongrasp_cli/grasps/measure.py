@@ -50,9 +50,9 @@ def measure_folder(folder: Path, options: MetricsOptions = MetricsOptions(), nam
     from regiongrasp_cli.metrics.options import left_out
     from regiongrasp_cli.metrics.report import write_report
     from regiongrasp_cli.outputs import atomic_write_text
-    from regiongrasp_cli.rundir.read import load_run
+    from regiongrasp_cli.rundir.read import load_run, read_doc
 
-    doc = json.loads((folder / "grasps.json").read_text())
+    doc = read_doc(folder)
     cloud = bool(doc.get("mesh", {}).get("is_point_cloud"))
     if cloud:
         options = replace(options, cloud_only=True)

@@ -3,7 +3,8 @@
 - weights: through `regiongrasp_cli.model.weights` (safetensors + metadata);
 - trainer state: a plain dict (tensors, numbers, strings) for `torch.load(weights_only=True)`;
 - a checkpoint is a folder `checkpoints/step-XXXXXXXX/` made under a temporary name and
-  renamed; `checkpoints/latest` names the newest (replaced atomically).
+  renamed; `checkpoints/latest` names the newest (replaced atomically);
+- weights holding NaN or inf are never written nor restored (`non_finite`).
 """
 
 from __future__ import annotations
@@ -24,10 +25,24 @@ def _atomic_torch_save(obj: dict, path: Path) -> None:
         torch.save(obj, tmp)
 
 
+def non_finite(weights: dict[str, torch.Tensor]) -> str | None:
+    """The name of the first floating tensor of `weights` holding NaN or inf, else None (one
+    device sync for all tensors)."""
+    floats = [(k, v) for k, v in weights.items() if v.is_floating_point() and v.numel()]
+    if not floats:
+        return None
+    ok = torch.stack([torch.isfinite(v).all().to(floats[0][1].device) for _, v in floats]).cpu()
+    return None if bool(ok.all()) else floats[int((~ok).nonzero()[0])][0]
+
+
 def save_checkpoint(run_dir: str | os.PathLike, step: int, weights: dict[str, torch.Tensor],
                     metadata: dict[str, str], trainer_state: dict, keep: int = 3) -> Path:
     """Write checkpoints/step-<step>/ {weights.safetensors, trainer.pt}; update `latest`;
-    keep the newest `keep` checkpoints."""
+    keep the newest `keep` checkpoints. Weights with NaN or inf are refused (InputError)
+    before anything is written, so `latest` keeps naming the last good checkpoint."""
+    bad = non_finite(weights)
+    if bad is not None:
+        raise InputError(f"step {step}: tensor {bad!r} holds NaN or inf; no checkpoint written")
     ckpt_root = Path(run_dir) / "checkpoints"
     ckpt_root.mkdir(parents=True, exist_ok=True)
     name = f"step-{step:08d}"
@@ -82,6 +97,9 @@ def restore_model_and_optimizer(path: str | os.PathLike, model: torch.nn.Module,
     problem = state_mismatch(model, weights)
     if problem is not None:
         raise InputError(f"{path}: checkpoint does not fit this run's model or optimiser ({hint}): {problem}")
+    bad = non_finite(weights)
+    if bad is not None:
+        raise InputError(f"{path}: checkpoint tensor {bad!r} holds NaN or inf (the run diverged)")
     try:
         model.load_state_dict(weights)
         optimizer.load_state_dict(state["optimizer"])

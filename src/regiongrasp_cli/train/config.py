@@ -16,6 +16,7 @@ from typing import Any
 
 from regiongrasp_cli.configs import CONFIG_DIR, SETTINGS_FILES, from_dict, read_toml
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.limits import check_seed
 from regiongrasp_cli.model.config import ModelConfig
 
 ROTATION_MODES = ("none", "z", "so3")
@@ -205,3 +206,6 @@ def validate(config: RunConfig) -> None:
         raise InputError(f"config train.rotation must be one of {', '.join(ROTATION_MODES)}, got {config.train.rotation!r}")
     if config.train.rotation_bank < 0:
         raise InputError("config train.rotation_bank must be >= 0 (0: a fresh rotation each time)")
+    for name in ("train.seed", "train.object_seed", "pretrain.seed"):
+        section, key = name.split(".")
+        check_seed(getattr(getattr(config, section), key), f"config {name}")

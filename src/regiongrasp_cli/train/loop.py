@@ -10,7 +10,6 @@ Shapes: B batch, N object points, G patches, V hand vertices, Vh H-Enc points, L
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -20,7 +19,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from regiongrasp_cli.errors import InputError, RegionGraspError
+from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.metrics.contact import share_in_region
 from regiongrasp_cli.configs import to_toml
 from regiongrasp_cli.model.cvae import RegionGraspCVAE
@@ -35,7 +34,7 @@ from regiongrasp_cli.train.config import RunConfig
 from regiongrasp_cli.train.dataset import TrainingSet, split_by_object
 from regiongrasp_cli.train.handspec import HandSpec, pose_rotmats
 from regiongrasp_cli.train.run import (
-    CsvLog, StepCallback, Stopper, check_extension, dist_info, lr_factor, open_run, step_note,
+    CsvLog, StepCallback, Stopper, check_diverged, check_extension, dist_info, lr_factor, open_run, step_note,
 )
 from regiongrasp_cli.train.tokens import cached_tokens, load_bundled_o_enc
 
@@ -326,9 +325,9 @@ class Trainer:
                 for rows in self.epoch_batches(epoch)[offset:]:
                     parts = self.train_step(rows)
                     losses.append(parts["loss"])
-                    if not math.isfinite(parts["loss"]):
-                        self.save()
-                        raise RegionGraspError(f"training diverged at step {self.step} (loss {parts['loss']})")
+                    o = self.config.optim
+                    check_diverged("training", self.step, parts["loss"], self.model, f"the learning rates (optim.lr "
+                                   f"{o.lr:g}, optim.lr_o_enc {o.lr_o_enc:g}, optim.lr_h_enc {o.lr_h_enc:g})")
                     val_cr = ""
                     if tc.val_every and self.step % tc.val_every == 0:
                         cr = self.validate()

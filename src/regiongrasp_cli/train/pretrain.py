@@ -11,7 +11,6 @@ Shapes: K objects, B batch, N points, G patches, S patch size.
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -22,7 +21,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from regiongrasp_cli.errors import InputError, RegionGraspError
+from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.configs import to_toml
 from regiongrasp_cli.model.mae import PointMAE, random_patch_mask
 from regiongrasp_cli.model.weights import save_weights
@@ -31,7 +30,7 @@ from regiongrasp_cli.points.patches import group_patches
 from regiongrasp_cli.train.checkpoint import load_checkpoint, restore_model_and_optimizer, save_checkpoint
 from regiongrasp_cli.train.config import RunConfig
 from regiongrasp_cli.train.run import (
-    CsvLog, StepCallback, Stopper, check_extension, dist_info, lr_factor, open_run, step_note,
+    CsvLog, StepCallback, Stopper, check_diverged, check_extension, dist_info, lr_factor, open_run, step_note,
 )
 
 FIELDS = ["step", "epoch", "lr", "loss", "val_loss", "seconds"]
@@ -209,8 +208,7 @@ class Pretrainer:
                 for rows in self.epoch_batches(epoch)[offset:]:
                     loss = self.train_step(rows)
                     losses.append(loss)
-                    if not math.isfinite(loss):
-                        raise RegionGraspError(f"pretraining diverged at step {self.step}")
+                    check_diverged("pretraining", self.step, loss, self.model, f"pretrain.lr ({pc.lr:g})")
                     val_text = ""
                     if pc.checkpoint_every and self.step % pc.checkpoint_every == 0:
                         val = self.validate()

@@ -1,7 +1,7 @@
 """Run plumbing shared by `regiongrasp train` (`loop`) and `regiongrasp pretrain` (`pretrain`):
 opening a run folder (fresh or resumed), the torchrun process group, SIGINT/SIGTERM turned
 into a stop between steps, the CSV log, the step reports (`StepCallback`: the command
-draws them as a progress bar) and the learning-rate schedule."""
+draws them as a progress bar), the learning-rate schedule and the divergence check."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import torch
 import torch.distributed as dist
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.train.checkpoint import latest_checkpoint
+from regiongrasp_cli.train.checkpoint import latest_checkpoint, non_finite
 from regiongrasp_cli.train.config import RunConfig, config_from_text, with_max_steps
 
 
@@ -99,6 +99,19 @@ StepCallback = Callable[[int, int, str], None]
 def step_note(loss: float, best_val_cr: float = -1.0) -> str:
     """The note of a step's progress report: 'loss 0.1234  best CR 0.567'."""
     return f"loss {loss:.4f}" + (f"  best CR {best_val_cr:.3f}" if best_val_cr >= 0 else "")
+
+
+def check_diverged(what: str, step: int, loss: float, model: torch.nn.Module, lower: str) -> None:
+    """After each step: InputError when its loss or any of `model`'s weights is NaN or inf,
+    naming `lower` (the options to lower, e.g. the learning rates). Raised before anything of
+    the step is written, so the earlier checkpoints and `latest` stay as they were."""
+    if not math.isfinite(loss):
+        why = f"loss {loss}"
+    elif (bad := non_finite({n: w.detach() for n, w in model.named_parameters()})) is not None:
+        why = f"tensor {bad!r} became NaN or inf"
+    else:
+        return
+    raise InputError(f"{what} diverged at step {step} ({why}): lower {lower}; nothing of this step was saved")
 
 
 def check_extension(step: int, total_steps: int) -> None:
