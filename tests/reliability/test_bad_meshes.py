@@ -117,6 +117,53 @@ def repeated_point_cloud(env):
     return region(env, env.file("same.obj", "v 0.1 0.2 0.3\n" * 200_000))
 
 
+def _with_report(args: list[str]) -> list[str]:
+    """generate with its default (quick) report, which a complete folder holds."""
+    return [a for a in args if a != "--no-metrics"]
+
+
+def _relative(text: str) -> str:
+    """The OBJ with each face's indices written relative to the vertices before it (-1 = last)."""
+    out, count = [], 0
+    for line in text.splitlines():
+        if line.startswith("v "):
+            count += 1
+        if line.startswith("f "):
+            line = "f " + " ".join(str(int(x.split("/")[0]) - count - 1) for x in line.split()[1:])
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def _encoded(name, encode):
+    """The box OBJ re-encoded (`encode(text) -> bytes`): still a valid mesh file."""
+    def setup(env):
+        text = as_bytes(mesh_bytes(".obj")).decode("utf-8")
+        return _with_report(gen(env, env.file(name, encode(text))))
+    return setup
+
+
+def stl_wrong_count(env):
+    """A binary STL whose header counts one triangle too many: read by its length."""
+    good = bytearray(box().export(file_type="stl"))
+    good[80:84] = (int.from_bytes(good[80:84], "little") + 1).to_bytes(4, "little")
+    return _with_report(gen(env, env.file("count.stl", bytes(good))))
+
+
+def _special_path(kind):
+    def setup(env):
+        import os
+
+        path = env.inputs / "special.obj"
+        if kind == "fifo":
+            os.mkfifo(path)
+        elif kind == "directory":
+            path.mkdir()
+        else:
+            os.symlink(path, path)  # a link to itself: a loop
+        return region(env, path)
+    return setup
+
+
 def far_from_origin(env):
     """A box 1,000 km from its origin (float32 would collapse it): a complete run."""
     mesh = box()
@@ -137,6 +184,14 @@ CASES = cases(MODULE, [
     ("face indexes a missing vertex", "region", face_index_out_of_range),
     ("zero-area mesh", "region", zero_area),
     ("point cloud of one point repeated", "region", repeated_point_cloud),
+    ("OBJ in UTF-16 with a BOM", "generate", _encoded("u16.obj", lambda t: t.encode("utf-16")), OK),
+    ("OBJ with a latin-1 comment", "generate", _encoded("latin1.obj", lambda t: ("# caf\xe9\n" + t).encode("latin-1")), OK),
+    ("OBJ with a UTF-8 BOM", "generate", _encoded("bom.obj", lambda t: t.encode("utf-8-sig")), OK),
+    ("OBJ with relative (negative) face indices", "generate", _encoded("rel.obj", lambda t: _relative(t).encode()), OK),
+    ("binary STL with a wrong triangle count", "generate", stl_wrong_count, OK),
+    ("mesh path is a FIFO", "region", _special_path("fifo"), r"mesh path is a FIFO, not a regular file"),
+    ("mesh path is a directory", "region", _special_path("directory"), r"mesh path is a directory"),
+    ("mesh path is a symlink loop", "region", _special_path("loop"), r"mesh path is a symlink loop"),
     ("non-manifold open mesh, with metrics", "generate", non_manifold, OK),
     ("mesh 1,000 km from its origin, with metrics", "generate", far_from_origin, OK),
     ("--center 5 m off the surface", "generate", far_center),

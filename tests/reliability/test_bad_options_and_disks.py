@@ -71,6 +71,12 @@ def region_bad_num_points(env):
     return region(env, env.file("box.obj", mesh_bytes(".obj")), "--num-points", "0")
 
 
+def _gen_option(*extra):
+    def setup(env):
+        return gen_box(env, *extra)
+    return setup
+
+
 def region_huge_num_points(env):
     return region(env, env.file("box.obj", mesh_bytes(".obj")), "--num-points", "1000000000")
 
@@ -163,6 +169,9 @@ CASES = cases(MODULE, [
     ("--device tpu", "generate", gen_bad_device),
     ("--num-points 0", "region", region_bad_num_points),
     ("--num-points 1e9", "region", region_huge_num_points, r"--num-points must be 1\.\.100000"),
+    ("--threads 100000", "generate", _gen_option("--threads", "100000"), r"--threads must be 1\.\.256"),
+    ("--seed 2**70", "generate", _gen_option("--seed", str(2**70)), r"--seed must be 0\.\.4294967295"),
+    ("-n 2000000000", "generate", _gen_option("-n", "2000000000"), r"-n/--num-grasps must be 1\.\.10000"),
     ("--seed -1", "region", region_negative_seed, r"--seed must be 0\.\.4294967295"),
     ("--benchmark --seed -1", "metrics", benchmark_negative_seed, r"--seed must be 0\.\.4294967295"),
     ("--out r.obj (writes PLY only)", "region", _region_out("r.obj"), r"writes a PLY point cloud, not \.obj; give a \.ply"),
