@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.limits import MAX_TILE_PX, check_count
+from regiongrasp_cli.limits import MAX_SHEET_PIXELS, MAX_SHEET_SIDE_PX, MAX_TILE_PX, check_count
 from regiongrasp_cli.colors import ANCHOR_RGB, BACKGROUND_RGB, HAND_RGB, OBJECT_RGB, REGION_RGB
 from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 
@@ -24,8 +24,6 @@ from regiongrasp_cli.view.scene import ViewScene, load_view_scene
 VIEW_TILT_DEG = 55.0
 TILE_PX = 320
 MIN_TILE_PX = 32  # --tile-px at least (the most is limits.MAX_TILE_PX)
-MAX_SHEET_SIDE_PX = 65_535  # a sheet's width or height at most (what PNG readers take)
-MAX_SHEET_PIXELS = 128_000_000  # a sheet's pixels at most: a 512 MB RGBA canvas
 SHEET = "sheet.png"  # an output folder's contact sheet
 PNG = (".png", "a PNG image")  # the one format written (`outputs.check_suffix`)
 ANCHOR_RADIUS_M = 0.0025
