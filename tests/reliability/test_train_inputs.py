@@ -135,7 +135,7 @@ def deep_dataset(tmp_path) -> Path:
 def test_deeply_nested_manifest_is_refused(argv, deep_dataset, tmp_path, capsys):
     code, line = error_line([*argv, str(deep_dataset), "--out", str(tmp_path / "run"), "-q"], capsys)
     assert code == 2, line
-    assert line == f"error: {deep_dataset / 'manifest.json'} is nested deeper than 64 levels: not a manifest.json"
+    assert line == f"error: {deep_dataset / 'manifest.json'} is nested deeper than 64 levels: not a manifest.json this tool wrote"
     assert not (tmp_path / "run").exists()
 
 

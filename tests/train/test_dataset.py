@@ -47,6 +47,19 @@ def test_writer_refuses_bad_arrays_and_existing_folder(tmp_path):
     assert not list(tmp_path.glob(".bad*"))  # no temporary folder left behind
 
 
+def test_reader_refuses_shards_with_different_columns(tmp_path):
+    """Shards of one dataset hold the same columns; otherwise the concatenated columns would
+    be of different lengths and misaligned rows."""
+    root = make_dataset(tmp_path / "g", num_grasps=16)
+    shards = json.loads((root / "manifest.json").read_text())["shards"]
+    last = root / shards[-1]["file"]
+    with np.load(last) as data:
+        arrays = {k: data[k] for k in data.files if k != "q_penetration_mm"}
+    np.savez(last, **arrays)
+    with pytest.raises(InputError, match=r"columns differ from the first shard's \(q_penetration_mm\)"):
+        read_grasp_dataset(root)
+
+
 def test_index_columns_stay_integers(tmp_path):
     root = make_dataset(tmp_path / "g", num_grasps=4)
     arrays = dict(read_grasp_dataset(root).arrays)

@@ -37,7 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.limits import MAX_JSON_DEPTH, check_npz, json_depth
+from regiongrasp_cli.inputs import read_json
+from regiongrasp_cli.limits import check_npz
 from regiongrasp_cli.outputs import atomic_savez, atomic_write_bytes
 
 FORMAT = "regiongrasp-grasps/1"
@@ -192,18 +193,11 @@ def write_grasp_dataset(
 
 
 def read_manifest(root: str | os.PathLike) -> dict:
-    """manifest.json of a dataset folder, checked to be this format (and at most
-    `limits.MAX_JSON_DEPTH` levels deep, as every JSON file the tool reads back)."""
+    """manifest.json of a dataset folder (`inputs.read_json`), checked to be this format."""
     path = Path(root) / "manifest.json"
     if not path.is_file():
         raise InputError(f"{root} is not a grasp dataset (no manifest.json)")
-    try:
-        manifest = json.loads(path.read_text())
-        json_depth(manifest)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    except (RecursionError, InputError):
-        raise InputError(f"{path} is nested deeper than {MAX_JSON_DEPTH} levels: not a manifest.json") from None
+    manifest = read_json(path)
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         got = manifest.get("format") if isinstance(manifest, dict) else None
         raise InputError(f"{path}: format {got!r}, expected {FORMAT!r}")
@@ -228,6 +222,9 @@ def read_grasp_dataset(root: str | os.PathLike) -> GraspArrays:
         except (OSError, ValueError) as exc:
             raise InputError(f"{path}: not a readable shard ({exc})") from None
         check_arrays(data, str(path))
+        if parts and set(data) != set(parts):
+            differ = sorted(set(data) ^ set(parts))
+            raise InputError(f"{path}: its columns differ from the first shard's ({', '.join(differ)})")
         for k, v in data.items():
             parts.setdefault(k, []).append(v)
     if not parts:

@@ -14,7 +14,6 @@ Shapes: M grasps of the dataset, K grasps of one group, V hand vertices, N objec
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -23,23 +22,18 @@ import numpy as np
 
 from regiongrasp_cli.dataset.format import FORMAT as DATASET_FORMAT
 from regiongrasp_cli.errors import InputError
+from regiongrasp_cli.inputs import read_json
 
 
 def is_grasp_dataset(path: str | Path) -> bool:
     """True when `path` is a folder with a manifest.json of format "regiongrasp-grasps/1"; a
-    manifest.json nested too deeply to be one is an InputError naming it."""
+    manifest.json that is not readable JSON, or nested too deeply, is an InputError naming it
+    (`inputs.read_json`)."""
     manifest = Path(path) / "manifest.json"
     if not manifest.is_file():
         return False
-    try:
-        return json.loads(manifest.read_text()).get("format") == DATASET_FORMAT
-    except (OSError, ValueError, AttributeError):
-        return False
-    except RecursionError:
-        from regiongrasp_cli.dataset.format import read_manifest
-
-        read_manifest(path)  # names the file and the limit
-        raise
+    doc = read_json(manifest)
+    return isinstance(doc, dict) and doc.get("format") == DATASET_FORMAT
 
 
 def library_object(object_id: str, *, num_points: int = 2048, num_patches: int = 128, patch_size: int = 32,

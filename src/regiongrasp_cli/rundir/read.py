@@ -1,7 +1,7 @@
 """Read a run folder: its files one by one (`read_doc`, `read_report`, `read_arrays`,
 `read_object`, each checked by `rundir.check`; one-line InputError naming the file otherwise),
 and the whole folder in metres as the metrics take it (`load_run` -> `RunInput`; `find_runs`
-finds folders). Every JSON file of a run folder is parsed by `read_json` (bounded nesting).
+finds folders). Every JSON file of a run folder is parsed by `read_json` (`inputs.read_json`: bounded nesting).
 
 What the metrics read: `grasps.npz` (vertices (K, V, 3), faces, sealed_faces, object_points
 (N, 3), region_point_ids (P,), vs_<set>, hand parameters, and `unit_scale`, metres per file
@@ -13,7 +13,6 @@ One folder is one object and one region.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,8 +21,9 @@ from typing import Sequence
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
-from regiongrasp_cli.limits import MAX_JSON_DEPTH, check_npz, json_depth
+from regiongrasp_cli import inputs
 from regiongrasp_cli.inputs import file_kind
+from regiongrasp_cli.limits import check_npz
 from regiongrasp_cli.outputs import far_from_origin
 from regiongrasp_cli.rundir.check import check_run_arrays, check_run_counts, check_run_doc
 from regiongrasp_cli.rundir.format import FORMAT, GRASPS_JSON, GRASPS_NPZ, OBJECT_OBJ, REPORT_JSON
@@ -45,20 +45,11 @@ def _require_regular(path: Path, context: str = "") -> None:
 
 
 def read_json(path: Path):
-    """The parsed content of a run folder's JSON file at `path` (grasps.json, report.json),
-    nested at most MAX_JSON_DEPTH levels (`limits.json_depth`); one-line InputError naming the
-    file when it is not a regular file, not JSON, or nested deeper."""
+    """The parsed content of a run folder's JSON file at `path` (grasps.json, report.json):
+    a one-line InputError when it is not a regular file, else `inputs.read_json`."""
     path = Path(path)
     _require_regular(path)
-    try:
-        doc = json.loads(path.read_text())
-        json_depth(doc)
-    except (OSError, ValueError) as exc:  # ValueError: a JSON or UTF-8 decoding error
-        raise InputError(f"{path} is not readable JSON: {exc}") from None
-    except (RecursionError, InputError):  # json.loads recurses once per level
-        raise InputError(f"{path} is nested deeper than {MAX_JSON_DEPTH} levels: not a {path.name} "
-                         "this tool wrote") from None
-    return doc
+    return inputs.read_json(path)
 
 
 def read_doc(folder: Path, required: bool = True) -> dict:
