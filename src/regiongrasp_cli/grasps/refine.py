@@ -25,6 +25,9 @@ Two phases:
    - pose prior: the sampled hand pose itself, at `prior` weight;
    - the hand shape (betas) stays as sampled.
 
+A hand whose thumb pulp was within `tolerances.CONTACT_M` of its target and would end
+farther is returned as sampled too.
+
 The energy says "touching, not inside": inside counts as distance 0 for the contact terms and
 is paid for by the penetration terms, and a hand floating off the object pays for every pad
 and segment within reach. So, as in synthesis, each hand keeps the lowest-energy parameters
@@ -89,8 +92,8 @@ class Refinement:
     and at the refined parameters; terms_before / terms_after : name -> (K,) unweighted
     terms; target_ids : (K,) the thumb target of each grasp (indices into the N points);
     push_m : (K,) how far the push-out moved each hand (0: it was not deeper than the
-    tolerance); kept_sampled : (K,) bool, no step beat the sampled hand (it is returned as
-    sampled); seconds : wall time (scene build included); scene_seconds : of which building
+    tolerance); kept_sampled : (K,) bool, no step beat the sampled hand, or its thumb left
+    the region (it is returned as sampled); seconds : wall time (scene build included); scene_seconds : of which building
     the SDF."""
 
     energy_before: np.ndarray
@@ -220,8 +223,13 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
                             config.push_iterations)
     res = optimise_grasps(hand, scene, go, hp, tr + push, target, normal, hp, weights, config.optim(), betas=betas,
                           on_step=on_step)
-    # The sampled hand is a candidate too: refinement never raises a hand's energy.
-    keep = before.total <= res.energy
+    # The sampled hand is a candidate too: refinement never raises a hand's energy, and never
+    # takes a thumb that is on the region off it (pulp centroid within the contact tolerance
+    # of its target before, beyond it after: the other terms can outweigh the thumb's).
+    from regiongrasp_cli.tolerances import CONTACT_M
+
+    thumb_off = (before.terms["thumb"] <= CONTACT_M) & (res.terms["thumb"] > CONTACT_M)
+    keep = (before.total <= res.energy) | thumb_off
     go_r = torch.where(keep[:, None], go, res.global_orient)
     hp_r = torch.where(keep[:, None], hp, res.hand_pose)
     tr_r = torch.where(keep[:, None], tr, res.transl)
