@@ -117,3 +117,28 @@ def test_cli_refine_reports_before_and_after(tmp_path, random_weights):
     before = [r["iv_cm3"] for r in report["before_refine"]["grasps"]]
     assert before == [g["before_refine"]["metrics"]["iv_cm3"] for g in doc["grasps"]]
     assert "## Before refinement and after" in (out / "report.md").read_text()
+
+
+def test_a_thumb_on_the_region_is_not_taken_off_it(sampled, monkeypatch):
+    """An energy step that lowers the energy but moves the thumb pulp 2 cm from its target
+    is refused for the hands whose thumb was on it (within tolerances.CONTACT_M)."""
+    import torch
+
+    from regiongrasp_cli.fitting import optimise
+    from regiongrasp_cli.fitting.hand import FitHand
+    from regiongrasp_cli.tolerances import CONTACT_M
+
+    def away(hand, scene, go, hp, tr, *args, **kwargs):
+        shift = torch.tensor([0.02, 0.0, 0.0])
+        terms = {"thumb": torch.full((go.shape[0],), 0.02)}
+        return optimise.OptimResult(global_orient=go, hand_pose=hp, transl=tr + shift, energy=torch.full((go.shape[0],), -1e9),
+                                    history=torch.zeros(1), terms=terms, seconds=0.0)
+
+    sampler, grasps = sampled
+    monkeypatch.setattr(optimise, "optimise_grasps", away)
+    refined, info = refine_grasps(grasps, FitHand.from_asset(sampler.asset), RefineConfig())
+    on = info.terms_before["thumb"] <= CONTACT_M
+    assert on.any() and (~on).any(), info.terms_before["thumb"]  # the fixture has both kinds
+    assert (info.kept_sampled == on).all()
+    np.testing.assert_array_equal(refined.transl[on], grasps.transl[on])
+    assert not np.allclose(refined.transl[~on], grasps.transl[~on])
