@@ -93,8 +93,8 @@ class Refinement:
     terms; target_ids : (K,) the thumb target of each grasp (indices into the N points);
     push_m : (K,) how far the push-out moved each hand (0: it was not deeper than the
     tolerance); kept_sampled : (K,) bool, no step beat the sampled hand, or its thumb left
-    the region (it is returned as sampled); seconds : wall time (scene build included); scene_seconds : of which building
-    the SDF."""
+    the region (it is returned as sampled); seconds : wall time (scene build included);
+    scene_seconds : of which building the SDF."""
 
     energy_before: np.ndarray
     energy_after: np.ndarray
