@@ -89,6 +89,7 @@ class Model:
         refine: bool = False,
         refine_steps: int | None = None,
         top_k: int | None = None,
+        hold: bool = False,
         metrics: str | None = None,
         simulate: bool | None = None,
         grip: bool | None = None,
@@ -103,7 +104,7 @@ class Model:
             vertex: the region's centre as a vertex index of the mesh (instead of `center`).
             n: grasps to return (`-n`); seed: `--seed`; region_size: `--region-size`;
             units: "m", "cm" or "mm", the mesh's units (`--units`).
-            oversample, reach_cm, refine, refine_steps, top_k, simulate, grip: as the CLI's options of
+            oversample, reach_cm, refine, refine_steps, top_k, hold, simulate, grip: as the CLI's options of
                 the same names (`regiongrasp generate --help`); None takes the CLI's default.
             metrics: "quick" (the default), "full" (the default with top_k) or "none": what
                 `Result.metrics` holds and the report `Result.write` writes.
@@ -121,7 +122,7 @@ class Model:
 
         options = BatchOptions(num_grasps=n, region_size=region_size, seed=seed, units=units, metrics=metrics,
                                simulate=simulate, grip=grip, refine=refine, refine_steps=refine_steps,
-                               top_k=top_k, oversample=oversample, reach_cm=reach_cm, command=COMMAND)
+                               hold=hold, top_k=top_k, oversample=oversample, reach_cm=reach_cm, command=COMMAND)
         options.check()
         request = region_request(center, vertex)
         source = mesh_source(mesh, units)

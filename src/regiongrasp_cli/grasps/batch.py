@@ -75,6 +75,7 @@ class BatchOptions:
     simulate: bool | None = None
     grip: bool | None = None
     refine: bool = False
+    hold: bool = False  # keep grasps that pass the grip test first (`grasps.hold`)
     refine_steps: int | None = None
     top_k: int | None = None
     oversample: int | None = None  # None: oversample of configs/screen.toml
@@ -93,10 +94,10 @@ class BatchOptions:
 
         if self.units not in UNIT_SCALE:
             raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {self.units!r}")
-        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, HOLD_OVERSAMPLE
         from regiongrasp_cli.limits import check_decoded, check_seed, check_threads
 
-        check_decoded(self.num_grasps, self.oversample or DEFAULT_OVERSAMPLE)
+        check_decoded(self.num_grasps, self.oversample or (HOLD_OVERSAMPLE if self.hold else DEFAULT_OVERSAMPLE))
         check_seed(self.seed)
         check_threads(self.threads)
         if self.region_size <= 0:
@@ -126,6 +127,7 @@ class BatchOptions:
     def generate_options(self) -> "GenerateOptions":
         """The `grasps.generate.GenerateOptions` of these options (check() them first)."""
         from regiongrasp_cli.grasps.generate import GenerateOptions
+        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, HOLD_OVERSAMPLE
         from regiongrasp_cli.metrics.options import MetricsOptions
 
         simulate, grip = self.simulate is not False, self.grip is not False
@@ -133,7 +135,7 @@ class BatchOptions:
             num_grasps=self.num_grasps, seed=self.seed, region_size=self.region_size, units=self.units,
             command=self.command, refine=self.refine_config() if self.refine else None,
             top_k=self.top_k, rank_metrics=MetricsOptions(simulate=simulate, grip=grip, seed=self.seed),
-            **({} if self.oversample is None else {"oversample": self.oversample}),
+            hold=self.hold, oversample=self.oversample or (HOLD_OVERSAMPLE if self.hold else DEFAULT_OVERSAMPLE),
             **({} if self.reach_cm is None else {"reach_m": float(self.reach_cm) / 100.0 or None}),
         )
 

@@ -61,6 +61,7 @@ class GenerateOptions:
     top_k: int | None = None  # keep the best K of num_grasps; None: keep all
     rank_metrics: "MetricsOptions | None" = None  # how --top-k measures (default: MetricsOptions())
     oversample: int = DEFAULT_OVERSAMPLE  # decode oversample x num_grasps, keep num_grasps that pass `grasps.screen`; 1: all as decoded
+    hold: bool = False  # keep grasps that pass the grip test first (`grasps.hold`)
     reach_m: float | None = HAND_REACH_M  # resample only the surface within this of the region (`points.crop`); None: the whole object
 
 
@@ -108,10 +109,18 @@ def grasp_set_for(
     start = time.perf_counter()
     # The region-agnostic baseline (mask_region) knows no region, so it is not screened either.
     oversample = 1 if options.mask_region else options.oversample
+    target = None
+    if options.hold and not options.mask_region:
+        from regiongrasp_cli.grasps.hold import held_hands, hold_target
+
+        target = hold_target(obj)  # before sampling: a point cloud is refused at once
     sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
     network_s = time.perf_counter() - start
     screen_meta = {}
-    if oversample > 1:
+    if target is not None:
+        sampled, screen_meta = held_hands(sampled, obj, region, sampler.asset, sampler.hand_model, options.num_grasps,
+                                          sampler.hand_point_idx, target)
+    elif oversample > 1:
         sampled, screen_meta = _screened(sampled, obj, region, sampler.asset, options.num_grasps, sampler.hand_point_idx)
     global_orient, hand_pose = _to_params(sampled)
     asset = sampler.asset
@@ -221,6 +230,12 @@ def generate(
 def _warn_if_screen_fell_short(screen: dict | None, wanted: int, where: str) -> None:
     """A RegionGraspWarning when fewer than `wanted` draws passed the screen: the rest of the
     run's grasps are the closest failures, which a user should know without reading grasps.json."""
+    if screen is not None and "grip" in screen:
+        if screen["grip"]["held"] < wanted:
+            warnings.warn(f"{where}: {screen['grip']['held']} of the {wanted} grasps held in the grip test "
+                          f"({screen['grip']['tested']} tested of {screen['drawn']} drawn); the others follow them "
+                          "(grasps.json 'screen'; a larger --oversample draws more)", RegionGraspWarning, stacklevel=3)
+        return
     if screen is None or screen["kept_passing"] >= wanted:
         return
     warnings.warn(f"{where}: {screen['kept_passing']} of the {wanted} grasps passed the screen ({screen['drawn']} "

@@ -60,6 +60,7 @@ class ScreenConfig:
     configs/screen.toml."""
 
     oversample: int
+    hold_oversample: int
     min_cr: float
     max_gap_m: float
     max_depth_m: float
@@ -71,6 +72,7 @@ class ScreenConfig:
 
 SETTINGS = ScreenConfig()
 DEFAULT_OVERSAMPLE = SETTINGS.oversample
+HOLD_OVERSAMPLE = SETTINGS.hold_oversample
 MIN_CR = SETTINGS.min_cr
 MAX_GAP_M = SETTINGS.max_gap_m
 MAX_DEPTH_M = SETTINGS.max_depth_m
