@@ -19,7 +19,7 @@ def metrics(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Folder for report.json / report.md (default: OUTDIR when there is one). With --benchmark: a new folder that keeps the per-run outputs (generate folders and a report per row, table.md, benchmark.json); by default they are removed.")] = None,
     workers: Annotated[Optional[int], typer.Option("--workers", "-w", help="Parallel processes (1: run in this process) [default: 1; with --benchmark: the cores, at most 4].", show_default=False)] = None,
     simulate: Annotated[bool, typer.Option("--sim/--no-sim", help="Run the pybullet displacement test.")] = True,
-    grip: Annotated[bool, typer.Option("--grip/--no-grip", help="Run the grip test (articulated squeezing hand, gravity from six directions; about 0.8 s a grasp, 2 s for one that holds). Force closure is computed either way.")] = True,
+    grip: Annotated[bool, typer.Option("--grip/--no-grip", help="Run the grip test (articulated squeezing hand, gravity from six directions; about 0.15 s a grasp, 0.3 s for one that holds). Force closure is computed either way.")] = True,
     strict: Annotated[bool, typer.Option("--strict", help="Also the six-direction 1.7 s stability test (about 10x the time).")] = False,
     gravity_axis: Annotated[str, typer.Option("--gravity-axis", help="Gravity direction in the object frame: -z, +z, -y, +y, -x or +x.")] = "-z",
     ground_truth: Annotated[Optional[list[Path]], typer.Option("--ground-truth", "--gt", help="Ground-truth grasps: run folder(s) in the same format or a grasp dataset folder (e.g. data/synth-test-v0); gives GDR. With --benchmark: one grasp dataset folder, whose grasps on the benchmark's objects make the ground-truth row.")] = None,

@@ -102,10 +102,12 @@ def grasp_set_for(
     refine: Callable[[GraspSet], GraspSet] | None = None,
     measure: Callable[[GraspSet], list[dict]] | None = None,
     to_mano: Callable[[GraspSet], GraspSet] | None = None,
+    progress: Callable[..., None] | None = None,
 ) -> GraspSet:
     """Sample, (refine), (rank), (fit MANO), (measure) the grasps of one object and one region.
     to_mano: the fit of `sampler.fit_to` (`grasps.to_mano.ManoFitter`); None builds it when
-    the sampler has one."""
+    the sampler has one. progress(stage, done, total, note): "grip-testing" (held of -n) after
+    each grip test of `options.hold`."""
     start = time.perf_counter()
     # The region-agnostic baseline (mask_region) knows no region, so it is not screened either.
     oversample = 1 if options.mask_region else options.oversample
@@ -118,8 +120,9 @@ def grasp_set_for(
     network_s = time.perf_counter() - start
     screen_meta = {}
     if target is not None:
+        on_test = (lambda held, keep, note: progress("grip-testing", held, keep, note)) if progress else None
         sampled, screen_meta = held_hands(sampled, obj, region, sampler.asset, sampler.hand_model, options.num_grasps,
-                                          sampler.hand_point_idx, target)
+                                          sampler.hand_point_idx, target, on_test=on_test)
     elif oversample > 1:
         sampled, screen_meta = _screened(sampled, obj, region, sampler.asset, options.num_grasps, sampler.hand_point_idx)
     global_orient, hand_pose = _to_params(sampled)
@@ -181,7 +184,8 @@ def generate(
     `mesh.load.LoadedMesh` (`mesh_from_arrays`: the Python API's arrays; `options.units` then
     unused); each result names it by its path. Each run gets its own seed (seed + run index),
     so adding a mesh does not change the grasps of the others' earlier runs.
-    progress(stage, done, total): "refining" after each step of `options.refine`'s refinement."""
+    progress(stage, done, total[, note]): "refining" after each step of `options.refine`'s
+    refinement, "grip-testing" after each grip test of `options.hold`."""
     from regiongrasp_cli.mesh.load import LoadedMesh
     from regiongrasp_cli.points.crop import region_within_reach
     from regiongrasp_cli.points.prepare import prepare_object
@@ -219,7 +223,7 @@ def generate(
     to_mano = mano_fitter(sampler) if sampler.fit_to is not None else None
     results = []
     for run, (mesh, request, obj, region) in enumerate(jobs):
-        grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure, to_mano)
+        grasps = grasp_set_for(sampler, obj, region, options, options.seed + run, refine, measure, to_mano, progress)
         _warn_if_screen_fell_short(grasps.meta.get("screen"), options.num_grasps, f"{mesh.name}, {request.label()}")
         results.append((mesh, request, grasps))
         if on_result is not None:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -85,9 +86,10 @@ def hold_order(held: np.ndarray, passed: np.ndarray, score: np.ndarray, keep: in
 
 
 def held_hands(sampled, obj, region, asset, hand_model, keep: int, probe: np.ndarray | None,
-               target: HoldTarget, settings: GripSettings = GripSettings()):
+               target: HoldTarget, settings: GripSettings = GripSettings(),
+               on_test: Callable[[int, int, str], None] | None = None):
     """`keep` of the decoded hands (`grasps.sampler.SampledHands`), held ones first, and what
-    was done (grasps.json's `screen`)."""
+    was done (grasps.json's `screen`). on_test(held, keep, note) after each grip test."""
     import torch
 
     from regiongrasp_cli.grasps.sampler import SampledHands
@@ -129,6 +131,8 @@ def held_hands(sampled, obj, region, asset, hand_model, keep: int, probe: np.nda
                 rig = hand_rig(np.asarray(sampled.vertices[i], dtype=np.float64) + offset, weights, transforms[n], axes, parents, settings.squeeze_rad)
                 tested[i] = True
                 held[i] = tester.test(rig, target.key, target.shape, target.volume, stop_on_drop=True).success
+                if on_test is not None:
+                    on_test(int(held.sum()), keep, f"{int(tested.sum())} tested")
                 if held.sum() >= keep:
                     break
         grip_s += time.perf_counter() - t0

@@ -19,7 +19,7 @@ class MetricsOptions:
     `contact` False measures the thumb pulp's signed distances only (region contact) and leaves
     out in_contact, contact area, finger contact and depth, which need every hand vertex's.
     `closure` False leaves out epsilon and force closure, `grip` False the grip test (the slow
-    part: about 0.8 s a grasp, 2 s for one that holds; `metrics.holding`)."""
+    part: about 0.15 s a grasp, 0.3 s for one that holds; `metrics.holding`)."""
 
     simulate: bool = True
     strict: bool = False
@@ -50,7 +50,7 @@ in contact, contact area, finger contact and depth (every hand vertex's signed d
 0.2-0.4 s for 20 grasps), IV with CCA/IV (0.3 s) and the pybullet displacement test (GD,
 sim_failed, gd_stable; 35 steps with the hand a static concave mesh, about 1.8 s), the
 Ferrari-Canny epsilon and force closure (about 35 ms a grasp) and the grip test (grip_held,
-grip_success, grip_max_cm; about 0.8 s a grasp, 2 s for one that holds)."""
+grip_success, grip_max_cm; about 0.15 s a grasp, 0.3 s for one that holds)."""
 
 
 def tier_options(tier: str, *, simulate: bool = True, grip: bool = True, seed: int = 0) -> MetricsOptions:
