@@ -10,6 +10,7 @@ import torch
 from typer.testing import CliRunner
 
 from regiongrasp_cli.cli import app
+from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
 from regiongrasp_cli.grasps.sampler import GraspSampler
 from regiongrasp_cli.hand import HandModel, load_hand
@@ -93,3 +94,14 @@ def test_mano_trained_weights_sample_mano_without_a_fit(tmp_path, mano_file, cac
                                GenerateOptions(num_grasps=2, oversample=1))
     assert grasps.hand_id == mano.hand_id and grasps.vertices.shape == (2, 778, 3)
     assert grasps.mano_fit == [] and "mano_fit" not in grasps.meta
+
+
+def test_hold_refuses_mano_trained_weights(tmp_path, mano_file, cache):
+    """The grip test's hand is the open hand: --hold with weights for another hand is refused."""
+    from tests.grasps.tiny import tiny_weights
+
+    mano = load_hand("mano", mano_model=mano_file)
+    weights = tiny_weights(tmp_path / "mano.safetensors", asset=mano)
+    sampler = GraspSampler.load(weights, hand="mano", mano_model=str(mano_file), device="cpu")
+    with pytest.raises(InputError, match="--hold needs weights for the open hand"):
+        generate([MUG], [RegionRequest(center=(0.0, -0.04, 0.045))], sampler, GenerateOptions(num_grasps=2, hold=True))

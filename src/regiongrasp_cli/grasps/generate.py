@@ -115,6 +115,9 @@ def grasp_set_for(
     if options.hold and not options.mask_region:
         from regiongrasp_cli.grasps.hold import held_hands, hold_target
 
+        if not sampler.asset.hand_id.startswith("open-hand"):
+            raise InputError(f"--hold needs weights for the open hand (the grip test's hand); these are for "
+                             f"'{sampler.asset.hand_id}'")
         target = hold_target(obj)  # before sampling: a point cloud is refused at once
     sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
     network_s = time.perf_counter() - start

@@ -61,15 +61,17 @@ def hold_target(obj) -> HoldTarget:
     if key not in _SHAPES:
         import trimesh
 
-        from regiongrasp_cli.metrics.holding import holding_object
+        from regiongrasp_cli.metrics.holding import forget_objects, held_object_keys, holding_object
         from regiongrasp_cli.objects.cache import convex_parts_of
 
         vertices = np.asarray(obj.mesh.vertices_m, dtype=np.float64)
         faces = np.asarray(obj.mesh.faces, dtype=np.int64)
         mesh = trimesh.Trimesh(vertices, faces, process=False)
         shape = ObjectShape.from_parts([trimesh.Trimesh(v, f, process=False) for v, f in convex_parts_of(mesh)])
+        volume = holding_object(key, vertices, faces, shape).volume
+        forget_objects(held_object_keys() - {key})  # drop the mesh's entry: only its volume is needed
         _SHAPES.clear()  # one mesh at a time: a batch runs a mesh's regions one after another
-        _SHAPES[key] = (shape, holding_object(key, vertices, faces, shape).volume)
+        _SHAPES[key] = (shape, volume)
     shape, volume = _SHAPES[key]
     return HoldTarget(key, shape, volume)
 
