@@ -52,7 +52,8 @@ _SHAPES: dict = {}  # (file hash, scale) -> (ObjectShape in the mesh frame, volu
 
 def hold_target(obj) -> HoldTarget:
     """The grip test's object for a `points.prepare.ObjectInput`, in the mesh's frame (metres), as
-    the metrics test it; InputError for a point cloud. The convex parts are made once per mesh (file and units) in this process."""
+    the metrics test it; InputError for a point cloud. The convex parts are made once per mesh
+    (file and units) in this process."""
     from regiongrasp_cli.physics.simulate import ObjectShape
 
     if obj.mesh.is_point_cloud:
