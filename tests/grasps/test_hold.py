@@ -63,3 +63,17 @@ def test_cli_hold_writes_the_count(tmp_path):
     assert result.exit_code == 0, result.output
     screen = json.loads((out / "grasps.json").read_text())["screen"]
     assert screen["drawn"] == 16 and 0 <= screen["grip"]["held"] <= screen["grip"]["tested"]
+
+
+def test_cli_hold_refuses_a_point_cloud_before_writing(tmp_path):
+    """A batch whose second mesh is a point cloud fails on one line and writes no folder."""
+    import trimesh
+
+    cloud = tmp_path / "cloud.ply"
+    trimesh.PointCloud(np.random.default_rng(0).normal(size=(3000, 3)) * 0.03).export(cloud)
+    out = tmp_path / "runs"
+    result = runner.invoke(app, ["generate", str(MUG), str(cloud), "--center", ",".join(map(str, MUG_CENTRE)),
+                                 "-n", "2", "--hold", "--no-metrics", "--out", str(out), "--quiet"])
+    assert result.exit_code != 0
+    assert "cloud.ply: --hold needs a triangle mesh" in result.output
+    assert "Traceback" not in result.output and not out.exists()

@@ -115,9 +115,7 @@ def grasp_set_for(
     if options.hold and not options.mask_region:
         from regiongrasp_cli.grasps.hold import held_hands, hold_target
 
-        if not sampler.asset.hand_id.startswith("open-hand"):
-            raise InputError(f"--hold needs weights for the open hand (the grip test's hand); these are for "
-                             f"'{sampler.asset.hand_id}'")
+        _check_hold_hand(sampler)
         target = hold_target(obj)  # before sampling: a point cloud is refused at once
     sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
     network_s = time.perf_counter() - start
@@ -203,6 +201,8 @@ def generate(
     check_top_k(options.top_k, options.num_grasps)
     if options.oversample < 1:
         raise InputError(f"--oversample must be at least 1, got {options.oversample}")
+    if options.hold:
+        _check_hold_hand(sampler)
     m = sampler.config
     # Load, resample and place every region first: bad input fails before any output exists.
     jobs = []
@@ -213,6 +213,8 @@ def generate(
         path = obj.mesh.path
         if options.refine is not None and obj.mesh.is_point_cloud:
             raise InputError(f"{path.name}: --refine needs a triangle mesh, this is a point cloud")
+        if options.hold and obj.mesh.is_point_cloud:
+            raise InputError(f"{path.name}: --hold needs a triangle mesh, this is a point cloud")
         for request in regions:
             try:
                 region = select_region(obj, center=request.center, point_index=request.point_index,
@@ -232,6 +234,13 @@ def generate(
         if on_result is not None:
             on_result(mesh, request, grasps)
     return results
+
+
+def _check_hold_hand(sampler: GraspSampler) -> None:
+    """--hold grip-tests the open hand (as the metrics do): refuse weights for another hand."""
+    if not sampler.asset.hand_id.startswith("open-hand"):
+        raise InputError(f"--hold needs weights for the open hand (the grip test's hand); these are for "
+                         f"'{sampler.asset.hand_id}'")
 
 
 def _warn_if_screen_fell_short(screen: dict | None, wanted: int, where: str) -> None:
