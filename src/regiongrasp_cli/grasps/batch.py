@@ -84,6 +84,13 @@ class BatchOptions:
     command: str = ""
 
     @property
+    def oversample_used(self) -> int:
+        """--oversample as given, else screen.toml's: hold_oversample with --hold, oversample without."""
+        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, HOLD_OVERSAMPLE
+
+        return self.oversample or (HOLD_OVERSAMPLE if self.hold else DEFAULT_OVERSAMPLE)
+
+    @property
     def tier(self) -> str:
         return self.metrics if self.metrics is not None else ("full" if self.top_k is not None else "quick")
 
@@ -94,10 +101,9 @@ class BatchOptions:
 
         if self.units not in UNIT_SCALE:
             raise InputError(f"--units must be one of {', '.join(UNIT_SCALE)}, got {self.units!r}")
-        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, HOLD_OVERSAMPLE
         from regiongrasp_cli.limits import check_decoded, check_seed, check_threads
 
-        check_decoded(self.num_grasps, self.oversample or (HOLD_OVERSAMPLE if self.hold else DEFAULT_OVERSAMPLE))
+        check_decoded(self.num_grasps, self.oversample_used)
         check_seed(self.seed)
         check_threads(self.threads)
         if self.region_size <= 0:
@@ -127,7 +133,6 @@ class BatchOptions:
     def generate_options(self) -> "GenerateOptions":
         """The `grasps.generate.GenerateOptions` of these options (check() them first)."""
         from regiongrasp_cli.grasps.generate import GenerateOptions
-        from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, HOLD_OVERSAMPLE
         from regiongrasp_cli.metrics.options import MetricsOptions
 
         simulate, grip = self.simulate is not False, self.grip is not False
@@ -135,7 +140,7 @@ class BatchOptions:
             num_grasps=self.num_grasps, seed=self.seed, region_size=self.region_size, units=self.units,
             command=self.command, refine=self.refine_config() if self.refine else None,
             top_k=self.top_k, rank_metrics=MetricsOptions(simulate=simulate, grip=grip, seed=self.seed),
-            hold=self.hold, oversample=self.oversample or (HOLD_OVERSAMPLE if self.hold else DEFAULT_OVERSAMPLE),
+            hold=self.hold, oversample=self.oversample_used,
             **({} if self.reach_cm is None else {"reach_m": float(self.reach_cm) / 100.0 or None}),
         )
 
