@@ -131,7 +131,8 @@ def held_hands(sampled, obj, region, asset, hand_model, keep: int, probe: np.nda
             transforms = out.transforms.numpy().astype(np.float64)
             transforms[..., :3, 3] += offset  # into the mesh frame, where the metrics test the grasps
             for n, i in enumerate(todo):
-                rig = hand_rig(np.asarray(sampled.vertices[i], dtype=np.float64) + offset, weights, transforms[n], axes, parents, settings.squeeze_rad)
+                vertices = np.asarray(sampled.vertices[i], dtype=np.float64) + offset
+                rig = hand_rig(vertices, weights, transforms[n], axes, parents, settings.squeeze_rad)
                 tested[i] = True
                 held[i] = tester.test(rig, target.key, target.shape, target.volume, stop_on_drop=True).success
                 if on_test is not None:
