@@ -9,13 +9,14 @@ import pytest
 from typer.testing import CliRunner
 
 from regiongrasp_cli.cli import app
-from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
+from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate, redraw_seed
 from regiongrasp_cli.grasps.sampler import GraspSampler
 from regiongrasp_cli.grasps.screen import (
     passing,
     MAX_DEPTH_M,
     MAX_GAP_M,
     MIN_OPPOSITION,
+    REDRAWS,
     ScreenValues,
     contact_opposition,
     screen,
@@ -139,6 +140,28 @@ def test_checking_in_chunks_stops_early_and_chooses_as_checking_all():
         assert chunked.kept.tolist() == full.kept.tolist() and chunked.accepted == full.accepted, keep
     few = screen_hands(hands, np.array([0, 1]), points, normals, region, 1)
     assert np.isnan(few.values.cr).sum() > 0  # stopped before the end
+
+
+def test_a_further_round_resumes_from_the_values_of_the_first():
+    """screen_hands over first-round hands, then over them with a second round appended (done=
+    the first call's values): the same choice as screening both rounds at once, and the first
+    round is not checked again."""
+    points, normals, region = _slab()
+    rng = np.random.default_rng(1)
+    hands = rng.uniform(-0.05, 0.05, (24, 6, 3))
+    hands[:, :, 2] = rng.uniform(-0.005, 0.006, (24, 6))
+    hands[:, 5, 2] = rng.choice([-0.053, 0.02], 24)
+    pulp = np.array([0, 1])
+    full_pass = passing(screen_values(hands, pulp, points, normals, region)).sum()
+    keep = int(passing(screen_values(hands[:12], pulp, points, normals, region)).sum()) + 1  # the first round falls short
+    assert keep <= full_pass
+    first = screen_hands(hands[:12], pulp, points, normals, region, keep)
+    assert first.accepted < keep
+    poisoned = hands.copy()
+    poisoned[:12] += 1.0  # were the first round checked again, none of it would pass
+    resumed = screen_hands(poisoned, pulp, points, normals, region, keep, done=first.values)
+    both = screen_hands(hands, pulp, points, normals, region, keep)
+    assert resumed.kept.tolist() == both.kept.tolist() and resumed.accepted == both.accepted == keep
     assert 1 < passing(screen_values(hands, np.array([0, 1]), points, normals, region)).sum() < 24
 
 
@@ -159,17 +182,41 @@ def test_screen_keeps_the_first_passing_in_draw_order_and_fills_with_the_closest
         screen(v, 9)
 
 
-def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weights, tmp_path):
+def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weights, tmp_path, monkeypatch):
+    from regiongrasp_cli.grasps.frames import redraw_turn
+
     sampler = GraspSampler.load(random_weights, device="cpu")
     regions = [RegionRequest(center=(0.0, -0.04, 0.045))]
     raw = generate([MUG], regions, sampler, GenerateOptions(num_grasps=12, seed=3, oversample=1))[0][2]
+    calls = []
+    sample = sampler.sample
+
+    def recorded(obj, region, num, seed=0, mask_region=False, turn=None):
+        out = sample(obj, region, num, seed=seed, mask_region=mask_region, turn=turn)
+        calls.append((num, seed, turn, obj.points_model, out.vertices.copy()))
+        return out
+
+    monkeypatch.setattr(sampler, "sample", recorded)
     screened = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
     meta = screened.meta["screen"]
-    assert len(screened) == 3 and meta["drawn"] == 12 and 0 <= meta["kept_passing"] <= 3
-    assert 3 <= meta["checked"] <= 12
+    # The random weights miss: short of 3 passing, further rounds of 12 draws were screened.
+    assert len(screened) == 3 and 0 <= meta["kept_passing"] <= 3
+    assert meta["drawn"] == 12 * (1 + meta["redraws"]) == 12 * len(calls) and meta["redraws"] <= REDRAWS
+    assert (meta["kept_passing"] < 3) == (meta["redraws"] == REDRAWS)
+    assert 3 <= meta["checked"] <= meta["drawn"]
     assert "screen" in screened.meta["timing_s"]
-    # The kept hands are the drawn hands of those indices (12 drawn with the same seed).
-    np.testing.assert_allclose(screened.vertices, raw.vertices[meta["sample_index"]], atol=1e-6)
+    # Round r: 12 draws seeded by redraw_seed, the cloud turned by redraw_turn; round 0 the
+    # run's own seed and pose, the very draws of the unscreened run.
+    for r, (num, seed, turn, points, _) in enumerate(calls):
+        assert num == 12 and seed == (3 if r == 0 else redraw_seed(3, r))
+        expected = None if r == 0 else redraw_turn(points, r)
+        assert (turn is None) == (expected is None) and (turn is None or np.allclose(turn, expected))
+    np.testing.assert_allclose(calls[0][4], raw.vertices, atol=1e-5)
+    drawn = np.concatenate([c[4] for c in calls])
+    np.testing.assert_array_equal(screened.vertices, drawn[meta["sample_index"]])
+    monkeypatch.setattr(sampler, "sample", sample)
+    once = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
+    assert once.meta["screen"]["sample_index"] == meta["sample_index"]  # deterministic
     baseline = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4, mask_region=True))[0][2]
     assert "screen" not in baseline.meta  # the region-agnostic baseline knows no region to screen for
 
@@ -181,7 +228,7 @@ def test_cli_oversample(random_weights, tmp_path):
     result = runner.invoke(app, args + ["--oversample", "3"])
     assert result.exit_code == 0, result.output
     doc = json.loads((out / "grasps.json").read_text())
-    assert doc["screen"]["drawn"] == 6 and len(doc["grasps"]) == 2
+    assert doc["screen"]["drawn"] == 6 * (1 + doc["screen"]["redraws"]) and len(doc["grasps"]) == 2
     # A run that had to fill up with failures says so on stderr (the random weights miss often).
     short = doc["screen"]["kept_passing"] < 2
     assert ("passed the screen" in result.output) == short

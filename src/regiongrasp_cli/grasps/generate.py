@@ -26,7 +26,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
 from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
-from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, REDRAWS
 from regiongrasp_cli.points.crop import HAND_REACH_M
 
 if TYPE_CHECKING:
@@ -65,32 +65,75 @@ class GenerateOptions:
     reach_m: float | None = HAND_REACH_M  # resample only the surface within this of the region (`points.crop`); None: the whole object
 
 
-def _to_params(sampled: SampledHands) -> tuple[np.ndarray, np.ndarray]:
-    """(K, 16, 3, 3) rotations -> global_orient (K, 3), hand_pose (K, 45) axis-angle."""
-    import torch
-
-    from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
-
-    aa = matrix_to_axis_angle(torch.as_tensor(sampled.rotmats, dtype=torch.float64)).numpy()  # (K, 16, 3)
-    return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
+REDRAW_STREAM = 0x52647277
+"""Mixed into the seeds of the screen's further rounds of draws (`redraw_seed`)."""
 
 
-def _screened(sampled: SampledHands, obj, region, asset, keep: int, probe: np.ndarray | None) -> tuple[SampledHands, dict]:
-    """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did."""
+def redraw_seed(seed: int, round_: int) -> int:
+    """The latent seed of the screen's further round `round_` (>= 1) of a run seeded `seed`."""
+    return int(np.random.SeedSequence([int(seed), round_, REDRAW_STREAM]).generate_state(1)[0])
+
+
+def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: int, seed: int,
+              redraws: int = REDRAWS) -> tuple[SampledHands, dict]:
+    """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did.
+    While fewer than `keep` have passed, up to `redraws` further rounds of as many draws as
+    the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
+    `limits.MAX_DECODED` in all) are decoded, appended and screened."""
+    from regiongrasp_cli.grasps.frames import redraw_turn
     from regiongrasp_cli.grasps.screen import screen_hands
+    from regiongrasp_cli.limits import MAX_DECODED
 
-    start = time.perf_counter()
-    result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
-                          obj.sample.normals, region.point_ids, keep, probe, np.asarray(asset.faces),
-                          closure=True)
+    asset = sampler.asset
+    screen_s = decode_s = 0.0
+    per_round = len(sampled.vertices)
+    rounds, result = 0, None
+    while True:
+        start = time.perf_counter()
+        result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
+                              obj.sample.normals, region.point_ids, keep, sampler.hand_point_idx,
+                              np.asarray(asset.faces), closure=True, done=None if result is None else result.values)
+        screen_s += time.perf_counter() - start
+        if result.accepted >= keep or rounds >= redraws or len(sampled.vertices) + per_round > MAX_DECODED:
+            break
+        rounds += 1
+        start = time.perf_counter()
+        more = sampler.sample(obj, region, per_round, seed=redraw_seed(seed, rounds),
+                              turn=redraw_turn(obj.points_model, rounds))
+        sampled = SampledHands(*(np.concatenate([a, b]) for a, b in zip(
+            (sampled.rotmats, sampled.transl, sampled.betas, sampled.vertices),
+            (more.rotmats, more.transl, more.betas, more.vertices))))
+        decode_s += time.perf_counter() - start
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
     eps = result.values.epsilon
-    meta = {"drawn": len(result.passed), "checked": int(np.isfinite(result.values.cr).sum()),
+    meta = {"drawn": len(result.passed), "redraws": rounds, "checked": int(np.isfinite(result.values.cr).sum()),
             **({} if eps is None else {"closure_checked": int(np.isfinite(eps).sum())}),
             "kept_passing": result.accepted,
-            "sample_index": kept.tolist(), "timing_s": {"screen": round(time.perf_counter() - start, 4)}}
+            "sample_index": kept.tolist(),
+            "timing_s": {"screen": round(screen_s, 4), **({"redraw": round(decode_s, 4)} if rounds else {})}}
     return out, meta
+
+
+def hands_grasp_set(sampler: GraspSampler, obj, region, sampled: SampledHands, meta: dict | None = None) -> GraspSet:
+    """The decoded hands of one object and region as a `GraspSet` (the files' float32
+    parameters and vertices, model frame)."""
+    global_orient, hand_pose = sampled.axis_angle()
+    asset = sampler.asset
+    return GraspSet(
+        obj=obj,
+        region=region,
+        hand_id=asset.hand_id,
+        global_orient=global_orient,
+        hand_pose=hand_pose,
+        betas=sampled.betas,
+        transl=sampled.transl.astype(np.float32),
+        vertices=sampled.vertices.astype(np.float32),
+        faces=np.asarray(asset.faces),
+        sealed_faces=np.asarray(asset.sealed_faces),
+        vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
+        meta={} if meta is None else meta,
+    )
 
 
 def grasp_set_for(
@@ -111,47 +154,33 @@ def grasp_set_for(
     start = time.perf_counter()
     # The region-agnostic baseline (mask_region) knows no region, so it is not screened either.
     oversample = 1 if options.mask_region else options.oversample
-    target = None
-    if options.hold and not options.mask_region:
-        from regiongrasp_cli.grasps.hold import held_hands, hold_target
+    hold = options.hold and not options.mask_region
+    if hold:
+        from regiongrasp_cli.grasps.hold import check_hold_object, held_hands
 
         _check_hold_hand(sampler)
-        target = hold_target(obj)  # before sampling: a point cloud is refused at once
+        check_hold_object(obj)  # before sampling: a point cloud is refused at once
     sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
     network_s = time.perf_counter() - start
     screen_meta = {}
-    if target is not None:
+    if hold:
         on_test = (lambda held, keep, note: progress("grip-testing", held, keep, note)) if progress else None
-        sampled, screen_meta = held_hands(sampled, obj, region, sampler.asset, sampler.hand_model, options.num_grasps,
-                                          sampler.hand_point_idx, target, on_test=on_test)
+        sampled, screen_meta = held_hands(sampled, obj, region, sampler.asset, options.num_grasps,
+                                          sampler.hand_point_idx, lambda hands: hands_grasp_set(sampler, obj, region, hands),
+                                          on_test=on_test)
     elif oversample > 1:
-        sampled, screen_meta = _screened(sampled, obj, region, sampler.asset, options.num_grasps, sampler.hand_point_idx)
-    global_orient, hand_pose = _to_params(sampled)
-    asset = sampler.asset
-    grasps = GraspSet(
-        obj=obj,
-        region=region,
-        hand_id=asset.hand_id,
-        global_orient=global_orient,
-        hand_pose=hand_pose,
-        betas=sampled.betas,
-        transl=sampled.transl.astype(np.float32),
-        vertices=sampled.vertices.astype(np.float32),
-        faces=np.asarray(asset.faces),
-        sealed_faces=np.asarray(asset.sealed_faces),
-        vertex_sets={k: np.asarray(v) for k, v in asset.vertex_sets.items()},
-        meta={
-            "tool": "regiongrasp",
-            "version": __version__,
-            "command": options.command,
-            "seed": seed,
-            "num_grasps": options.num_grasps,
-            "weights": {k: sampler.metadata.get(k, "") for k in ("version", "hand_id", "dataset_hash", "step")},
-            "timing_s": {"network": round(network_s, 4), **screen_meta.pop("timing_s", {})},
-            **({"screen": screen_meta} if screen_meta else {}),
-            **options.extra_meta,
-        },
-    )
+        sampled, screen_meta = _screened(sampler, sampled, obj, region, options.num_grasps, seed)
+    grasps = hands_grasp_set(sampler, obj, region, sampled, {
+        "tool": "regiongrasp",
+        "version": __version__,
+        "command": options.command,
+        "seed": seed,
+        "num_grasps": options.num_grasps,
+        "weights": {k: sampler.metadata.get(k, "") for k in ("version", "hand_id", "dataset_hash", "step")},
+        "timing_s": {"network": round(network_s, 4), **screen_meta.pop("timing_s", {})},
+        **({"screen": screen_meta} if screen_meta else {}),
+        **options.extra_meta,
+    })
     if refine is not None:
         grasps = refine(grasps)
     if options.top_k is not None:

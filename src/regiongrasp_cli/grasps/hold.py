@@ -10,11 +10,15 @@ of N, the screened candidates that did not hold follow (draw order), then the cl
 screen's failures (`screen.screen_score`). grasps.json's `screen.grip` says how many were
 tested and held: the first `held` grasps are the ones that held.
 
-The grasps are tested in the mesh's frame, as `regiongrasp metrics` tests them, on the mesh
-as the simulator takes it: its V-HACD convex parts
-(`objects.cache.convex_parts_of`, kept in the objects cache, 0.5-2 s for a new mesh) with a
-mass from its volume (`metrics.holding.holding_object`). Everything is deterministic: the
-candidates are the seeded samples and every grip test starts from a fresh world.
+The candidates are tested exactly as `regiongrasp metrics` tests a run's grasps: the
+candidates of a chunk are written to a temporary run folder and read back
+(`rundir.write.write_measurable`, `rundir.read.load_run`), and each is tested from what was
+read (`metrics.holding.grip_values` on the hand posed from the stored float32 parameters,
+`metrics.shapes.convex_parts` for the object: its V-HACD parts, cached per object). The test
+is chaotic near its 2 cm line (a grasp posed from float64 rather than float32 parameters,
+1e-8 m apart, was held by one and dropped by the other), so only the very same inputs give
+the metrics' verdict. Everything is deterministic: the candidates are the seeded samples and
+every grip test starts from a fresh world.
 
 Cost, measured on six val objects (2 regions each, N = 10, oversample 32, bundled v12 weights,
 2026-12-22): a grip test takes 0.05 s for a grasp that drops and about 0.2 s for one that
@@ -28,7 +32,6 @@ Shapes: M candidates, V hand vertices.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -37,44 +40,10 @@ from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.physics.grip import GripSettings
 
 
-@dataclass(frozen=True, eq=False)
-class HoldTarget:
-    """The object as the grip test takes it: key (the tester's cache key), shape
-    (physics.simulate.ObjectShape), volume (m^3)."""
-
-    key: str
-    shape: object
-    volume: float
-
-
-_SHAPES: dict = {}  # (file hash, scale) -> (ObjectShape in the mesh frame, volume): regions of one mesh share it
-
-
-def hold_target(obj) -> HoldTarget:
-    """The grip test's object for a `points.prepare.ObjectInput`, in the mesh's frame (metres), as
-    the metrics test it; InputError for a point cloud. The convex parts are made once per mesh
-    (file and units) in this process."""
-    from regiongrasp_cli.physics.simulate import ObjectShape
-
+def check_hold_object(obj) -> None:
+    """InputError for a point cloud (`points.prepare.ObjectInput`): the grip test needs a mesh."""
     if obj.mesh.is_point_cloud:
         raise InputError("--hold needs a triangle mesh; the object is a point cloud")
-    key = f"hold:{obj.mesh.sha256}:{obj.mesh.scale!r}"
-    if key not in _SHAPES:
-        import trimesh
-
-        from regiongrasp_cli.metrics.holding import forget_objects, held_object_keys, holding_object
-        from regiongrasp_cli.objects.cache import convex_parts_of
-
-        vertices = np.asarray(obj.mesh.vertices_m, dtype=np.float64)
-        faces = np.asarray(obj.mesh.faces, dtype=np.int64)
-        mesh = trimesh.Trimesh(vertices, faces, process=False)
-        shape = ObjectShape.from_parts([trimesh.Trimesh(v, f, process=False) for v, f in convex_parts_of(mesh)])
-        volume = holding_object(key, vertices, faces, shape).volume
-        forget_objects(held_object_keys() - {key})  # drop the mesh's entry: only its volume is needed
-        _SHAPES.clear()  # one mesh at a time: a batch runs a mesh's regions one after another
-        _SHAPES[key] = (shape, volume)
-    shape, volume = _SHAPES[key]
-    return HoldTarget(key, shape, volume)
 
 
 def hold_order(held: np.ndarray, passed: np.ndarray, score: np.ndarray, keep: int) -> np.ndarray:
@@ -88,17 +57,48 @@ def hold_order(held: np.ndarray, passed: np.ndarray, score: np.ndarray, keep: in
     return np.concatenate([first, second, rest])[:keep].astype(np.int64)
 
 
-def held_hands(sampled, obj, region, asset, hand_model, keep: int, probe: np.ndarray | None,
-               target: HoldTarget, settings: GripSettings = GripSettings(),
+class _MeasuredCandidates:
+    """Some candidates as the metrics read them: a temporary run folder written and read once."""
+
+    def __init__(self, grasps, settings: GripSettings):
+        import shutil
+        import tempfile
+
+        from regiongrasp_cli.metrics.holding import GripSetup, hand_transforms, holding_object, open_hand_joints
+        from regiongrasp_cli.metrics.shapes import convex_parts
+        from regiongrasp_cli.rundir.read import load_run
+        from regiongrasp_cli.rundir.write import write_measurable
+
+        folder = tempfile.mkdtemp(prefix="regiongrasp-hold-")
+        try:
+            write_measurable(grasps.run_content(), folder)
+            self.run = load_run(folder)
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        self.transforms, why = hand_transforms(self.run)
+        if self.transforms is None:
+            raise InputError(f"--hold cannot grip-test these hands: {why}")
+        shape = convex_parts(self.run, False)
+        self.setup = GripSetup(open_hand_joints(), shape, settings)
+        self.object = holding_object(self.run.object_key, self.run.object_vertices, self.run.object_faces, shape)
+
+    def holds(self, k: int) -> bool:
+        """Whether candidate k of these holds in all six directions (stops at the first drop)."""
+        from regiongrasp_cli.metrics.holding import grip_values
+
+        return grip_values(self.run.vertices[k], self.transforms[k], self.setup, self.run.object_key, self.object,
+                           stop_on_drop=True)["grip_success"]
+
+
+def held_hands(sampled, obj, region, asset, keep: int, probe: np.ndarray | None,
+               as_grasps: Callable, settings: GripSettings = GripSettings(),
                on_test: Callable[[int, int, str], None] | None = None):
     """`keep` of the decoded hands (`grasps.sampler.SampledHands`), held ones first, and what
-    was done (grasps.json's `screen`). on_test(held, keep, note) after each grip test."""
-    import torch
-
+    was done (grasps.json's `screen`). as_grasps(SampledHands) -> `grasps.result.GraspSet`:
+    how the run will hold them (so they are tested as its metrics will test them);
+    on_test(held, keep, note) after each grip test."""
     from regiongrasp_cli.grasps.sampler import SampledHands
     from regiongrasp_cli.grasps.screen import screen_hands, screen_score
-    from regiongrasp_cli.metrics.holding import grip_tester
-    from regiongrasp_cli.physics.grip import hand_rig
 
     start = time.perf_counter()
     count = len(sampled.vertices)
@@ -106,10 +106,6 @@ def held_hands(sampled, obj, region, asset, hand_model, keep: int, probe: np.nda
     held = np.zeros(count, bool)
     tested = np.zeros(count, bool)
     score = np.full(count, np.nan)
-    weights, axes = np.asarray(asset.weights), np.asarray(asset.joint_axes)
-    parents = tuple(int(p) for p in asset.parents)
-    tester = grip_tester(settings)
-    offset = np.asarray(obj.frame.offset, dtype=np.float64)
     screen_s = grip_s = 0.0
     checked = 0
     for lo in range(0, count, keep):
@@ -124,17 +120,11 @@ def held_hands(sampled, obj, region, asset, hand_model, keep: int, probe: np.nda
         t0 = time.perf_counter()
         todo = ids[res.passed]
         if len(todo):
-            with torch.no_grad():
-                out = hand_model(rotmats=torch.as_tensor(sampled.rotmats[todo], dtype=torch.float32),
-                                 betas=torch.as_tensor(sampled.betas[todo], dtype=torch.float32),
-                                 transl=torch.as_tensor(sampled.transl[todo], dtype=torch.float32))
-            transforms = out.transforms.numpy().astype(np.float64)
-            transforms[..., :3, 3] += offset  # into the mesh frame, where the metrics test the grasps
+            measured = _MeasuredCandidates(as_grasps(SampledHands(
+                sampled.rotmats[todo], sampled.transl[todo], sampled.betas[todo], sampled.vertices[todo])), settings)
             for n, i in enumerate(todo):
-                vertices = np.asarray(sampled.vertices[i], dtype=np.float64) + offset
-                rig = hand_rig(vertices, weights, transforms[n], axes, parents, settings.squeeze_rad)
                 tested[i] = True
-                held[i] = tester.test(rig, target.key, target.shape, target.volume, stop_on_drop=True).success
+                held[i] = measured.holds(n)
                 if on_test is not None:
                     on_test(int(held.sum()), keep, f"{int(tested.sum())} tested")
                 if held.sum() >= keep:

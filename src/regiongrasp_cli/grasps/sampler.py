@@ -31,6 +31,16 @@ class SampledHands:
     betas: np.ndarray
     vertices: np.ndarray
 
+    def axis_angle(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rotations as the files store them: global_orient (K, 3), hand_pose (K, 45),
+        float32 axis-angle."""
+        import torch
+
+        from regiongrasp_cli.ops.rotations import matrix_to_axis_angle
+
+        aa = matrix_to_axis_angle(torch.as_tensor(self.rotmats, dtype=torch.float64)).numpy()  # (K, 16, 3)
+        return aa[:, 0].astype(np.float32), aa[:, 1:].reshape(len(aa), 45).astype(np.float32)
+
 
 def _to_numpy(rotmats, transl, betas, vertices) -> tuple[np.ndarray, ...]:
     """One decoded batch as SampledHands' arrays (betas zero-padded to NUM_BETAS_OUT)."""
@@ -105,6 +115,20 @@ class GraspSampler:
         if len(obj.center_idx) != m.o_enc.num_patches or obj.patch_idx.shape[1] != m.o_enc.patch_size:
             raise InputError("the object's patches do not match the weights' config")
 
+    def _turned_back(self, rot, rotmats, betas, vertices):
+        """Hands decoded in the frame turned by rot (3, 3) moved back by its inverse: the root
+        rotation becomes rot^T @ R_root, and the translation the one that lays the hand so posed
+        (at zero translation) on the turned-back vertices (their mean offset; the hand layer
+        turns about its root joint, not the origin). -> rotmats, transl (B, 3), vertices."""
+        import torch
+
+        rotmats = rotmats.clone()
+        rotmats[:, 0] = rot.T @ rotmats[:, 0]
+        back = vertices @ rot  # row vectors: v -> rot^T v
+        posed = self.hand_model(rotmats=rotmats, betas=betas, transl=torch.zeros_like(back[:, 0])).vertices
+        transl = (back - posed).mean(dim=1)
+        return rotmats, transl, posed + transl[:, None]
+
     def _within_limits(self, rotmats):
         """(B, 16, 3, 3) decoded rotations with every finger joint projected into the hand's
         anatomical limits (its angles about the joint's flexion, abduction and twist axes
@@ -131,10 +155,14 @@ class GraspSampler:
         out[outside, 1:] = fixed
         return out
 
-    def sample(self, obj, region, num_grasps: int, seed: int = 0, mask_region: bool = False) -> SampledHands:
+    def sample(self, obj, region, num_grasps: int, seed: int = 0, mask_region: bool = False,
+               turn: np.ndarray | None = None) -> SampledHands:
         """Decode `num_grasps` (K) grasps for one object and region.
 
         mask_region=True removes the region (all-False mask): the region-agnostic baseline.
+        turn (3, 3): the network sees the cloud turned by this rotation about the model-frame
+        origin (patches and region are point ids: grouping does not depend on the pose), and
+        the decoded hands are turned back onto the object as given.
         """
         import torch
 
@@ -142,6 +170,10 @@ class GraspSampler:
             raise InputError(f"-n/--num-grasps must be positive, got {num_grasps}")
         self.check_object(obj, region)
         points, neigh, centers, mask, region_points = self._object_tensors(obj, region)
+        rot = None
+        if turn is not None:
+            rot = torch.as_tensor(np.asarray(turn), dtype=points.dtype, device=self.device)
+            points, neigh, centers = points @ rot.T, neigh @ rot.T, centers @ rot.T
         if mask_region:
             mask, region_points = torch.zeros_like(mask), torch.zeros_like(region_points)
         gen = torch.Generator().manual_seed(int(seed))
@@ -156,5 +188,8 @@ class GraspSampler:
                 betas = decoded.betas[:, :nb] if decoded.betas is not None and nb else None
                 rotmats = self._within_limits(decoded.rotmats)
                 out = self.hand_model(rotmats=rotmats, betas=betas, transl=decoded.transl)
-                chunks.append(_to_numpy(rotmats, decoded.transl, betas, out.vertices))
+                transl, vertices = decoded.transl, out.vertices
+                if rot is not None:
+                    rotmats, transl, vertices = self._turned_back(rot, rotmats, betas, vertices)
+                chunks.append(_to_numpy(rotmats, transl, betas, vertices))
         return SampledHands(*(np.concatenate(parts) for parts in zip(*chunks)))

@@ -32,9 +32,11 @@ the object's resampled cloud alone (no mesh, no physics: 20-60 ms for 20 on the 
 
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
-fewer than K pass, the rest are filled with the failing samples that come closest
-(`screen_score`), so a run always returns K grasps; `ScreenResult.accepted` says how many
-passed.
+fewer than K of the M x K pass, `generate` decodes up to `redraws` further rounds of M x K
+(seeds of their own) and screens them after the first (`screen_hands(done=...)` resumes
+where the last round stopped); still short, the rest are filled with the failing samples
+that come closest (`screen_score`), so a run always returns K grasps;
+`ScreenResult.accepted` says how many passed.
 
 The limits and the default M are set in configs/screen.toml (`ScreenConfig`).
 
@@ -60,6 +62,7 @@ class ScreenConfig:
     configs/screen.toml."""
 
     oversample: int
+    redraws: int
     hold_oversample: int
     min_cr: float
     max_gap_m: float
@@ -72,6 +75,7 @@ class ScreenConfig:
 
 SETTINGS = ScreenConfig()
 DEFAULT_OVERSAMPLE = SETTINGS.oversample
+REDRAWS = SETTINGS.redraws
 HOLD_OVERSAMPLE = SETTINGS.hold_oversample
 MIN_CR = SETTINGS.min_cr
 MAX_GAP_M = SETTINGS.max_gap_m
@@ -209,10 +213,13 @@ def contact_opposition(signed: np.ndarray, nearest: np.ndarray, normals: np.ndar
 
 def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
                  region_point_ids: np.ndarray, keep: int, probe_ids: np.ndarray | None = None,
-                 faces: np.ndarray | None = None, closure: bool = False) -> ScreenResult:
+                 faces: np.ndarray | None = None, closure: bool = False,
+                 done: ScreenValues | None = None) -> ScreenResult:
     """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
     have passed: the same choice as checking all M first, at the cost of the hands it needs.
-    Values of hands never checked are NaN (and they do not pass)."""
+    Values of hands never checked are NaN (and they do not pass). done: the values of the
+    first hands from an earlier call on them (a further round of draws appended after
+    them): only the hands after those are checked."""
     from scipy.spatial import cKDTree
 
     points = np.asarray(points, dtype=np.float64)
@@ -221,7 +228,12 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
     count = len(vertices)
     values = ScreenValues(*(np.full(count, np.nan) for _ in range(6 if closure else 5)))
     names = ("cr", "gap", "depth", "overlap", "opposition") + (("epsilon",) if closure else ())
-    for start in range(0, count, keep):
+    first = 0
+    if done is not None:
+        first = len(done.cr)
+        for name in names:
+            getattr(values, name)[:first] = getattr(done, name)
+    for start in range(first, count, keep):
         part = screen_values(vertices[start:start + keep], thumb_pulp, points, normals, region_point_ids, tree,
                              probe, faces, closure)
         for name in names:

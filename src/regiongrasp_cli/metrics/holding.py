@@ -169,14 +169,16 @@ def grip_tester(settings: GripSettings) -> GripTester:
 
 
 def grip_values(vertices: np.ndarray, transforms: np.ndarray, setup: GripSetup, key: str,
-                obj: HoldingObject) -> dict:
+                obj: HoldingObject, stop_on_drop: bool = False) -> dict:
     """grip_held, grip_success and grip_max_cm of one posed hand: vertices (V, 3), its joint
-    transforms (16, 4, 4); the object's shape is cached by the tester under `key`."""
+    transforms (16, 4, 4); the object's shape is cached by the tester under `key`.
+    stop_on_drop: stop at the first direction that lets go (grip_success as without; the
+    other two then count only the directions tested)."""
     from regiongrasp_cli.physics.grip import hand_rig
 
     weights, axes, parents = setup.joints
     rig = hand_rig(vertices, weights, transforms, axes, parents, setup.settings.squeeze_rad)
-    res = grip_tester(setup.settings).test(rig, key, setup.shape, obj.volume)
+    res = grip_tester(setup.settings).test(rig, key, setup.shape, obj.volume, stop_on_drop=stop_on_drop)
     worst = max(res.displacement_cm.values())
     return {"grip_held": int(sum(res.held.values())), "grip_success": bool(res.success),
             "grip_max_cm": float(worst) if np.isfinite(worst) else None}
