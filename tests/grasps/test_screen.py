@@ -162,6 +162,13 @@ def test_a_further_round_resumes_from_the_values_of_the_first():
     resumed = screen_hands(poisoned, pulp, points, normals, region, keep, done=first.values)
     both = screen_hands(hands, pulp, points, normals, region, keep)
     assert resumed.kept.tolist() == both.kept.tolist() and resumed.accepted == both.accepted == keep
+    # A round followed by another need not fill up: the choice after the last is the same.
+    faces = np.array([[0, 1, 2], [3, 4, 5], [0, 2, 4]])  # with faces: overlaps counted for the fill-up
+    hasty = screen_hands(hands[:12], pulp, points, normals, region, keep, None, faces, fill_up=False)
+    assert np.isnan(hasty.values.overlap).sum() >= np.isnan(
+        screen_hands(hands[:12], pulp, points, normals, region, keep, None, faces).values.overlap).sum()
+    again = screen_hands(hands, pulp, points, normals, region, keep, None, faces, done=hasty.values)
+    assert again.kept.tolist() == screen_hands(hands, pulp, points, normals, region, keep, None, faces).kept.tolist()
     assert 1 < passing(screen_values(hands, np.array([0, 1]), points, normals, region)).sum() < 24
 
 

@@ -89,12 +89,14 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     per_round = len(sampled.vertices)
     rounds, result = 0, None
     while True:
+        last = rounds >= redraws or len(sampled.vertices) + per_round > MAX_DECODED
         start = time.perf_counter()
         result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
                               obj.sample.normals, region.point_ids, keep, sampler.hand_point_idx,
-                              np.asarray(asset.faces), closure=True, done=None if result is None else result.values)
+                              np.asarray(asset.faces), closure=True, done=None if result is None else result.values,
+                              fill_up=last)
         screen_s += time.perf_counter() - start
-        if result.accepted >= keep or rounds >= redraws or len(sampled.vertices) + per_round > MAX_DECODED:
+        if result.accepted >= keep or last:
             break
         rounds += 1
         start = time.perf_counter()

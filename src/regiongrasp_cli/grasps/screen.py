@@ -214,12 +214,13 @@ def contact_opposition(signed: np.ndarray, nearest: np.ndarray, normals: np.ndar
 def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarray, normals: np.ndarray,
                  region_point_ids: np.ndarray, keep: int, probe_ids: np.ndarray | None = None,
                  faces: np.ndarray | None = None, closure: bool = False,
-                 done: ScreenValues | None = None) -> ScreenResult:
+                 done: ScreenValues | None = None, fill_up: bool = True) -> ScreenResult:
     """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
     have passed: the same choice as checking all M first, at the cost of the hands it needs.
     Values of hands never checked are NaN (and they do not pass). done: the values of the
     first hands from an earlier call on them (a further round of draws appended after
-    them): only the hands after those are checked."""
+    them): only the hands after those are checked. fill_up False: a round that will be
+    followed by another skips the overlaps a fill-up needs (its fill-up is not used)."""
     from scipy.spatial import cKDTree
 
     points = np.asarray(points, dtype=np.float64)
@@ -241,7 +242,7 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
         if passing(values).sum() >= keep:
             break
     else:  # too few passed: the failures fill up by score, which needs the overlap of those it takes
-        if faces is not None:
+        if faces is not None and fill_up:
             faces = np.asarray(faces, dtype=np.int64)
             _overlaps_for_fill_up(values, keep, lambda ids: overlap_counts(
                 np.asarray(vertices[ids], dtype=np.float64), faces, points, probe))
