@@ -77,3 +77,33 @@ def test_cli_hold_refuses_a_point_cloud_before_writing(tmp_path):
     assert result.exit_code != 0
     assert "cloud.ply: --hold needs a triangle mesh" in result.output
     assert "Traceback" not in result.output and not out.exists()
+
+
+def test_hold_draws_rounds_of_the_screen_oversample_as_given_then_turned(random_weights):
+    from regiongrasp_cli.grasps.frames import redraw_turn
+    from regiongrasp_cli.grasps.generate import hold_draws, redraw_seed, round_draws
+    from regiongrasp_cli.grasps.sampler import GraspSampler
+    from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE
+    from regiongrasp_cli.points.prepare import prepare_object
+    from regiongrasp_cli.points.region import select_region
+
+    sampler = GraspSampler.load(random_weights, device="cpu")
+    obj = prepare_object(MUG)
+    region = select_region(obj, center=MUG_CENTRE)
+    calls = []
+    sample = sampler.sample
+
+    def recorded(o, r, num, seed=0, mask_region=False, turn=None):
+        calls.append((num, seed, turn))
+        return sample(o, r, num, seed=seed, mask_region=mask_region, turn=turn)
+
+    sampler.sample = recorded
+    drawn = hold_draws(sampler, obj, region, 2, 3 * DEFAULT_OVERSAMPLE + 1, seed=4)  # 3 full rounds and 2 draws
+    assert len(drawn.vertices) == 2 * (3 * DEFAULT_OVERSAMPLE + 1)
+    assert [c[0] for c in calls] == [2 * DEFAULT_OVERSAMPLE] * 3 + [2]
+    assert [c[1] for c in calls] == [4] + [redraw_seed(4, r) for r in (1, 2, 3)]
+    assert calls[0][2] is None and calls[3][2] is None  # as given, then long axis up, down, as given
+    np.testing.assert_allclose(calls[1][2], redraw_turn(obj.points_model, 1))
+    np.testing.assert_allclose(calls[2][2], redraw_turn(obj.points_model, 2))
+    second = round_draws(sampler, obj, region, 2 * DEFAULT_OVERSAMPLE, 4, 1)
+    np.testing.assert_allclose(drawn.vertices[2 * DEFAULT_OVERSAMPLE:4 * DEFAULT_OVERSAMPLE], second.vertices, atol=1e-3)

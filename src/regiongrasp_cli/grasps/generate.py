@@ -74,13 +74,41 @@ def redraw_seed(seed: int, round_: int) -> int:
     return int(np.random.SeedSequence([int(seed), round_, REDRAW_STREAM]).generate_state(1)[0])
 
 
+def round_draws(sampler: GraspSampler, obj, region, num: int, seed: int, round_: int) -> SampledHands:
+    """Round `round_` of a run's draws, `num` of them: round 0 with the run's seed on the object
+    as given; a further round r with `redraw_seed(seed, r)` on the object turned by
+    `frames.redraw_turn` (the hands turned back)."""
+    from regiongrasp_cli.grasps.frames import redraw_turn
+
+    if round_ == 0:
+        return sampler.sample(obj, region, num, seed=seed)
+    return sampler.sample(obj, region, num, seed=redraw_seed(seed, round_), turn=redraw_turn(obj.points_model, round_))
+
+
+def _joined(a: SampledHands, b: SampledHands) -> SampledHands:
+    return SampledHands(*(np.concatenate([x, y]) for x, y in zip(
+        (a.rotmats, a.transl, a.betas, a.vertices), (b.rotmats, b.transl, b.betas, b.vertices))))
+
+
+def hold_draws(sampler: GraspSampler, obj, region, num_grasps: int, oversample: int, seed: int) -> SampledHands:
+    """--hold's oversample x N candidates (N = num_grasps): rounds of the screen's default
+    oversample x N draws (`round_draws`: the object as given, then turned), the last one cut."""
+    total = oversample * num_grasps
+    per_round = min(DEFAULT_OVERSAMPLE, oversample) * num_grasps
+    out = round_draws(sampler, obj, region, per_round, seed, 0)
+    r = 0
+    while len(out.vertices) < total:
+        r += 1
+        out = _joined(out, round_draws(sampler, obj, region, min(per_round, total - len(out.vertices)), seed, r))
+    return out
+
+
 def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: int, seed: int,
               redraws: int = REDRAWS) -> tuple[SampledHands, dict]:
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did.
     While fewer than `keep` have passed, up to `redraws` further rounds of as many draws as
     the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
     `limits.MAX_DECODED` in all) are decoded, appended and screened."""
-    from regiongrasp_cli.grasps.frames import redraw_turn
     from regiongrasp_cli.grasps.screen import screen_hands
     from regiongrasp_cli.limits import MAX_DECODED
 
@@ -100,11 +128,7 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
             break
         rounds += 1
         start = time.perf_counter()
-        more = sampler.sample(obj, region, per_round, seed=redraw_seed(seed, rounds),
-                              turn=redraw_turn(obj.points_model, rounds))
-        sampled = SampledHands(*(np.concatenate([a, b]) for a, b in zip(
-            (sampled.rotmats, sampled.transl, sampled.betas, sampled.vertices),
-            (more.rotmats, more.transl, more.betas, more.vertices))))
+        sampled = _joined(sampled, round_draws(sampler, obj, region, per_round, seed, rounds))
         decode_s += time.perf_counter() - start
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
@@ -162,7 +186,10 @@ def grasp_set_for(
 
         _check_hold_hand(sampler)
         check_hold_object(obj)  # before sampling: a point cloud is refused at once
-    sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
+    if hold:
+        sampled = hold_draws(sampler, obj, region, options.num_grasps, oversample, seed)
+    else:
+        sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)
     network_s = time.perf_counter() - start
     screen_meta = {}
     if hold:

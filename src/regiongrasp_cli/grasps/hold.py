@@ -3,7 +3,9 @@
 The screen (`grasps.screen`) judges a hand on the resampled cloud alone; whether the hand
 would hold the object is the grip test's question (`physics.grip`: the articulated hand
 squeezes, gravity from each of six directions in turn). With `hold`, `generate` decodes
-`oversample` x N candidates, screens them N at a time in draw order, grip-tests those that
+`oversample` x N candidates (`generate.hold_draws`: rounds of the screen's default
+oversample x N, the object as given and then turned, as the screen's further rounds),
+screens them N at a time in draw order, grip-tests those that
 pass the screen in draw order (stopping at the first direction that lets the object go),
 and stops once N have held. The kept grasps are the held ones first, in draw order; short
 of N, the screened candidates that did not hold follow (draw order), then the closest of the
