@@ -12,6 +12,7 @@ from regiongrasp_cli.errors import InputError
 
 MAX_GRASPS = 10_000          # -n per mesh and region
 MAX_DECODED = 100_000        # -n x --oversample latent samples decoded for one region
+MAX_REDRAWN = 16_384         # the screen's further rounds stop before a region's draws pass this (150 MB of hands)
 MAX_THREADS = 256            # --threads
 MAX_SEED = 2**32 - 1         # --seed (numpy's and torch's generators take 32-bit seeds)
 MAX_POINTS = 100_000         # --num-points of a resampled cloud

@@ -315,3 +315,15 @@ def test_a_run_short_of_passing_grasps_warns_with_its_mesh_and_region():
         warnings.simplefilter("error")
         _warn_if_screen_fell_short({"kept_passing": 20, "drawn": 160}, 20, "mug.obj, vertex 3")
         _warn_if_screen_fell_short(None, 20, "the no-region baseline")
+
+
+def test_further_rounds_stop_within_the_draw_bound(random_weights, monkeypatch):
+    """A region's draws stay within limits.MAX_REDRAWN: a run whose next round would pass it
+    fills up instead (the random weights never pass)."""
+    import regiongrasp_cli.limits as limits
+
+    sampler = GraspSampler.load(random_weights, device="cpu")
+    regions = [RegionRequest(center=(0.0, -0.04, 0.045))]
+    monkeypatch.setattr(limits, "MAX_REDRAWN", 30)  # 12 a round: 24 fit, 36 would not
+    run = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
+    assert run.meta["screen"]["drawn"] == 24 and run.meta["screen"]["redraws"] == 1

@@ -108,16 +108,16 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did.
     While fewer than `keep` have passed, up to `redraws` further rounds of as many draws as
     the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
-    `limits.MAX_DECODED` in all) are decoded, appended and screened."""
+    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened."""
     from regiongrasp_cli.grasps.screen import screen_hands
-    from regiongrasp_cli.limits import MAX_DECODED
+    from regiongrasp_cli.limits import MAX_REDRAWN
 
     asset = sampler.asset
     screen_s = decode_s = 0.0
     per_round = len(sampled.vertices)
     rounds, result = 0, None
     while True:
-        last = rounds >= redraws or len(sampled.vertices) + per_round > MAX_DECODED
+        last = rounds >= redraws or len(sampled.vertices) + per_round > MAX_REDRAWN
         start = time.perf_counter()
         result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
                               obj.sample.normals, region.point_ids, keep, sampler.hand_point_idx,
