@@ -186,7 +186,6 @@ def grasp_set_for(
 
         _check_hold_hand(sampler)
         check_hold_object(obj)  # before sampling: a point cloud is refused at once
-    if hold:
         sampled = hold_draws(sampler, obj, region, options.num_grasps, oversample, seed)
     else:
         sampled = sampler.sample(obj, region, options.num_grasps * oversample, seed=seed, mask_region=options.mask_region)

@@ -66,7 +66,8 @@ class _MeasuredCandidates:
         import shutil
         import tempfile
 
-        from regiongrasp_cli.metrics.holding import GripSetup, hand_transforms, holding_object, open_hand_joints
+        from regiongrasp_cli.metrics.holding import (GripSetup, forget_objects, hand_transforms, held_object_keys,
+                                                     holding_object, open_hand_joints)
         from regiongrasp_cli.metrics.shapes import convex_parts
         from regiongrasp_cli.rundir.read import load_run
         from regiongrasp_cli.rundir.write import write_measurable
@@ -82,7 +83,9 @@ class _MeasuredCandidates:
             raise InputError(f"--hold cannot grip-test these hands: {why}")
         shape = convex_parts(self.run, False)
         self.setup = GripSetup(open_hand_joints(), shape, settings)
-        self.object = holding_object(self.run.object_key, self.run.object_vertices, self.run.object_faces, shape)
+        key = self.run.object_key
+        forget_objects(held_object_keys() - {key})  # one mesh at a time: a batch runs a mesh's regions in turn
+        self.object = holding_object(key, self.run.object_vertices, self.run.object_faces, shape)
 
     def holds(self, k: int) -> bool:
         """Whether candidate k of these holds in all six directions (stops at the first drop)."""
