@@ -329,3 +329,22 @@ def test_give_up_after_stops_an_object_without_grasps(hand, scenes):
     assert len(synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], replace(ok, give_up_after=4))
                .candidates["failed"]) == len(synthesise_object(scenes["sphere"], hand, [_sphere().convex_hull], ok)
                                              .candidates["failed"])
+
+
+def test_families_keeps_those_families_in_order_and_names_a_bad_one(tmp_path):
+    from regiongrasp_cli.errors import InputError
+    from regiongrasp_cli.objects.library import parse_id
+    from regiongrasp_cli.synth.job import SynthJob, plan_job
+    from regiongrasp_cli.synth.library import object_ids
+
+    first = object_ids("train")[:60]
+    plan = plan_job(SynthJob(out=tmp_path / "d", objects=60, families=("mug", "stone")))
+    assert plan.object_ids == [i for i in first if parse_id(i)[0] in ("mug", "stone")]
+    assert {parse_id(i)[0] for i in plan.object_ids} == {"mug", "stone"}
+    with pytest.raises(InputError, match="no library family 'mugs'"):
+        plan_job(SynthJob(out=tmp_path / "d", objects=60, families=("mugs",)))
+    with pytest.raises(InputError, match="none of the run's objects"):
+        plan_job(SynthJob(out=tmp_path / "d", objects=60, families=("wrench",)))
+    with pytest.raises(InputError, match="--mesh-dir"):
+        plan_job(SynthJob(out=tmp_path / "d", families=("mug",), mesh_dir=tmp_path))
+    assert not (tmp_path / "d").exists()

@@ -20,6 +20,7 @@ def synth(
     mesh_dir: Annotated[Optional[Path], typer.Option("--mesh-dir", metavar="DIR", help="Synthesise on your own meshes instead of the library's: each mesh file in DIR (OBJ, PLY, STL, OFF, GLB, GLTF) is one object named by its file stem, made a closed solid as library objects are and copied into the dataset (meshes/, listed in the manifest). A file that is not a usable mesh stops the run before anything is written, naming it. Not with --split.", show_default=False)] = None,
     units: Annotated[Optional[str], typer.Option("--units", help="With --mesh-dir: units of the mesh files, m, cm or mm [default: m].", show_default=False)] = None,
     objects: Annotated[int, typer.Option("--objects", "-k", help="Use the first K objects of the split, or of --mesh-dir's meshes by file name (0 = all).")] = 0,
+    families: Annotated[Optional[str], typer.Option("--families", help="Only the objects of these library families (comma-separated, e.g. mug,hammer) among the first K; objects keep their own seeds, so a run on fewer families makes the same grasps for the objects it has.", show_default=False)] = None,
     grasps_per_object: Annotated[int, typer.Option("--grasps-per-object", "-m", help="Accepted grasps wanted per object.")] = 40,
     shard: Annotated[str, typer.Option("--shard", help="Work on shard i of n ('i/n'): objects i, i+n, i+2n, ...")] = "0/1",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the whole run (each object's randomness derives from it).")] = 0,
@@ -45,6 +46,7 @@ def synth(
         batch_size=batch_size, steps=steps, targets_per_object=targets_per_object,
         max_candidates_factor=max_candidates_factor, give_up_after=give_up_after, betas_std=betas_std, poses=poses,
         threads=threads, mesh_dir=mesh_dir, units=units,
+        families=tuple(f.strip() for f in families.split(",") if f.strip()) if families is not None else (),
         command="regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
     ))
     console = err_console()

@@ -19,7 +19,8 @@ class SynthJob:
     shard: 'i/n'; poses: P > 0 replaces each of the objects by its P seeded resting poses
     (`<id>@p0` .. `<id>@p<P-1>`, `objects.poses`: the object set down on a table, rotated
     about z), so the data covers lying objects; 0 keeps the objects as modelled; threads: torch's threads (None leaves torch's setting); command: recorded in
-    the manifest. mesh_dir: a folder of the user's meshes to synthesise on instead of the
+    the manifest. families: only the objects of these library families (of the first K).
+    mesh_dir: a folder of the user's meshes to synthesise on instead of the
     library's split (`synth.meshdir`; objects then counts its meshes in file-name order),
     their coordinates in `units` (m, cm or mm; None: m)."""
 
@@ -38,6 +39,7 @@ class SynthJob:
     poses: int = 0
     threads: int | None = 1
     command: str = "regiongrasp synth"
+    families: tuple[str, ...] = ()  # library families to keep (of the first K objects); () keeps all
     mesh_dir: Path | None = None
     units: str | None = None
 
@@ -64,6 +66,8 @@ class SynthJob:
             raise InputError(f"--betas-std must be non-negative, got {self.betas_std}")
         if self.mesh_dir is not None and self.split is not None:
             raise InputError("--split picks library objects; it does not go with --mesh-dir")
+        if self.mesh_dir is not None and self.families:
+            raise InputError("--families picks library objects; it does not go with --mesh-dir")
         if self.mesh_dir is None and self.units is not None:
             raise InputError("--units goes with --mesh-dir (the library's objects are in metres)")
         out = Path(self.out)
@@ -120,6 +124,8 @@ def plan_job(job: SynthJob) -> SynthPlan:
         if job.objects > len(ids):
             raise InputError(f"--objects {job.objects}: {source} has only {len(ids)} objects")
         ids = ids[:job.objects]
+    if job.families:
+        ids = _of_families(ids, job.families)
     if job.poses:
         ids = posed_ids(ids, job.poses)
     config = SynthConfig(
@@ -134,6 +140,20 @@ def plan_job(job: SynthJob) -> SynthPlan:
     if job.mesh_dir is not None:
         made.update(mesh_dir=str(job.mesh_dir), units=job.units or "m")
     return SynthPlan(job, ids, shard, config, made, meshes)
+
+
+def _of_families(ids: list[str], families: tuple[str, ...]) -> list[str]:
+    """The ids of `families`, in order; InputError naming a family the library lacks."""
+    from regiongrasp_cli.objects.library import all_families, parse_id
+
+    known = all_families()
+    unknown = [f for f in families if f not in known]
+    if unknown:
+        raise InputError(f"--families: no library family {unknown[0]!r} (known: {', '.join(known)})")
+    kept = [i for i in ids if parse_id(i)[0] in families]
+    if not kept:
+        raise InputError(f"--families {','.join(families)}: none of the run's objects is of these families")
+    return kept
 
 
 def posed_ids(ids: list[str], poses: int) -> list[str]:
