@@ -173,3 +173,26 @@ def test_so3_training_runs_and_is_deterministic(tiny_dataset, hand_spec, tmp_pat
 def test_bad_rotation_settings_are_refused(override, needle):
     with pytest.raises(InputError, match=needle):
         load_config("cpu", [override])
+
+
+def test_bank_tokens_come_back_from_the_cache_exactly(tiny_dataset, hand_spec, tmp_path):
+    """The rotated copies' tokens are kept in the user cache: a second trainer with the same
+    frozen O-Enc, objects and bank reads them back unchanged; a broken file is rebuilt."""
+    from regiongrasp_cli.resources import cache_dir
+
+    import numpy as np
+
+    for name in "abcd":
+        (tmp_path / name).mkdir()
+    first = _frozen(tmp_path / "a", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
+    files = list((cache_dir() / "tokens").glob("*.npy"))
+    assert len(files) == 1
+    np.save(files[0], first.bank_tokens.numpy() + 1)  # what the cache holds is what is used
+    marked = _frozen(tmp_path / "d", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
+    assert torch.equal(marked.bank_tokens, first.bank_tokens + 1)
+    files[0].write_bytes(b"not an npy file")
+    rebuilt = _frozen(tmp_path / "b", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
+    assert torch.equal(rebuilt.bank_tokens, first.bank_tokens)
+    again = _frozen(tmp_path / "c", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
+    assert torch.equal(again.bank_tokens, first.bank_tokens)
+    assert len(list((cache_dir() / "tokens").glob("*"))) == 1  # rebuilt in place, no temp file left

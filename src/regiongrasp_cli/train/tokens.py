@@ -33,10 +33,23 @@ def load_bundled_o_enc(model: RegionGraspCVAE) -> str:
 def cached_tokens(model: RegionGraspCVAE, objects: ObjectTable, device: torch.device,
                   rotations: torch.Tensor | None = None) -> torch.Tensor:
     """O-Enc tokens of every object as stored, (K, G, C), or of every rotated copy when
-    `rotations` (K, Q, 3, 3) is given, (K, Q, G, C). O-Enc is put in eval mode."""
+    `rotations` (K, Q, 3, 3) is given, (K, Q, G, C). O-Enc is put in eval mode. The rotated
+    copies' tokens (minutes for a large dataset) are kept in the user cache
+    (`resources.cache_dir()/tokens/`), keyed by the O-Enc's weights, the objects and the
+    rotations, so a resumed run or a later stage with the same frozen O-Enc reads them back."""
     model.o_enc.eval()
     if rotations is None:
         return _encode(model, objects.neighborhoods, objects.centers, device)
+    key = _bank_key(model, objects, rotations)
+    tokens = _load_bank(key)
+    if tokens is None:
+        tokens = _encode_bank(model, objects, device, rotations).cpu()
+        _save_bank(key, tokens)
+    return tokens.to(device)
+
+
+def _encode_bank(model: RegionGraspCVAE, objects: ObjectTable, device: torch.device,
+                 rotations: torch.Tensor) -> torch.Tensor:
     k, q = rotations.shape[:2]
     rot = rotations.reshape(k * q, 3, 3)
     obj = torch.arange(k * q) // q  # copy i is object i // Q turned by rot[i]
@@ -54,3 +67,53 @@ def _encode(model: RegionGraspCVAE, neighborhoods: torch.Tensor, centers: torch.
     out = [model.object_tokens(neighborhoods[i : i + CHUNK].to(device), centers[i : i + CHUNK].to(device))
            for i in range(0, len(centers), CHUNK)]
     return torch.cat(out)
+
+
+def _bank_key(model: RegionGraspCVAE, objects: ObjectTable, rotations: torch.Tensor) -> str:
+    import hashlib
+
+    h = hashlib.sha256(b"o-enc-bank/1")
+    for name, t in sorted(model.o_enc.state_dict().items()):
+        h.update(name.encode())
+        h.update(t.detach().to("cpu", torch.float32).contiguous().numpy().tobytes())
+    for t in (objects.neighborhoods, objects.centers, rotations):
+        h.update(str(tuple(t.shape)).encode())
+        h.update(t.detach().to("cpu", torch.float32).contiguous().numpy().tobytes())
+    return h.hexdigest()[:32]
+
+
+def _bank_path(key: str):
+    from regiongrasp_cli.resources import cache_dir
+
+    return cache_dir() / "tokens" / f"{key}.npy"
+
+
+def _load_bank(key: str) -> torch.Tensor | None:
+    import numpy as np
+
+    try:
+        path = _bank_path(key)
+        if not path.is_file():
+            return None
+        return torch.from_numpy(np.load(path, allow_pickle=False))
+    except (OSError, ValueError, InputError):
+        return None  # a damaged or unreachable cache is rebuilt
+
+
+def _save_bank(key: str, tokens: torch.Tensor) -> None:
+    import os
+
+    import numpy as np
+
+    try:
+        path = _bank_path(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (OSError, InputError):
+        return  # a cache that cannot be written only costs time
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            np.save(f, tokens.numpy(), allow_pickle=False)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
