@@ -53,3 +53,19 @@ def test_assemble_keeps_only_grasps_that_hold_when_rechecked(synth_folder, tmp_p
 def test_recheck_folder_refuses_what_is_not_a_synth_folder(tmp_path):
     with pytest.raises(InputError, match="not a synth folder"):
         recheck_folder(tmp_path)
+
+
+def test_recheck_shards_split_the_object_files(synth_folder, tmp_path):
+    import shutil
+
+    src0, geometry = synth_folder
+    src = tmp_path / "two"
+    shutil.copytree(src0, src, ignore=shutil.ignore_patterns("recheck"))
+    first = next((src / "objects").glob("*.npz"))
+    shutil.copy(first, src / "objects" / "zz-second.npz")
+    out, _, done = recheck_folder(src, geometry=geometry, shard=(1, 2))
+    assert done and [oid for oid, *_ in out] == ["zz-second"]
+    assert [p.stem for p in (src / "recheck").glob("*.npz")] == ["zz-second"]
+    out, now, done = recheck_folder(src, geometry=geometry, shard=(0, 2))
+    assert done and [oid for oid, *_ in out] == [first.stem] and now == 2
+    assert sorted(p.stem for p in (src / "recheck").glob("*.npz")) == sorted([first.stem, "zz-second"])

@@ -106,15 +106,18 @@ def kept_rows(accepted: dict, checked: dict, config: FilterConfig) -> np.ndarray
 
 
 def recheck_folder(src: Path, config: FilterConfig = FilterConfig(), geometry=None,
-                   progress: Callable | None = None, budget_s: float | None = None):
+                   progress: Callable | None = None, budget_s: float | None = None,
+                   shard: tuple[int, int] = (0, 1)):
     """Re-check every object file of `src` not yet re-checked (resumable); stops starting new
-    objects after `budget_s` seconds. -> (list of (object id, accepted, checked), rows
-    simulated now, whether every object is done). progress(done, total, object_id)."""
+    objects after `budget_s` seconds; `shard` (i, n): only object files i, i+n, ... (in name
+    order), so n processes can share the work. -> (list of (object id, accepted, checked),
+    rows simulated now, whether every object of the shard is done). progress(done, total,
+    object_id)."""
     from regiongrasp_cli.hand import HandModel, load_hand
     from regiongrasp_cli.synth import library
     from regiongrasp_cli.synth.run import load_object_result
 
-    files = _object_files(src)
+    files = _object_files(src)[shard[0]::shard[1]]
     geometry = geometry or library.object_geometry
     hand_id = json.loads((Path(src) / "settings.json").read_text()).get("hand_id", "")
     model = HandModel(load_hand("open"))
