@@ -14,6 +14,7 @@ from regiongrasp_cli.model.weights import load_o_enc_into
 from regiongrasp_cli.train.dataset import ObjectTable
 
 CHUNK = 32  # objects encoded at once
+MAX_WIDTH = 4096  # the largest token width a cached bank may declare
 
 
 def load_bundled_o_enc(model: RegionGraspCVAE) -> str:
@@ -41,7 +42,7 @@ def cached_tokens(model: RegionGraspCVAE, objects: ObjectTable, device: torch.de
     if rotations is None:
         return _encode(model, objects.neighborhoods, objects.centers, device)
     key = _bank_key(model, objects, rotations)
-    tokens = _load_bank(key)
+    tokens = _load_bank(key, (rotations.shape[0], rotations.shape[1], objects.centers.shape[1]))
     if tokens is None:
         tokens = _encode_bank(model, objects, device, rotations).cpu()
         _save_bank(key, tokens)
@@ -88,14 +89,25 @@ def _bank_path(key: str):
     return cache_dir() / "tokens" / f"{key}.npy"
 
 
-def _load_bank(key: str) -> torch.Tensor | None:
+def _load_bank(key: str, shape: tuple[int, int, int]) -> torch.Tensor | None:
+    """The cached (K, Q, G, C) float32 tokens, or None; the .npy header is checked against
+    (K, Q, G) first, so nothing of another size is allocated."""
     import numpy as np
+    from numpy.lib import format as npy
 
     try:
         path = _bank_path(key)
         if not path.is_file():
             return None
-        return torch.from_numpy(np.load(path, allow_pickle=False))
+        with open(path, "rb") as f:
+            version = npy.read_magic(f)
+            read = npy.read_array_header_1_0 if version == (1, 0) else npy.read_array_header_2_0
+            stored, fortran, dtype = read(f)
+            if (len(stored) != 4 or tuple(stored[:3]) != tuple(shape) or not 0 < stored[3] <= MAX_WIDTH
+                    or fortran or dtype != np.float32):
+                return None
+            f.seek(0)
+            return torch.from_numpy(npy.read_array(f, allow_pickle=False))
     except (OSError, ValueError, InputError):
         return None  # a damaged or unreachable cache is rebuilt
 
