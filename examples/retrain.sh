@@ -10,7 +10,8 @@
 #
 # Stages (model card): the O-Enc pretrained (Point-MAE) on 20 train-split meshes of each
 # library family; the CVAE trained on DATASET with that O-Enc frozen, every sample turned with
-# its object by one of 4 fixed random rotations per object; then fine-tuned with the
+# its object by one of 4 fixed random rotations per object, the KL weight ramped up over the
+# first 2000 steps (without the ramp the posterior collapsed); then fine-tuned with the
 # prior-sample terms (thumb on the region, no penetration, joints within limits, fingertips
 # on the object). Environment: PER_FAMILY (pretraining meshes a family, 20), PRETRAIN_STEPS
 # (default: pretrain.epochs of the config), STEPS1 / STEPS2 (the two training stages' steps).
@@ -55,7 +56,7 @@ run_stage pretrain o_enc.safetensors \
 run_stage stage1 model.safetensors \
     regiongrasp train --dataset "$data" --threads "$threads" --quiet \
     --set train.o_enc_init="$runs/pretrain/o_enc.safetensors" --set train.epochs=100 --max-steps "$steps1" \
-    --set train.val_every=1000 --set train.rotation=so3 --set train.rotation_bank=4
+    --set train.val_every=1000 --set train.rotation=so3 --set train.rotation_bank=4 --set loss.kl_warmup_steps=2000
 
 run_stage tune model.safetensors \
     regiongrasp train --dataset "$data" --threads "$threads" --quiet \

@@ -196,3 +196,14 @@ def test_bank_tokens_come_back_from_the_cache_exactly(tiny_dataset, hand_spec, t
     again = _frozen(tmp_path / "c", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
     assert torch.equal(again.bank_tokens, first.bank_tokens)
     assert len(list((cache_dir() / "tokens").glob("*"))) == 1  # rebuilt in place, no temp file left
+
+
+def test_kl_warmup_ramps_the_weight_and_rejects_negative_steps():
+    from regiongrasp_cli.train.config import LossConfig
+
+    lc = LossConfig(kl=0.02, kl_warmup_steps=100)
+    assert [lc.kl_at(s) for s in (0, 50, 100, 500)] == [0.0, 0.01, 0.02, 0.02]
+    assert LossConfig(kl=0.02).kl_at(0) == 0.02
+    assert load_config("cpu", ["loss.kl_warmup_steps=10"]).loss.kl_warmup_steps == 10
+    with pytest.raises(InputError, match="loss.kl_warmup_steps must be >= 0"):
+        load_config("cpu", ["loss.kl_warmup_steps=-1"])

@@ -31,11 +31,19 @@ class LossConfig:
     verts: float = 35.0
     edges: float = 30.0
     kl: float = 0.005
+    kl_warmup_steps: int = 0  # the KL weight ramps linearly from 0 to `kl` over these first steps (0: full from the start)
     penetration: float = 0.0  # x mean depth (m) of the H-Enc hand points inside the object cloud
     prior_region: float = 0.0  # x mean distance (m) of a prior sample's thumb pulp to the region
     prior_penetration: float = 0.0  # x mean depth (m) of a prior sample's H-Enc points inside the cloud
     prior_pose: float = 0.0  # x a prior sample's joint-limit excess (rad) + squared betas beyond 2 sd
     prior_contact: float = 0.0  # x mean distance (m) of a prior sample's two closest fingertips to the cloud
+
+    def kl_at(self, step: int) -> float:
+        """The KL weight at `step`: `kl`, ramped linearly from 0 over the first
+        `kl_warmup_steps` (KL annealing, against a posterior that collapses early)."""
+        if self.kl_warmup_steps <= 0:
+            return self.kl
+        return self.kl * min(1.0, step / self.kl_warmup_steps)
 
 
 @dataclass(frozen=True)
@@ -206,6 +214,8 @@ def validate(config: RunConfig) -> None:
         raise InputError(f"config train.rotation must be one of {', '.join(ROTATION_MODES)}, got {config.train.rotation!r}")
     if config.train.rotation_bank < 0:
         raise InputError("config train.rotation_bank must be >= 0 (0: a fresh rotation each time)")
+    if config.loss.kl_warmup_steps < 0:
+        raise InputError("config loss.kl_warmup_steps must be >= 0 (0: the full KL weight from the start)")
     for name in ("train.seed", "train.object_seed", "pretrain.seed"):
         section, key = name.split(".")
         check_seed(getattr(getattr(config, section), key), f"config {name}")

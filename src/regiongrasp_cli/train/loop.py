@@ -198,7 +198,7 @@ class Trainer:
         edges = edge_l1(pred, b["gt_vertices"], self.edges)
         kl = kl_standard_normal(out.mean, out.logvar)
         parts = {"verts": verts, "edges": edges, "kl": kl}
-        loss = lc.verts * verts + lc.edges * edges + lc.kl * kl
+        loss = lc.verts * verts + lc.edges * edges + lc.kl_at(self.step) * kl
         idx = self.hand.point_idx.to(self.device)
         if lc.penetration > 0:
             parts["penetration"] = penetration_loss(pred[:, idx], b["obj_points"], b["obj_normals"])
