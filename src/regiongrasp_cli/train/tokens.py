@@ -113,19 +113,14 @@ def _load_bank(key: str, shape: tuple[int, int, int]) -> torch.Tensor | None:
 
 
 def _save_bank(key: str, tokens: torch.Tensor) -> None:
-    import os
-
     import numpy as np
+
+    from regiongrasp_cli.outputs import atomic_path
 
     try:
         path = _bank_path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path, suffix=".npy") as tmp:
+            np.save(tmp, tokens.numpy(), allow_pickle=False)
     except (OSError, InputError):
-        return  # a cache that cannot be written only costs time
-    tmp = path.with_suffix(f".tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            np.save(f, tokens.numpy(), allow_pickle=False)
-        os.replace(tmp, path)
-    except OSError:
-        tmp.unlink(missing_ok=True)
+        pass  # a cache that cannot be written only costs time
