@@ -37,8 +37,13 @@ run_stage() {
         return
     fi
     if [ -e "$runs/$name/checkpoints/latest" ]; then
+        # A resumed run keeps its own config: pass everything but the --set overrides.
+        local kept=()
+        while [ $# -gt 0 ]; do
+            if [ "$1" = --set ]; then shift 2; else kept+=("$1"); shift; fi
+        done
         echo "$name: resuming"
-        "$@" --out "$runs/$name" --resume
+        "${kept[@]}" --out "$runs/$name" --resume
     else
         echo "$name: starting"
         "$@" --out "$runs/$name"
