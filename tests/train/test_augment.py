@@ -182,7 +182,7 @@ def test_bank_tokens_come_back_from_the_cache_exactly(tiny_dataset, hand_spec, t
 
     import numpy as np
 
-    for name in "abcd":
+    for name in "abcde":
         (tmp_path / name).mkdir()
     first = _frozen(tmp_path / "a", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
     files = list((cache_dir() / "tokens").glob("*.npy"))
@@ -190,6 +190,9 @@ def test_bank_tokens_come_back_from_the_cache_exactly(tiny_dataset, hand_spec, t
     np.save(files[0], first.bank_tokens.numpy() + 1)  # what the cache holds is what is used
     marked = _frozen(tmp_path / "d", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
     assert torch.equal(marked.bank_tokens, first.bank_tokens + 1)
+    np.save(files[0], first.bank_tokens.numpy()[:, :1])  # a bank of another shape is rebuilt
+    reshaped = _frozen(tmp_path / "e", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
+    assert torch.equal(reshaped.bank_tokens, first.bank_tokens)
     files[0].write_bytes(b"not an npy file")
     rebuilt = _frozen(tmp_path / "b", tiny_dataset, hand_spec, ["train.rotation_bank=3"])
     assert torch.equal(rebuilt.bank_tokens, first.bank_tokens)
