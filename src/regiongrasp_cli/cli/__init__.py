@@ -16,6 +16,7 @@ from regiongrasp_cli.cli.assemble import assemble
 from regiongrasp_cli.cli.generate import generate
 from regiongrasp_cli.cli.hand import hand
 from regiongrasp_cli.cli.info import info
+from regiongrasp_cli.cli.merge import merge
 from regiongrasp_cli.cli.metrics import metrics
 from regiongrasp_cli.cli.objects import objects_app
 from regiongrasp_cli.cli.pretrain import pretrain
@@ -60,7 +61,7 @@ def _root(
 
 # In pipeline order: what most users run first comes first in --help.
 COMMANDS = {"generate": generate, "region": region, "hand": hand, "objects": objects_app, "synth": synth,
-            "assemble": assemble, "pretrain": pretrain, "train": train, "metrics": metrics, "view": view, "render": render, "info": info}
+            "assemble": assemble, "merge": merge, "pretrain": pretrain, "train": train, "metrics": metrics, "view": view, "render": render, "info": info}
 
 
 def _register(target: typer.Typer, names) -> typer.Typer:

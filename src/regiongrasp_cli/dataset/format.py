@@ -158,11 +158,13 @@ def write_grasp_dataset(
     shard_size: int = 10000,
     object_clouds: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
     objects: dict[str, str] | None = None,
+    files: dict[str, Path] | None = None,
 ) -> Path:
     """Write a whole dataset folder at once, atomically (a temporary folder renamed into place).
 
     object_clouds: {object_id: (points (N, 3), normals (N, 3))}; objects: {object_id: mesh path
-    relative to `root`}."""
+    relative to `root`}; files: {path relative to `root`: a file copied there} (the meshes
+    `objects` lists)."""
     root = Path(root)
     if root.exists():
         raise InputError(f"dataset folder {root} already exists")
@@ -174,6 +176,12 @@ def write_grasp_dataset(
         for i, start in enumerate(range(0, max(m, 1), shard_size)):
             part = {k: column_dtype(k, v[start : start + shard_size]) for k, v in arrays.items()}
             atomic_savez(tmp / f"shard-{i:05d}.npz", part)
+        for rel, src in (files or {}).items():
+            dst = tmp / rel
+            if tmp.resolve() not in dst.resolve().parents:
+                raise InputError(f"dataset file {rel!r} would lie outside the folder")
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst)
         extra = {}
         if object_clouds:
             flat = {}
