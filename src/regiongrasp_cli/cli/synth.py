@@ -31,6 +31,8 @@ def synth(
     give_up_after: Annotated[int, typer.Option("--give-up-after", help="Stop an object that has no accepted grasp after this many candidates (0 = never; --max-candidates-factor still applies).")] = 0,
     poses: Annotated[int, typer.Option("--poses", help="Synthesise on each object in P seeded resting poses (ids <id>@p0..p<P-1>, lying objects); 0 = the objects as modelled.")] = 0,
     betas_std: Annotated[float, typer.Option("--betas-std", help="Hand shape variation: std of each shape coefficient drawn per candidate (0 = the template hand).")] = 0.0,
+    more_regions: Annotated[Optional[Path], typer.Option("--more-regions", metavar="SRC", help="Instead: grasps on new thumb regions for the objects of synth folder SRC that have fewer than --regions distinct regions, one grasp a region, with SRC's own synthesis settings; written to --out as a synth folder of its own (assemble it, then `regiongrasp merge` it with SRC's dataset). Not with the options that pick objects or change the synthesis.", show_default=False)] = None,
+    regions: Annotated[int, typer.Option("--regions", help="With --more-regions: distinct thumb regions wanted per object.")] = 20,
     threads: Annotated[int, typer.Option("--threads", help="Torch threads.")] = 1,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
     quiet: Quiet = False,
@@ -41,17 +43,31 @@ def synth(
     with the same options."""
     from regiongrasp_cli.synth.job import SynthJob, plan_job, run_job, summary_json
 
-    plan = plan_job(SynthJob(
-        out=out, split=split, objects=objects, grasps_per_object=grasps_per_object, shard=shard, seed=seed,
-        batch_size=batch_size, steps=steps, targets_per_object=targets_per_object,
-        max_candidates_factor=max_candidates_factor, give_up_after=give_up_after, betas_std=betas_std, poses=poses,
-        threads=threads, mesh_dir=mesh_dir, units=units,
-        families=tuple(f.strip() for f in families.split(",") if f.strip()) if families is not None else (),
-        command="regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth",
-    ))
+    command = "regiongrasp " + " ".join(sys.argv[1:]) if sys.argv else "regiongrasp synth"
+    if more_regions is not None:
+        given = {"--split": split is not None, "--mesh-dir": mesh_dir is not None, "--units": units is not None,
+                 "--objects": objects != 0, "--families": families is not None, "--grasps-per-object": grasps_per_object != 40,
+                 "--seed": seed != 0, "--batch-size": batch_size != 32, "--steps": steps is not None,
+                 "--targets": targets_per_object != 32, "--max-candidates-factor": max_candidates_factor != 4,
+                 "--give-up-after": give_up_after != 0, "--poses": poses != 0, "--betas-std": betas_std != 0.0}
+        clash = [name for name, g in given.items() if g]
+        if clash:
+            from regiongrasp_cli.errors import InputError
+
+            raise InputError(f"{clash[0]} does not go with --more-regions (the objects and settings are SRC's)")
+        summary = _more_regions(more_regions, out, regions, shard, threads, command, quiet)
+    else:
+        plan = plan_job(SynthJob(
+            out=out, split=split, objects=objects, grasps_per_object=grasps_per_object, shard=shard, seed=seed,
+            batch_size=batch_size, steps=steps, targets_per_object=targets_per_object,
+            max_candidates_factor=max_candidates_factor, give_up_after=give_up_after, betas_std=betas_std, poses=poses,
+            threads=threads, mesh_dir=mesh_dir, units=units,
+            families=tuple(f.strip() for f in families.split(",") if f.strip()) if families is not None else (),
+            command=command,
+        ))
+        with progress_bars(quiet) as bars:
+            summary = run_job(plan, progress=_object_bar(bars, f"synth shard {shard}") if bars else None)
     console = err_console()
-    with progress_bars(quiet) as bars:
-        summary = run_job(plan, progress=_object_bar(bars, f"synth shard {shard}") if bars else None)
     if json_out:
         print_json(summary_json(summary))
         return
@@ -61,6 +77,22 @@ def synth(
         console.print(f"  {name:8s} passed {r['passed']:6d} of {r['reached']:6d} reaching it "
                       f"({100 * r['rate_of_reached']:5.1f}%), {100 * r['rate_of_all']:5.1f}% of all")
     typer.echo(str(summary.out))
+
+
+def _more_regions(src: Path, out: Path, regions: int, shard: str, threads: int, command: str, quiet: bool):
+    """`--more-regions`: `synth.regions.run_new_regions` with the command's progress bar."""
+    import torch
+
+    from regiongrasp_cli.limits import check_threads
+    from regiongrasp_cli.synth.regions import run_new_regions
+    from regiongrasp_cli.synth.run import parse_shard
+
+    part = parse_shard(shard)
+    check_threads(threads)
+    torch.set_num_threads(threads)
+    with progress_bars(quiet) as bars:
+        return run_new_regions(src, out, regions, part, command,
+                               progress=_object_bar(bars, f"more regions, shard {shard}") if bars else None)
 
 
 def _object_bar(bars, label: str):

@@ -123,6 +123,8 @@ def run_synth(
     made: dict | None = None,
     progress=None,
     manifest_extra: Callable[[], dict] | None = None,
+    new_regions: dict | None = None,
+    settings_extra: dict | None = None,
 ) -> RunSummary:
     """Synthesise the shard's objects into `out` (resumable), then write its shard file and
     the manifest.
@@ -131,7 +133,9 @@ def run_synth(
     (mesh, convex parts, sdf grid) (without a grid, `Scene.build` makes one);
     progress(event, **info): optional callback ("object_start", "batch", "object_done");
     manifest_extra() -> more manifest keys, read when the manifest is written (e.g. the
-    "objects" of a mesh folder's dataset, `synth.meshdir.manifest_objects`).
+    "objects" of a mesh folder's dataset, `synth.meshdir.manifest_objects`); new_regions:
+    {id: `synthesise.NewRegions`} for objects that get grasps on new regions only
+    (`synth.regions`); settings_extra: more keys of settings.json (a resumed run must match).
     """
 
     from regiongrasp_cli.fitting.hand import FitHand
@@ -146,7 +150,7 @@ def run_synth(
     ids = shard_objects(object_ids, shard)
     hand = FitHand.from_asset(load_hand(hand_name))
     settings_path = out / "settings.json"
-    settings = {"format": FORMAT, "hand_id": hand.hand_id, "config": config.as_dict()}
+    settings = {"format": FORMAT, "hand_id": hand.hand_id, "config": config.as_dict(), **(settings_extra or {})}
     if settings_path.exists():
         before = json.loads(settings_path.read_text())
         if not same_settings(before, json.loads(json.dumps(settings))):
@@ -174,6 +178,7 @@ def run_synth(
         res = synthesise_object(
             scene, hand, parts, config,
             on_batch=(lambda a, c, oid=oid: progress("batch", object_id=oid, accepted=a, tried=c)) if progress else None,
+            new_regions=(new_regions or {}).get(oid),
         )
         save_object_result(path, res)
         results.append(res)

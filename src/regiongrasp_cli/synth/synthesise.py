@@ -67,6 +67,46 @@ class SynthConfig:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class NewRegions:
+    """Grasps on thumb regions an earlier run of the same config left without one
+    (`synth.regions`): have, the sample anchors that already have a grasp (never aimed at);
+    wanted, how many new distinct anchors to reach, one accepted grasp each."""
+
+    have: frozenset
+    wanted: int
+
+    def targets(self, scene, config: "SynthConfig") -> np.ndarray:
+        """(T',) anchors to aim at: the farthest-point targets past the earlier run's first
+        `targets_per_object` (spread between those) first, then that run's targets left
+        without a grasp; none of `have`."""
+        t = config.targets_per_object
+        fps = scene.target_ids(t + len(self.have) + 2 * self.wanted)
+        order = np.concatenate([fps[t:], fps[:t]])
+        return order[~np.isin(order, np.fromiter(self.have, np.int64, len(self.have)))]
+
+
+def config_from_dict(d: dict) -> "SynthConfig":
+    """The SynthConfig a settings.json's "config" records (`SynthConfig.as_dict`); options it
+    lacks take their defaults, and an option this version does not know is an InputError."""
+    import dataclasses
+
+    from regiongrasp_cli.errors import InputError
+
+    def build(cls, values: dict, where: str):
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - set(fields))
+        if unknown:
+            raise InputError(f"settings.json: unknown synth option {where}{unknown[0]}")
+        kw = {}
+        for name, value in values.items():
+            sub = fields[name].default_factory if fields[name].default_factory is not dataclasses.MISSING else None
+            kw[name] = build(type(sub()), value, f"{where}{name}.") if sub is not None and isinstance(value, dict) else value
+        return cls(**kw)
+
+    return build(SynthConfig, dict(d), "")
+
+
 @dataclass(frozen=True, eq=False)
 class ObjectResult:
     """accepted : dataset columns (see `dataset.format`) of the accepted grasps; candidates :
@@ -127,16 +167,23 @@ def optimise_chunks(bsz: int, first: int, chunk: int = OPTIM_CHUNK) -> list[tupl
     return [(0, bsz)]
 
 
-def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), on_batch=None) -> ObjectResult:
+def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), on_batch=None,
+                      new_regions: NewRegions | None = None) -> ObjectResult:
     """Synthesise up to `config.grasps_per_object` accepted grasps on one object.
 
     scene: `fitting.scene.Scene`; hand: `fitting.hand.FitHand`; parts: the object's convex
     parts (pybullet); on_batch(accepted_so_far, tried_so_far) is called after each batch.
+    new_regions: instead, up to `new_regions.wanted` grasps on as many anchors the earlier
+    run lacks (`NewRegions.targets`, one grasp each, a target leaving the cycle once it has
+    one; at most max(max_candidates_factor x wanted, give_up_after) candidates), from
+    generators seeded apart from the earlier run's.
     """
     t0 = time.perf_counter()
     optim_s = 0.0
-    m = config.grasps_per_object
-    targets = scene.target_ids(config.targets_per_object)  # (T,)
+    m = config.grasps_per_object if new_regions is None else new_regions.wanted
+    targets = scene.target_ids(config.targets_per_object) if new_regions is None else new_regions.targets(scene, config)
+    salt = "" if new_regions is None else ":regions"
+    covered: set[int] = set()  # with new_regions: the targets that got their grasp
     ntypes = len(hand.grasp_types)
     regions: dict[int, np.ndarray] = {}
     accepted = [empty_arrays(QUALITY_NAMES)]
@@ -144,10 +191,16 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
     cand_q: list[GraspQuality] = []
     holding = ObjectHolding.build(scene.object_id, scene.mesh, parts, hand.model, sdf=scene.sdf)
     max_cand = config.max_candidates_factor * m
+    if new_regions is not None:
+        max_cand = max(max_cand, config.give_up_after)
     batch = 0
     start = 0  # candidates optimised so far
     while n_acc < m and start < max_cand and not (config.give_up_after and n_acc == 0 and start >= config.give_up_after):
-        gen = torch.Generator().manual_seed(object_seed(config.seed, scene.object_id, batch))
+        if new_regions is not None:
+            targets = targets[~np.isin(targets, list(covered))]
+            if len(targets) == 0:
+                break
+        gen = torch.Generator().manual_seed(object_seed(config.seed, scene.object_id + salt, batch))
         # Optimise no more hands than needed: at the acceptance seen so far (at least 25%),
         # twice the expected need, within [4, batch_size]. Deterministic given the results,
         # so a resumed run makes the same choices.
@@ -159,7 +212,7 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
         gtype = (k // len(targets)) % ntypes
         target = torch.as_tensor(scene.sample_points[tid])
         normal = torch.as_tensor(scene.sample_normals[tid])
-        betas = candidate_betas(hand, config, scene.object_id, batch, bsz)  # (B, K) or None
+        betas = candidate_betas(hand, config, scene.object_id + salt, batch, bsz)  # (B, K) or None
         ini = initial_grasps(hand, scene.sdf, scene.centre, target, normal, gtype, gen, config.init, betas)
         prior = hand.type_poses[gtype]
         sealed = hand.sealed_faces.numpy()
@@ -199,8 +252,10 @@ def synthesise_object(scene, hand, parts, config: SynthConfig = SynthConfig(), o
                 q = check_grasp(v, t, float(jv[j]), float(sp[j]), scene, regions[a], hand.vertex_sets,
                                 sealed, holding, config.filters, simulate=config.simulate)
                 cand_q.append(q)
-                if q.accepted:
+                if q.accepted and not (new_regions is not None and a in covered):
                     keep.append((i, q, res.global_orient[j], pose[j], res.transl[j]))
+                    if new_regions is not None:
+                        covered.add(a)
         if keep:
             idx = [k[0] for k in keep]
             cols = {
