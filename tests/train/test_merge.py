@@ -18,11 +18,11 @@ from regiongrasp_cli.train.dataset import load_training_data
 from .conftest import euclidean_region, make_dataset
 
 
-def _mesh_dataset(root, extra_column: str | None = None, size=0.05):
+def _mesh_dataset(root, extra_column: str | None = None, size=0.05, seed=3):
     """Library-free grasps on one mesh the manifest lists (meshes/cube.obj)."""
     (root.parent / "meshes").mkdir(parents=True, exist_ok=True)
     trimesh.creation.box((size, size, size)).export(root.parent / "meshes" / "cube.obj")
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(seed)
     arrays = {"object_id": np.array(["cube"] * 4), "global_orient": rng.normal(size=(4, 3)),
               "hand_pose": rng.normal(size=(4, 45)), "betas": np.zeros((4, 10)), "transl": rng.normal(size=(4, 3)),
               "region_center": rng.normal(size=(4, 3)), "region_size": np.full(4, 4)}
@@ -58,7 +58,7 @@ def test_merge_keeps_every_row_and_the_common_columns(tmp_path):
 
 def test_merge_copies_the_meshes_a_manifest_lists(tmp_path):
     a = _mesh_dataset(tmp_path / "x" / "a", "epsilon")
-    b = _mesh_dataset(tmp_path / "y" / "b", "epsilon")
+    b = _mesh_dataset(tmp_path / "y" / "b", "epsilon", seed=4)
     merge_datasets([a, b], tmp_path / "m")
     manifest = json.loads((tmp_path / "m" / "manifest.json").read_text())
     assert manifest["objects"] == {"cube": "meshes/0/cube.obj"}
@@ -77,17 +77,19 @@ def test_merge_refuses_what_it_cannot_keep_apart(tmp_path):
     c = make_dataset(tmp_path / "c", num_grasps=4, hand_id="tiny-hand")  # clouds for its objects only
     with pytest.raises(InputError, match="'cube' has no cloud"):
         merge_datasets([a, c], tmp_path / "m")
+    with pytest.raises(InputError, match="are the same dataset"):
+        merge_datasets([a, a], tmp_path / "m")
     with pytest.raises(InputError, match="at least two"):
         merge_datasets([a], tmp_path / "m")
     assert not (tmp_path / "m").exists() and not list(tmp_path.glob(".m*"))
 
 
 def test_merge_command_writes_and_refuses_in_one_line(tmp_path):
-    a, b = make_dataset(tmp_path / "a", num_grasps=4), make_dataset(tmp_path / "b", num_grasps=4)
+    a, b = make_dataset(tmp_path / "a", num_grasps=4), make_dataset(tmp_path / "b", num_grasps=6)
     runner = CliRunner()
     res = runner.invoke(app, ["merge", str(a), str(b), "--out", str(tmp_path / "m")])
     assert res.exit_code == 0, res.output
-    assert read_grasp_dataset(tmp_path / "m").num_grasps == 8
+    assert read_grasp_dataset(tmp_path / "m").num_grasps == 10
     res = runner.invoke(app, ["merge", str(a), str(b), "--out", str(tmp_path / "m")])
     assert res.exit_code != 0 and "already exists" in res.output and "Traceback" not in res.output
     res = runner.invoke(app, ["merge", str(a), str(tmp_path / "nowhere"), "--out", str(tmp_path / "n")])

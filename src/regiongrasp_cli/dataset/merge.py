@@ -68,6 +68,13 @@ def merge_datasets(sources: list[str | os.PathLike], out: str | os.PathLike) -> 
         raise InputError(f"dataset folder {out} already exists")
     roots = [Path(s) for s in sources]
     datas = [read_grasp_dataset(r) for r in roots]
+    seen: dict[str, Path] = {}
+    for r, d in zip(roots, datas):
+        # the hash covers manifest and shards, not the meshes a manifest lists
+        key = str(r.resolve()) if d.manifest.get("objects") else d.dataset_hash
+        if key in seen:
+            raise InputError(f"{seen[key]} and {r} are the same dataset; each grasp would be there twice")
+        seen[key] = r
     hands = {str(d.manifest.get("hand_id", "")) for d in datas}
     if len(hands) != 1:
         raise InputError(f"the datasets hold different hands ({', '.join(sorted(hands))}); merge one hand at a time")
