@@ -136,9 +136,44 @@ def test_a_thumb_on_the_region_is_not_taken_off_it(sampled, monkeypatch):
 
     sampler, grasps = sampled
     monkeypatch.setattr(optimise, "optimise_grasps", away)
-    refined, info = refine_grasps(grasps, FitHand.from_asset(sampler.asset), RefineConfig())
+    from dataclasses import replace
+
+    # the thumb rule alone (a 2 cm shift also fails the screen, which keep_screened guards)
+    config = replace(RefineConfig(), keep_screened=False)
+    refined, info = refine_grasps(grasps, FitHand.from_asset(sampler.asset), config)
     on = info.terms_before["thumb"] <= CONTACT_M
     assert on.any() and (~on).any(), info.terms_before["thumb"]  # the fixture has both kinds
     assert (info.kept_sampled == on).all()
     np.testing.assert_array_equal(refined.transl[on], grasps.transl[on])
     assert not np.allclose(refined.transl[~on], grasps.transl[~on])
+
+
+@pytest.fixture(scope="module")
+def eight_on_the_mug(sampled):
+    """Eight screened grasps on the mug, seed 0: refining two of them (v17) loses the screen."""
+    sampler, _ = sampled
+    grasps = generate([MUG], [RegionRequest(center=MUG_CENTRE)], sampler, GenerateOptions(num_grasps=8, seed=0))[0][2]
+    return sampler, grasps
+
+
+@pytest.mark.parametrize("keep_screened", [True, False])
+def test_a_hand_that_passes_the_screen_still_passes_it_refined(eight_on_the_mug, keep_screened):
+    from dataclasses import replace
+
+    from regiongrasp_cli.fitting.hand import FitHand
+    from regiongrasp_cli.grasps.refine import screen_passing
+
+    sampler, grasps = eight_on_the_mug
+    config = replace(RefineConfig(), keep_screened=keep_screened)
+    refined, info = refine_grasps(grasps, FitHand.from_asset(sampler.asset), config)
+    was = screen_passing(grasps, grasps.vertices)
+    now = screen_passing(grasps, refined.vertices)
+    assert was.all()  # generate's screened grasps
+    if keep_screened:
+        assert now[was].all()
+        assert info.screen_kept.any()  # the rule had something to do here
+        assert np.array_equal(refined.hand_pose[info.screen_kept], grasps.hand_pose[info.screen_kept])
+        assert info.kept_sampled[info.screen_kept].all()
+    else:  # what the rule guards against: refined hands that no longer pass
+        assert not now.all()
+        assert not info.screen_kept.any()

@@ -336,7 +336,8 @@ def refiner(sampler: GraspSampler, config: "RefineConfig",
             start = time.perf_counter()
             last[:] = [grasps.obj, object_scene(grasps, config.penetration_points)]
             scene_s = time.perf_counter() - start
-        refined, _ = refine_grasps(grasps, hand, config, scene=last[1], on_step=on_step)
+        refined, _ = refine_grasps(grasps, hand, config, scene=last[1], on_step=on_step,
+                                   probe_ids=sampler.hand_point_idx)
         timing = {**refined.meta["timing_s"], "refine_sdf": round(scene_s, 4)}
         return replace(refined, meta={**refined.meta, "timing_s": timing})
 

@@ -26,7 +26,11 @@ Two phases:
    - the hand shape (betas) stays as sampled.
 
 A hand whose thumb pulp was within `tolerances.CONTACT_M` of its target and would end
-farther is returned as sampled too.
+farther is returned as sampled too, and so (`keep_screened`) is a hand that passes
+generate's screen (`grasps.screen.passing`, force closure included, on the resampled cloud)
+and would fail it refined: the energy's contact terms pull pads onto the surface without
+asking whether the contacts still oppose, and without this rule the refined hands of the
+benchmark lost force closure (test 91.5 -> 83.0 %, bundled v17).
 
 The energy says "touching, not inside": inside counts as distance 0 for the contact terms and
 is paid for by the penetration terms, and a hand floating off the object pays for every pad
@@ -64,7 +68,8 @@ class RefineConfig:
     of the optimiser, cosine-decayed; push_tolerance_m : depth a hand may keep before the
     push-out moves it; push_iterations : push-out passes; penetration_points : object points
     for object-into-hand penetration; project_limits : joints kept within their anatomical
-    limits at every step (hard bounds). Defaults: configs/refine.toml (its [weights] changes
+    limits at every step (hard bounds); keep_screened : a hand that passes the screen and
+    would fail it refined is returned as sampled. Defaults: configs/refine.toml (its [weights] changes
     some of configs/fitting.toml's, and says how they were chosen)."""
 
     steps: int
@@ -76,6 +81,7 @@ class RefineConfig:
     push_iterations: int
     penetration_points: int
     project_limits: bool
+    keep_screened: bool
 
     def __post_init__(self) -> None:
         if self.steps < 0:
@@ -93,7 +99,8 @@ class Refinement:
     terms; target_ids : (K,) the thumb target of each grasp (indices into the N points);
     push_m : (K,) how far the push-out moved each hand (0: it was not deeper than the
     tolerance); kept_sampled : (K,) bool, no step beat the sampled hand, or its thumb left
-    the region (it is returned as sampled); seconds : wall time (scene build included);
+    the region, or it passed the screen and the refined hand did not (it is returned as
+    sampled); screen_kept : (K,) bool, of those, the ones kept for the screen; seconds : wall time (scene build included);
     scene_seconds : of which building the SDF."""
 
     energy_before: np.ndarray
@@ -103,6 +110,7 @@ class Refinement:
     target_ids: np.ndarray
     push_m: np.ndarray
     kept_sampled: np.ndarray
+    screen_kept: np.ndarray
     steps: int
     seconds: float
     scene_seconds: float
@@ -116,6 +124,7 @@ class Refinement:
             "pushed_out": int((self.push_m > 0).sum()),
             "push_mean_m": mean(self.push_m),
             "kept_sampled": int(self.kept_sampled.sum()),
+            "kept_for_screen": int(self.screen_kept.sum()),
             "energy_mean_before": mean(self.energy_before),
             "energy_mean_after": mean(self.energy_after),
             "terms_mean_before": {k: mean(v) for k, v in self.terms_before.items()},
@@ -177,14 +186,28 @@ def push_out(vertices, sdf, tolerance: float | None = None, iterations: int | No
     return t
 
 
+def screen_passing(grasps: GraspSet, vertices: np.ndarray, probe_ids: np.ndarray | None = None) -> np.ndarray:
+    """(K,) bool: which of K hands (vertices (K, V, 3), model frame) on the grasps' object
+    and region pass generate's screen (`grasps.screen.passing`, force closure included);
+    probe_ids: the vertices whose depth is checked (None: all)."""
+    from regiongrasp_cli.grasps.screen import passing, screen_values
+
+    obj = grasps.obj
+    values = screen_values(vertices, grasps.vertex_sets["thumb_pulp"], obj.points_model, obj.sample.normals,
+                           grasps.region.point_ids, probe_ids=probe_ids, faces=grasps.faces, closure=True)
+    return passing(values)
+
+
 def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConfig(), scene=None,
-                  on_step=None) -> tuple[GraspSet, Refinement]:
+                  on_step=None, probe_ids: np.ndarray | None = None) -> tuple[GraspSet, Refinement]:
     """Refine every grasp of `grasps`; returns the refined set (its `unrefined` holds the input)
     and what the refinement did.
 
     hand : a `fitting.hand.FitHand` for the grasps' hand asset (built from the open hand when
     None); scene : a `fitting.scene.Scene` of the object in the model frame (built when None);
-    on_step(step, steps) : after each Adam step (`fitting.optimise.optimise_grasps`).
+    on_step(step, steps) : after each Adam step (`fitting.optimise.optimise_grasps`);
+    probe_ids : the hand vertices whose depth the screen checks (`keep_screened`; generate
+    passes the sampler's H-Enc points, as its screen does; None: all).
     """
     import torch
 
@@ -230,6 +253,17 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
 
     thumb_off = (before.terms["thumb"] <= CONTACT_M) & (res.terms["thumb"] > CONTACT_M)
     keep = (before.total <= res.energy) | thumb_off
+    screen_kept = torch.zeros_like(keep)
+    if config.keep_screened and config.steps > 0:
+        with torch.no_grad():
+            moved = hand.model(global_orient=res.global_orient, hand_pose=res.hand_pose, betas=betas,
+                               transl=res.transl).vertices.numpy()
+        candidates = np.flatnonzero(~keep.numpy())
+        if len(candidates):
+            was = screen_passing(grasps, grasps.vertices[candidates], probe_ids)
+            now = screen_passing(grasps, moved[candidates], probe_ids)
+            screen_kept[torch.as_tensor(candidates[was & ~now], dtype=torch.long)] = True
+        keep = keep | screen_kept
     go_r = torch.where(keep[:, None], go, res.global_orient)
     hp_r = torch.where(keep[:, None], hp, res.hand_pose)
     tr_r = torch.where(keep[:, None], tr, res.transl)
@@ -254,6 +288,7 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
         target_ids=tid,
         push_m=push.norm(dim=1).numpy(),
         kept_sampled=keep.numpy(),
+        screen_kept=screen_kept.numpy(),
         steps=config.steps,
         seconds=time.perf_counter() - t0,
         scene_seconds=scene_s,
