@@ -11,7 +11,8 @@ import torch
 from regiongrasp_cli.fitting.energies import segment_contact_energy
 from regiongrasp_cli.fitting.optimise import Adam
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate
-from regiongrasp_cli.grasps.refine import RefineConfig, object_scene, push_out, refine_grasps
+from regiongrasp_cli.grasps.pushout import push_out, sdf_query
+from regiongrasp_cli.grasps.refine import RefineConfig, object_scene, refine_grasps
 from regiongrasp_cli.grasps.sampler import GraspSampler
 from regiongrasp_cli.geometry.distance import signed_distance
 from regiongrasp_cli.objects.sdf import build_sdf_grid
@@ -120,7 +121,7 @@ def test_push_out_moves_only_deep_points_to_the_surface():
     blob = torch.randn(2, 30, 3, generator=torch.Generator().manual_seed(0)) * 0.003
     blob[0] += torch.tensor([RADIUS - 0.025, 0.0, 0.0])
     blob[1] += torch.tensor([0.0, RADIUS + 0.02, 0.0])
-    t = push_out(blob, grid, tolerance=0.002)
+    t = push_out(blob, sdf_query(grid), tolerance=0.002, iterations=8)
     assert torch.allclose(t[1], torch.zeros(3))
     moved = (blob[0] + t[0]).norm(dim=-1)  # distance from the sphere centre
     assert moved.min() >= RADIUS - 0.0025  # no point deeper than the tolerance (+ grid error)

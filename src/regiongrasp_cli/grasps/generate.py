@@ -26,7 +26,7 @@ from regiongrasp_cli import __version__
 from regiongrasp_cli.errors import InputError, RegionGraspWarning
 from regiongrasp_cli.grasps.result import GraspSet
 from regiongrasp_cli.grasps.sampler import GraspSampler, SampledHands
-from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, REDRAWS
+from regiongrasp_cli.grasps.screen import DEFAULT_OVERSAMPLE, MAX_DEPTH_M, PUSH_OUT_M, REDRAWS
 from regiongrasp_cli.points.crop import HAND_REACH_M
 
 if TYPE_CHECKING:
@@ -85,6 +85,10 @@ def round_draws(sampler: GraspSampler, obj, region, num: int, seed: int, round_:
     return sampler.sample(obj, region, num, seed=redraw_seed(seed, round_), turn=redraw_turn(obj.points_model, round_))
 
 
+def _subset(hands: SampledHands, ids: np.ndarray) -> SampledHands:
+    return SampledHands(hands.rotmats[ids], hands.transl[ids], hands.betas[ids], hands.vertices[ids])
+
+
 def _joined(a: SampledHands, b: SampledHands) -> SampledHands:
     return SampledHands(*(np.concatenate([x, y]) for x, y in zip(
         (a.rotmats, a.transl, a.betas, a.vertices), (b.rotmats, b.transl, b.betas, b.vertices))))
@@ -108,21 +112,28 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did.
     While fewer than `keep` have passed, up to `redraws` further rounds of as many draws as
     the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
-    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened."""
-    from regiongrasp_cli.grasps.screen import screen_hands
+    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened. Still short, the
+    first draws refused as sunk with the thumb on the region (as many as two rounds have, at
+    most) are pushed out (`pushed_out`) and their copies, appended after all draws, screened
+    too, a few at a time until enough pass."""
+    from regiongrasp_cli.grasps.pushout import pushed_out
+    from regiongrasp_cli.grasps.screen import MIN_CR, screen_hands
     from regiongrasp_cli.limits import MAX_REDRAWN
 
     asset = sampler.asset
-    screen_s = decode_s = 0.0
+    screen_s = decode_s = push_s = 0.0
     per_round = len(sampled.vertices)
     rounds, result = 0, None
+
+    def screened(hands, done, fill_up):
+        return screen_hands(hands.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model, obj.sample.normals,
+                            region.point_ids, keep, sampler.hand_point_idx, np.asarray(asset.faces), closure=True,
+                            done=done, fill_up=fill_up)
+
     while True:
         last = rounds >= redraws or len(sampled.vertices) + per_round > MAX_REDRAWN
         start = time.perf_counter()
-        result = screen_hands(sampled.vertices, asset.vertex_sets["thumb_pulp"], obj.points_model,
-                              obj.sample.normals, region.point_ids, keep, sampler.hand_point_idx,
-                              np.asarray(asset.faces), closure=True, done=None if result is None else result.values,
-                              fill_up=last)
+        result = screened(sampled, None if result is None else result.values, last and PUSH_OUT_M <= 0)
         screen_s += time.perf_counter() - start
         if result.accepted >= keep or last:
             break
@@ -130,14 +141,37 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
         start = time.perf_counter()
         sampled = _joined(sampled, round_draws(sampler, obj, region, per_round, seed, rounds))
         decode_s += time.perf_counter() - start
+    drawn = len(sampled.vertices)
+    source = np.zeros(0, np.int64)  # the draw each pushed copy (index drawn + j) was pushed from
+    if result.accepted < keep and PUSH_OUT_M > 0:
+        v = result.values
+        sunk = np.flatnonzero((v.depth > MAX_DEPTH_M) & (v.cr >= MIN_CR))[:2 * per_round]  # two rounds' worth at most
+        step = 4 * keep  # pushed and screened a few at a time, in draw order, until enough pass
+        for lo in range(0, max(len(sunk), 1), step):
+            start = time.perf_counter()
+            ids = sunk[lo:lo + step]
+            copies = pushed_out(_subset(sampled, ids), obj, sampler.hand_point_idx)
+            moved = np.flatnonzero(np.any(copies.transl != sampled.transl[ids], axis=1))
+            sampled, source = _joined(sampled, _subset(copies, moved)), np.concatenate([source, ids[moved]])
+            push_s += time.perf_counter() - start
+            start = time.perf_counter()
+            result = screened(sampled, result.values, lo + step >= len(sunk))
+            screen_s += time.perf_counter() - start
+            if result.accepted >= keep:
+                break
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
+    copy = kept >= drawn
+    kept = np.where(copy, source[np.clip(kept - drawn, 0, max(len(source) - 1, 0))], kept) if copy.any() else kept
     eps = result.values.epsilon
-    meta = {"drawn": len(result.passed), "redraws": rounds, "checked": int(np.isfinite(result.values.cr).sum()),
+    meta = {"drawn": drawn, "redraws": rounds,
+            **({"pushed_out": {"tried": len(source), "kept": np.flatnonzero(copy).tolist()}} if len(source) else {}),
+            "checked": int(np.isfinite(result.values.cr).sum()),
             **({} if eps is None else {"closure_checked": int(np.isfinite(eps).sum())}),
             "kept_passing": result.accepted,
             "sample_index": kept.tolist(),
-            "timing_s": {"screen": round(screen_s, 4), **({"redraw": round(decode_s, 4)} if rounds else {})}}
+            "timing_s": {"screen": round(screen_s, 4), **({"redraw": round(decode_s, 4)} if rounds else {}),
+                         **({"push_out": round(push_s, 4)} if push_s else {})}}
     return out, meta
 
 

@@ -9,7 +9,7 @@ Two phases:
 1. push-out (translation only, no hand-model evaluation): a hand with vertices deeper than
    `push_tolerance_m` inside the object is moved along the depth-weighted mean outward normal
    of its penetrating vertices (the SDF grid's gradient) by its deepest vertex's depth, a few
-   times, until no vertex is deeper than the tolerance (`push_out`). The network often places
+   times, until no vertex is deeper than the tolerance (`grasps.pushout`). The network often places
    the hand 1-3 cm inside a bottle or box; an optimiser started there spends its steps (and
    its momentum) pushing the hand out and overshoots, leaving it centimetres off the object.
 2. the energy phase: `fitting.optimise.optimise_grasps` on the synthesiser's energy
@@ -159,33 +159,6 @@ def thumb_targets(pulp_centres: np.ndarray, points: np.ndarray, region_ids: np.n
     return region_ids[d.argmin(1)]
 
 
-def push_out(vertices, sdf, tolerance: float | None = None, iterations: int | None = None, max_step: float = 0.03):
-    """Translations that move each hand out of the object until no vertex is deeper than
-    `tolerance` (metres), or `iterations` passes have run (None: `RefineConfig`'s).
-
-    vertices (K, Q, 3) torch; sdf an `objects.sdf.SDFGrid` with gradient -> (K, 3). Each pass
-    moves a hand along the depth-weighted mean outward normal of its vertices deeper than the
-    tolerance, by the deepest one's excess depth (at most `max_step`); hands already within
-    the tolerance do not move. Translation only: the posed vertices are moved, not re-posed.
-    """
-    import torch
-
-    from regiongrasp_cli.objects.sdf import query_sdf_normals
-
-    defaults = RefineConfig()
-    tolerance = defaults.push_tolerance_m if tolerance is None else tolerance
-    iterations = defaults.push_iterations if iterations is None else iterations
-    t = torch.zeros(vertices.shape[0], 3, dtype=vertices.dtype)
-    for _ in range(iterations):
-        sd, normal = query_sdf_normals(sdf, vertices + t[:, None])
-        excess = (-sd - tolerance).clamp(min=0.0)  # (K, Q)
-        if not bool((excess > 0).any()):
-            break
-        direction = torch.nn.functional.normalize((excess[..., None] * normal).sum(1), dim=-1)
-        t = t + direction * excess.max(1).values.clamp(max=max_step)[:, None]
-    return t
-
-
 def screen_passing(grasps: GraspSet, vertices: np.ndarray, probe_ids: np.ndarray | None = None) -> np.ndarray:
     """(K,) bool: which of K hands (vertices (K, V, 3), model frame) on the grasps' object
     and region pass generate's screen (`grasps.screen.passing`, force closure included);
@@ -212,6 +185,7 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
     import torch
 
     from regiongrasp_cli.fitting.optimise import evaluate, optimise_grasps
+    from regiongrasp_cli.grasps.pushout import push_out, sdf_query
 
     t0 = time.perf_counter()
     if hand is None:
@@ -242,7 +216,7 @@ def refine_grasps(grasps: GraspSet, hand=None, config: RefineConfig = RefineConf
         before = evaluate(hand, scene, rot0, hp, tr, target, normal, hp, weights, betas)
         push = torch.zeros_like(tr)
         if config.steps > 0:
-            push = push_out(f32(grasps.vertices)[:, hand.sets.query], scene.sdf, config.push_tolerance_m,
+            push = push_out(f32(grasps.vertices)[:, hand.sets.query], sdf_query(scene.sdf), config.push_tolerance_m,
                             config.push_iterations)
     res = optimise_grasps(hand, scene, go, hp, tr + push, target, normal, hp, weights, config.optim(), betas=betas,
                           on_step=on_step)

@@ -38,6 +38,13 @@ where the last round stopped); still short, the rest are filled with the failing
 that come closest (`screen_score`), so a run always returns K grasps;
 `ScreenResult.accepted` says how many passed.
 
+When even the further rounds leave `generate` short, the draws refused as sunk (with the
+thumb on the region) are moved back out of the object by translation alone, until no
+checked vertex is deeper than `PUSH_OUT_M` (`grasps.pushout.pushed_out`, on the cloud's
+tangent planes), and their copies screened before the failures fill up: the network often
+wraps a narrow object (a bottle) well but sits the whole hand 1-3 cm too deep. Only then:
+pushed hands keep a lower CR than those that pass as drawn (the push slides the thumb).
+
 The limits and the default M are set in configs/screen.toml (`ScreenConfig`).
 
 Shapes: M candidates, V hand vertices, P thumb-pulp vertices, N cloud points.
@@ -64,6 +71,7 @@ class ScreenConfig:
     oversample: int
     redraws: int
     hold_oversample: int
+    push_out_m: float
     min_cr: float
     max_gap_m: float
     max_depth_m: float
@@ -77,6 +85,7 @@ SETTINGS = ScreenConfig()
 DEFAULT_OVERSAMPLE = SETTINGS.oversample
 REDRAWS = SETTINGS.redraws
 HOLD_OVERSAMPLE = SETTINGS.hold_oversample
+PUSH_OUT_M = SETTINGS.push_out_m
 MIN_CR = SETTINGS.min_cr
 MAX_GAP_M = SETTINGS.max_gap_m
 MAX_DEPTH_M = SETTINGS.max_depth_m
