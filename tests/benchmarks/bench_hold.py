@@ -62,11 +62,17 @@ def main() -> None:
     print("| | grip success (%) | force closure (%) | CR (%) | region contact (%) | IV (cm^3) | median s a region |")
     print("|---|---|---|---|---|---|---|")
     for name in names:
-        a = {k: np.nanmean(values[name][k]) for k in keys}
-        print(f"| {name} | {100 * a['grip_success']:.1f} | {100 * a['force_closure']:.1f} | {100 * a['cr']:.1f} | "
-              f"{100 * a['region_contact']:.1f} | {a['iv_cm3']:.2f} | {np.median(seconds[name]):.1f} |")
+        print(f"| {name} | {holding_cells(values[name])} | {np.median(seconds[name]):.1f} |")
     ratio = np.median(np.asarray(seconds["hold"]) / np.asarray(seconds["default"]))
     print(f"median per-region time ratio --hold / default: {ratio:.1f}")
+
+
+def holding_cells(values: dict) -> str:
+    """Table cells of per-grasp lists (grip_success, force_closure, cr, region_contact,
+    iv_cm3): grip success, force closure, CR, region contact (%) and IV (cm^3), their means."""
+    a = {k: np.nanmean(v) for k, v in values.items()}
+    return (f"{100 * a['grip_success']:.1f} | {100 * a['force_closure']:.1f} | {100 * a['cr']:.1f} | "
+            f"{100 * a['region_contact']:.1f} | {a['iv_cm3']:.2f}")
 
 
 def _measure(result) -> dict:

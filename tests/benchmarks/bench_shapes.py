@@ -57,7 +57,7 @@ def main() -> None:
     from regiongrasp_cli.grasps import generate as gen
     from regiongrasp_cli.points.prepare import prepare_object
 
-    from bench_hold import _measure
+    from bench_hold import _measure, holding_cells
 
     model = rg.load_model(args.weights, threads=1)
     keys = ("grip_success", "force_closure", "cr", "region_contact", "iv_cm3")
@@ -85,9 +85,7 @@ def main() -> None:
     print("| | grip success (%) | force closure (%) | CR (%) | region contact (%) | IV (cm^3) |")
     print("|---|---|---|---|---|---|")
     for label in settings:
-        a = {k: np.nanmean(values[label][k]) for k in keys}
-        print(f"| {label} | {100 * a['grip_success']:.1f} | {100 * a['force_closure']:.1f} | {100 * a['cr']:.1f} | "
-              f"{100 * a['region_contact']:.1f} | {a['iv_cm3']:.2f} |")
+        print(f"| {label} | {holding_cells(values[label])} |")
 
 
 def mesh_from(vertices, faces):
