@@ -55,6 +55,7 @@ def main() -> None:
     import regiongrasp_cli as rg
     from regiongrasp_cli.experiments.benchmark_generate import region_anchors
     from regiongrasp_cli.grasps import generate as gen
+    from regiongrasp_cli.mesh.load import mesh_from_arrays
     from regiongrasp_cli.points.prepare import prepare_object
 
     from bench_hold import _measure, holding_cells
@@ -67,7 +68,7 @@ def main() -> None:
     print("|---|---|---|")
     for name, mesh in shapes().items():
         v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-        points = prepare_object(mesh_from(v, f)).sample.points
+        points = prepare_object(mesh_from_arrays(v, f)).sample.points
         passed = {n: 0 for n in settings}
         for j, anchor in enumerate(region_anchors(points, 2)):
             for label, push in settings.items():
@@ -86,12 +87,6 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for label in settings:
         print(f"| {label} | {holding_cells(values[label])} |")
-
-
-def mesh_from(vertices, faces):
-    from regiongrasp_cli.mesh.load import mesh_from_arrays
-
-    return mesh_from_arrays(vertices, faces)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""The push-out before the screen: hands sunk deeper than the screen allows are moved out
-along the cloud's normals, by translation alone; the others are left as decoded."""
+"""The screen's last resort: hands sunk deeper than the screen allows are moved out along
+the cloud's normals, by translation alone (the others left as decoded), and screened again."""
 
 from pathlib import Path
 

@@ -147,7 +147,7 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
         v = result.values
         sunk = np.flatnonzero((v.depth > MAX_DEPTH_M) & (v.cr >= MIN_CR))[:2 * per_round]  # two rounds' worth at most
         step = 4 * keep  # pushed and screened a few at a time, in draw order, until enough pass
-        for lo in range(0, max(len(sunk), 1), step):
+        for lo in range(0, max(len(sunk), 1), step):  # at least once: the last call fills up
             start = time.perf_counter()
             ids = sunk[lo:lo + step]
             copies = pushed_out(_subset(sampled, ids), obj, sampler.hand_point_idx)
@@ -162,7 +162,8 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     kept = result.kept
     out = SampledHands(sampled.rotmats[kept], sampled.transl[kept], sampled.betas[kept], sampled.vertices[kept])
     copy = kept >= drawn
-    kept = np.where(copy, source[np.clip(kept - drawn, 0, max(len(source) - 1, 0))], kept) if copy.any() else kept
+    kept = kept.copy()
+    kept[copy] = source[kept[copy] - drawn]  # a pushed copy is named by the draw it was pushed from
     eps = result.values.epsilon
     meta = {"drawn": drawn, "redraws": rounds,
             **({"pushed_out": {"tried": len(source), "kept": np.flatnonzero(copy).tolist()}} if len(source) else {}),
