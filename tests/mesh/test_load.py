@@ -108,3 +108,17 @@ def test_missing_directory_and_unknown_extension(tmp_path):
         load_mesh(_write(tmp_path, "mesh.xyz", "1 2 3\n"))
     with pytest.raises(InputError, match="--units"):
         load_mesh(_write(tmp_path, "a.obj", "v 0 0 0\n"), units="inch")
+
+
+def test_an_inside_out_mesh_is_turned_outward_with_a_warning(tmp_path):
+    import trimesh
+
+    box = trimesh.creation.box(extents=(0.08, 0.06, 0.04))
+    path = tmp_path / "inside-out.obj"
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in box.vertices]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in box.faces[:, ::-1]]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.warns(RegionGraspWarning, match="12 of 12 faces were wound inward"):
+        loaded = load_mesh(path)
+    assert np.allclose(loaded.vertices, box.vertices, atol=1e-6)  # vertex order kept: --point-index holds
+    assert np.array_equal(loaded.faces, box.faces)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from regiongrasp_cli.errors import RegionGraspWarning
 from regiongrasp_cli.mesh.load import load_mesh
 from regiongrasp_cli.mesh.obj import read_plain_obj
 
@@ -68,18 +69,20 @@ def test_other_files_are_left_to_trimesh(tmp_path, name):
 def test_a_quad_file_still_loads_through_trimesh(tmp_path):
     path = tmp_path / "quad.obj"
     path.write_text("v 0 0 0\nv 0.05 0 0\nv 0.05 0.05 0\nv 0 0.05 0\nv 0 0 0.05\nf 1 2 3 4\nf 1 2 5\n")
-    loaded = load_mesh(path)
+    with pytest.warns(RegionGraspWarning, match="wound inward or against"):  # faces 2 and 3 disagree at edge 1-2
+        loaded = load_mesh(path)
     want_v, want_f = _trimesh_arrays(path)
-    np.testing.assert_array_equal(loaded.faces, want_f)
+    np.testing.assert_array_equal(np.sort(loaded.faces, axis=1), np.sort(want_f, axis=1))  # the same corners
     assert len(loaded.faces) == 3  # the quad triangulated, by trimesh
 
 
 def test_relative_indices_are_the_vertices_before_the_face(tmp_path):
     path = tmp_path / "relative.obj"
     path.write_text("g a\nv 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf -3 -2 -1\ng b\nv 0 0 0.05\nf 1/1 -3 -1\n")
-    mesh = load_mesh(path)
+    with pytest.warns(RegionGraspWarning, match="1 of 2 faces"):  # both run 0 -> 1: one is turned
+        mesh = load_mesh(path)
     assert len(mesh.vertices) == 4
-    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2], [0, 1, 3]])
+    np.testing.assert_array_equal(np.sort(mesh.faces, axis=1), [[0, 1, 2], [0, 1, 3]])
     plain = tmp_path / "plain.obj"
     plain.write_text("v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf -3 -2 -1\nv 0 0 0.05\nf 1 -3 -1\n")
     np.testing.assert_array_equal(read_plain_obj(plain)[1], [[0, 1, 2], [0, 1, 3]])

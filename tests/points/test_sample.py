@@ -99,3 +99,43 @@ def test_resample_of_a_loaded_mesh_matches_the_trimesh_surface(box_obj):
     np.testing.assert_array_equal(a.points, b.points)
     np.testing.assert_array_equal(a.normals, b.normals)
     np.testing.assert_array_equal(a.face_ids, b.face_ids)
+
+
+def test_normals_of_a_box_stay_the_faces_normals(box_mesh):
+    """A crease of 90 degrees is two sides: every point keeps its own face's normal exactly."""
+    sample = sample_surface(box_mesh, 2048, seed=0)
+    own = box_mesh.face_normals[sample.face_ids]
+    assert np.abs(sample.normals - own).max() < 1e-6
+
+
+def _noisy_sphere(noise_m: float, seed: int = 0):
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=6, radius=0.04)  # 82k faces, 0.6 mm edges
+    rng = np.random.default_rng(seed)
+    return trimesh.Trimesh(sphere.vertices + rng.normal(0.0, noise_m, sphere.vertices.shape), sphere.faces, process=False)
+
+
+def test_normals_of_a_noisy_scan_follow_the_surface_not_its_faces():
+    """0.15 mm of vertex noise on 0.6 mm faces scatters the face normals; a kept point's
+    normal is the surface's over its neighbourhood, and none points inward."""
+    noisy = _noisy_sphere(0.00015)
+    sample = sample_surface(noisy, 2048, seed=0)
+    radial = sample.points / np.linalg.norm(sample.points, axis=1, keepdims=True)
+    ours = (radial * sample.normals).sum(1)
+    raw = (radial * noisy.face_normals[sample.face_ids]).sum(1)
+    assert np.median(raw) < np.cos(np.radians(15))  # the faces' normals: 18 degrees off, some inward
+    assert raw.min() < 0.0
+    assert np.median(ours) > np.cos(np.radians(7))  # ours: 5 degrees, none more than 21
+    assert ours.min() > np.cos(np.radians(30))
+
+
+def test_a_face_folded_over_by_noise_does_not_turn_its_point_inward():
+    from regiongrasp_cli.points.sample import surface_normals
+
+    rng = np.random.default_rng(0)
+    candidates = np.c_[rng.uniform(-0.01, 0.01, (400, 2)), np.zeros(400)]  # a flat patch, normal +z
+    normals = np.tile([0.0, 0.0, 1.0], (400, 1))
+    normals[0] = [0.0, 0.0, -1.0]  # point 0's face is folded over
+    out = surface_normals(candidates, normals, np.array([0, 1, 2]))
+    assert np.allclose(out, [0.0, 0.0, 1.0], atol=1e-6)

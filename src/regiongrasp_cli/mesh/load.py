@@ -10,6 +10,8 @@
 - Vertex order of the file is kept (no merging), so `--point-index` means what a viewer shows;
   an STL, which has no vertex list, has its equal corners welded into vertices numbered by
   first appearance (`mesh.stl.weld_corners`).
+- Winding: faces wound inward, or against their neighbours, are turned outward
+  (`geometry.orient`; vertices and face order unchanged), with a warning saying how many.
 - Units: the file's coordinates times `UNIT_SCALE[units]` are metres. Implausible sizes for a
   hand-held object warn with the likely unit mistake.
 - Arrays (`mesh_from_arrays`, the Python API's input) pass the same checks as a file's geometry.
@@ -186,6 +188,19 @@ def distinct_cloud(vertices: np.ndarray, path: Path) -> np.ndarray:
     return vertices if len(first) == len(vertices) else vertices[np.sort(first)]
 
 
+def _outward(vertices: np.ndarray, faces: np.ndarray | None, name: str) -> np.ndarray | None:
+    """The faces wound outward (`geometry.orient.orient_outward`), warning when any were not."""
+    if faces is None:
+        return None
+    from regiongrasp_cli.geometry.orient import orient_outward
+
+    faces, flipped = orient_outward(vertices, faces)
+    if flipped:
+        warnings.warn(f"{name}: {flipped} of {len(faces)} faces were wound inward or against their neighbours; "
+                      "they are turned outward", RegionGraspWarning, stacklevel=3)
+    return faces
+
+
 def _warn_units(vertices_m: np.ndarray, units: str, name: str) -> None:
     diagonal = float(np.linalg.norm(np.ptp(vertices_m, axis=0)))
     low, high = PLAUSIBLE_DIAGONAL_M
@@ -237,7 +252,7 @@ def load_mesh(path: str | Path, units: str = "m") -> LoadedMesh:
     if path.suffix.lower() == ".stl" and plain is None and faces is not None:
         vertices, faces = weld_corners(vertices[faces].reshape(-1, 3))  # an ASCII STL, as trimesh read it
     _check_counts(path, len(vertices), 0 if faces is None else len(faces))
-    faces = _check(vertices, faces, path)
+    faces = _outward(vertices, _check(vertices, faces, path), path.name)
     if faces is None:
         vertices = distinct_cloud(vertices, path)
     scale = UNIT_SCALE[units]
@@ -272,7 +287,7 @@ def mesh_from_arrays(vertices, faces=None, units: str = "m", name: str = "mesh a
             raise InputError(f"faces must be integer vertex indices, got dtype {f.dtype}")
         f = f.astype(np.int64)
     _check_counts(path, len(v), 0 if f is None else len(f))
-    f = _check(v, f, path)
+    f = _outward(v, _check(v, f, path), path.name)
     if f is None:
         v = distinct_cloud(v, path)
     scale = UNIT_SCALE[units]

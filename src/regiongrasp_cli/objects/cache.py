@@ -37,7 +37,7 @@ from regiongrasp_cli.outputs import FolderTaken, atomic_folder
 if TYPE_CHECKING:  # imported where used: finding a built cache folder needs no trimesh (~0.3 s)
     import trimesh
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the sample's normals over a point spacing (`points.sample.surface_normals`)
 NUM_POINTS = 2048
 SDF_SPACING = 0.002
 MAX_HULL_VERTICES = 64

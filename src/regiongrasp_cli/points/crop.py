@@ -21,7 +21,7 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.points.frame import ObjectFrame
-from regiongrasp_cli.points.sample import SurfaceSample, _fps, sample_triangles, triangle_areas_normals
+from regiongrasp_cli.points.sample import SurfaceSample, _fps, sample_triangles, surface_normals, triangle_areas_normals
 
 # Area-weighted candidates per kept point, as `points.sample`; at most MAX_CANDIDATES drawn
 # (about 0.4 GB while they are drawn) when the faces reaching into the ball are much larger
@@ -78,8 +78,10 @@ def _crop_surface(loaded, center: np.ndarray, radius: float, num_points: int, se
         count = int(min(MAX_CANDIDATES, np.ceil(count * want / max(len(inside), 1) * 1.1)))
     if len(inside) < num_points:
         return None
-    keep = inside[_fps(points[inside], num_points)]
-    return SurfaceSample(points=points[keep] + center, normals=np.asarray(face_normals[face_ids[keep]], dtype=np.float32),
+    keep_local = _fps(points[inside], num_points)
+    keep = inside[keep_local]
+    return SurfaceSample(points=points[keep] + center,
+                         normals=surface_normals(points[inside], face_normals[face_ids[inside]], keep_local),
                          face_ids=np.asarray(near[face_ids[keep]], dtype=np.int64))
 
 

@@ -4,6 +4,15 @@ Area-weighted random points (`oversample` x N of them, seeded), then farthest po
 (fpsample) down to N: even coverage, and the same points for the same mesh and seed.
 A point cloud input is thinned by FPS alone; its normals are estimated if missing.
 
+A kept point's normal is the mean of the face normals of its `NORMAL_NEIGHBOURS` nearest
+candidates (`surface_normals`), not its own face's: the candidates are area-uniform, so this
+is the surface's area-weighted normal over about one point spacing. A scanned mesh has
+sub-millimetre faces whose normals scatter by tens of degrees with the scanner's noise
+(0.3 mm of noise on 0.7 mm faces: 30-40 degrees); the screen's tangent planes and the
+contacts' friction cones need the surface's normal at the hand's scale. Neighbours whose
+face turns more than `CREASE_DEGREES` from the point's first estimate are left out, so a
+box's edge stays sharp.
+
 Where the object sits does not matter: the geometry is moved to its bounding box's centre in
 float64 (`centred`) before sampling and FPS (which works in float32), and the points are moved
 back in float64; a mesh 1,000 km from its origin gives its points at the origin's precision.
@@ -16,6 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from regiongrasp_cli.errors import InputError
+
+
+NORMAL_NEIGHBOURS = 16  # candidates averaged per kept point: with 8 candidates a point, about one spacing
+CREASE_DEGREES = 60.0  # a neighbour's face turned further than this from the point's estimate is another side
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,6 +96,37 @@ def sample_triangles(vertices: np.ndarray, faces: np.ndarray, count: int, seed: 
     return (edges * lengths).sum(axis=1) + origin, face_ids
 
 
+def surface_normals(candidates: np.ndarray, candidate_normals: np.ndarray, keep: np.ndarray,
+                    neighbours: int = NORMAL_NEIGHBOURS) -> np.ndarray:
+    """(K, 3) float32 unit normals of the kept candidates `keep` (K,) of (M, 3) area-uniform
+    candidates with (M, 3) unit face normals: the mean face normal of each one's nearest
+    `neighbours` candidates, over those within CREASE_DEGREES of a reference, twice (the
+    second time about the first mean). The reference is the point's own face normal, unless
+    that points away from the plain mean of all its neighbours (a face folded over by
+    noise), then that mean. Where a mean vanishes the point keeps its face's
+    normal."""
+    from scipy.spatial import cKDTree
+
+    own = np.asarray(candidate_normals[keep], dtype=np.float64)
+    k = min(neighbours, len(candidates))
+    if k < 2:
+        return own.astype(np.float32)
+    _, idx = cKDTree(candidates).query(candidates[keep], k=k)
+    near = np.asarray(candidate_normals, dtype=np.float64)[idx]  # (K, k, 3)
+    limit = np.cos(np.radians(CREASE_DEGREES))
+
+    def mean_of(weight: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+        mean = np.einsum("kn,kni->ki", weight, near)
+        length = np.linalg.norm(mean, axis=1, keepdims=True)
+        return np.where(length > 1e-9, mean / np.maximum(length, 1e-12), fallback)
+
+    plain = mean_of(np.ones(near.shape[:2]), own)
+    estimate = np.where((np.einsum("ki,ki->k", own, plain) >= 0.0)[:, None], own, plain)
+    for _ in range(2):
+        estimate = mean_of((np.einsum("kni,ki->kn", near, estimate) >= limit).astype(np.float64), estimate)
+    return estimate.astype(np.float32)
+
+
 def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int = 8) -> SurfaceSample:
     """Sample `num_points` (N) points on a triangle surface (area-weighted + FPS).
 
@@ -99,7 +143,7 @@ def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int 
     keep = _fps(candidates, num_points)
     return SurfaceSample(
         points=candidates[keep] + origin,
-        normals=np.asarray(face_normals[face_ids[keep]], dtype=np.float32),
+        normals=surface_normals(candidates, face_normals[face_ids], keep),
         face_ids=np.asarray(face_ids[keep], dtype=np.int64),
     )
 
