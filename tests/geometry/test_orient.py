@@ -69,3 +69,25 @@ def test_an_open_flat_patch_is_left_as_wound():
     for faces in (top, top[:, ::-1]):
         out, flipped = orient_outward(grid.vertices, faces)
         assert flipped == 0 and np.array_equal(out, faces)
+
+
+def test_a_consistent_mesh_split_by_t_junctions_is_left_as_wound():
+    """Subdividing only a tube's inner wall leaves T-junctions along its rims: the wall is an
+    open piece of its own, concave and facing out; it must not be turned inward."""
+    tube = trimesh.creation.annulus(r_min=0.03, r_max=0.04, height=0.08)
+    radius = np.linalg.norm(tube.triangles_center[:, :2], axis=1)
+    inner = np.flatnonzero((radius < 0.033) & (np.abs(tube.face_normals[:, 2]) < 0.5))
+    split = tube.subdivide(face_index=inner)
+    faces, flipped = orient_outward(split.vertices, split.faces)
+    assert flipped == 0
+    inverted, turned = orient_outward(split.vertices, split.faces[:, ::-1])
+    assert turned == len(split.faces) and np.array_equal(inverted, split.faces)
+
+
+def test_more_than_46k_faces_are_walked_without_overflow():
+    """The walk's face keys exceed int32 past 46 341 faces (csgraph returns int32 indices)."""
+    sphere = trimesh.creation.icosphere(subdivisions=6)  # 81 920 faces
+    wrong = np.zeros(len(sphere.faces), dtype=bool)
+    wrong[[12345, 70000]] = True
+    faces, flipped = orient_outward(sphere.vertices, np.where(wrong[:, None], sphere.faces[:, ::-1], sphere.faces))
+    assert flipped == 2 and np.array_equal(faces, sphere.faces)

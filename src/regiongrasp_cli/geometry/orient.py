@@ -11,13 +11,18 @@ inside-out mug gets no grasp through the screen. `orient_outward`:
 2. within each connected piece, flips the faces that traverse a shared edge in the same
    direction as their neighbour, by a breadth-first walk from the piece's first face (its
    winding is the piece's until step 3);
-3. flips a piece whose signed volume about its own centroid is negative (inside out); a
-   piece too flat or small to have an inside (`FLAT`) is left as step 2 wound it.
+3. flips a closed piece (every edge shared by two of its faces) whose signed volume about
+   its own centroid is negative (inside out), and the open pieces all together when their
+   total signed volume about their common centroid is: an open piece alone may be concave
+   though it faces out (a cup's inner wall cut off by a CAD export's T-junctions), and a
+   scan's holes leave its surface open. A piece too flat or small to have an inside (`FLAT`)
+   is left as step 2 wound it.
 
 The vertices, their order and the face order are unchanged; only the columns of flipped
 faces are reversed. A piece nested inside another as a cavity (a hollow ball modelled as two
-shells) is wound outward like the rest: such meshes are not told apart. Cost: 0.2-0.3 s for
-200k faces already consistent, plus the walk (about 1 s per million faces) where not.
+shells) is wound outward like the rest: such meshes are not told apart, nor two separate
+open objects of which one is inside out. Cost: about 1 s for a million faces already
+consistent, 2-3 s where the walk turns faces.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import numpy as np
 FLAT = 1e-4
 
 
-def _face_pairs(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _face_pairs(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(F, 3) welded faces -> the pairs of faces that share an edge of exactly two faces:
     (P,) first faces, (P,) second faces, (P,) whether the two traverse it the same way (one
     of them then wound against the other)."""
@@ -47,7 +52,11 @@ def _face_pairs(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     a, b = rows[two], rows[two + 1]
     fa, fb = a // 3, b // 3
     keep = fa != fb
-    return fa[keep], fb[keep], (forward[a] == forward[b])[keep]
+    paired = np.zeros(len(key), dtype=bool)
+    paired[two[keep]] = paired[two[keep] + 1] = True
+    open_face = np.zeros(len(welded), dtype=bool)
+    open_face[rows[~paired] // 3] = True  # an edge of one face, of three or more, or twice its own
+    return fa[keep], fb[keep], (forward[a] == forward[b])[keep], open_face
 
 
 def _consistent_flips(count: int, fa: np.ndarray, fb: np.ndarray, against: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,8 +80,8 @@ def _consistent_flips(count: int, fa: np.ndarray, fb: np.ndarray, against: np.nd
     pair_key = np.r_[np.minimum(fa, fb) * count + np.maximum(fa, fb)]
     sort = np.argsort(pair_key)
     pair_key, pair_against = pair_key[sort], against[sort]
-    nodes = order[1:]  # every face, parents first
-    up = parent[nodes]
+    nodes = order[1:].astype(np.int64)  # every face, parents first (csgraph gives int32)
+    up = parent[nodes].astype(np.int64)
     tree_key = np.minimum(nodes, up) * count + np.maximum(nodes, up)
     found = np.searchsorted(pair_key, tree_key).clip(0, max(len(pair_key) - 1, 0))
     step = np.zeros(len(nodes), dtype=bool)
@@ -84,6 +93,17 @@ def _consistent_flips(count: int, fa: np.ndarray, fb: np.ndarray, against: np.nd
     return np.asarray(flip[:count], dtype=bool), label
 
 
+def _weld(v: np.ndarray) -> np.ndarray:
+    """(V,) ids of the distinct positions of (V, 3) vertices (np.unique(axis=0)'s inverse, 3x faster)."""
+    v = v + 0.0  # -0.0 and 0.0 are one position
+    order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
+    ordered = v[order]
+    new = np.r_[True, (ordered[1:] != ordered[:-1]).any(axis=1)]
+    ids = np.empty(len(v), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
+
+
 def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int]:
     """(V, 3) vertices, (F, 3) faces -> the faces wound consistently and outward (a copy
     where any changed, the input otherwise), and how many were flipped."""
@@ -91,9 +111,8 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     f = np.asarray(faces, dtype=np.int64)
     if len(f) == 0:
         return f, 0
-    _, weld = np.unique(v, axis=0, return_inverse=True)
-    welded = weld.reshape(-1)[f]
-    fa, fb, against = _face_pairs(welded)
+    welded = _weld(v)[f]
+    fa, fb, against, open_face = _face_pairs(welded)
     flip, label = _consistent_flips(len(f), fa, fb, against)
     wound = np.where(flip[:, None], f[:, ::-1], f)
     tri = v[wound]
@@ -104,6 +123,18 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     a, b, c = (tri[:, k] - centre[label] for k in range(3))
     volume = np.bincount(label, weights=np.einsum("ij,ij->i", a, np.cross(b, c)), minlength=pieces)
     area = np.bincount(label, weights=np.linalg.norm(np.cross(b - a, c - a), axis=1), minlength=pieces)
-    flip ^= (volume < -FLAT * area ** 1.5)[label]  # a flat or tiny piece has no inside: left as wound
+    closed = np.bincount(label, weights=open_face, minlength=pieces) == 0
+    turn = closed & (volume < -FLAT * area ** 1.5)  # a flat or tiny piece has no inside: left as wound
+    # Open pieces (a scan's holes; a CAD export's patches split by T-junctions, where an inner
+    # wall's own volume is negative though it faces out) are judged together, about one centre.
+    if not closed.all():
+        part = ~closed[label]
+        o = tri[part].reshape(-1, 3).mean(axis=0)
+        pa, pb, pc = (tri[part, k] - o for k in range(3))
+        total = float(np.einsum("ij,ij->", pa, np.cross(pb, pc)))
+        total_area = float(np.linalg.norm(np.cross(pb - pa, pc - pa), axis=1).sum())
+        if total < -FLAT * total_area ** 1.5:
+            turn |= ~closed
+    flip ^= turn[label]
     changed = int(flip.sum())
     return (np.where(flip[:, None], f[:, ::-1], f) if changed else f), changed

@@ -102,8 +102,8 @@ def surface_normals(candidates: np.ndarray, candidate_normals: np.ndarray, keep:
     candidates with (M, 3) unit face normals: the mean face normal of each one's nearest
     `neighbours` candidates, over those within CREASE_DEGREES of a reference, twice (the
     second time about the first mean). The reference is the point's own face normal, unless
-    that points away from the plain mean of all its neighbours (a face folded over by
-    noise), then that mean. Where a mean vanishes the point keeps its face's
+    that points away from the plain mean of its neighbours (a face folded over by noise), then
+    that mean; the far side of a thin wall has no vote in it. Where a mean vanishes the point keeps its face's
     normal."""
     from scipy.spatial import cKDTree
 
@@ -120,7 +120,12 @@ def surface_normals(candidates: np.ndarray, candidate_normals: np.ndarray, keep:
         length = np.linalg.norm(mean, axis=1, keepdims=True)
         return np.where(length > 1e-9, mean / np.maximum(length, 1e-12), fallback)
 
-    plain = mean_of(np.ones(near.shape[:2]), own)
+    # a neighbour facing away, each behind the other's face, is the far side of a thin wall (a
+    # 1 mm plate): it has no vote on whether the point's own face is folded over
+    offset = candidates[idx] - candidates[keep][:, None]  # (K, k, 3)
+    across = ((np.einsum("kni,ki->kn", near, own) < 0) & (np.einsum("kni,ki->kn", offset, own) < 0)
+              & (np.einsum("kni,kni->kn", offset, near) > 0))
+    plain = mean_of((~across).astype(np.float64), own)
     estimate = np.where((np.einsum("ki,ki->k", own, plain) >= 0.0)[:, None], own, plain)
     for _ in range(2):
         estimate = mean_of((np.einsum("kni,ki->kn", near, estimate) >= limit).astype(np.float64), estimate)
