@@ -28,6 +28,7 @@ from regiongrasp_cli.errors import InputError
 
 
 NORMAL_NEIGHBOURS = 16  # candidates averaged per kept point: with 8 candidates a point, about one spacing
+THIN_WALL_SLOPE = 0.5  # the far side of a wall lies this far off the tangent plane per unit distance, or more
 CREASE_DEGREES = 60.0  # a neighbour's face turned further than this from the point's estimate is another side
 
 
@@ -123,8 +124,9 @@ def surface_normals(candidates: np.ndarray, candidate_normals: np.ndarray, keep:
     # a neighbour facing away, each behind the other's face, is the far side of a thin wall (a
     # 1 mm plate): it has no vote on whether the point's own face is folded over
     offset = candidates[idx] - candidates[keep][:, None]  # (K, k, 3)
-    across = ((np.einsum("kni,ki->kn", near, own) < 0) & (np.einsum("kni,ki->kn", offset, own) < 0)
-              & (np.einsum("kni,kni->kn", offset, near) > 0))
+    off = THIN_WALL_SLOPE * np.linalg.norm(offset, axis=-1)  # (K, k): beyond noise off the tangent plane
+    across = ((np.einsum("kni,ki->kn", near, own) < 0) & (np.einsum("kni,ki->kn", offset, own) < -off)
+              & (np.einsum("kni,kni->kn", offset, near) > off))
     plain = mean_of((~across).astype(np.float64), own)
     estimate = np.where((np.einsum("ki,ki->k", own, plain) >= 0.0)[:, None], own, plain)
     for _ in range(2):
