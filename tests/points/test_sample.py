@@ -150,3 +150,27 @@ def test_thin_plates_keep_each_side_its_own_normal(thickness, most):
     plate = trimesh.creation.box(extents=(0.1, 0.1, thickness))
     sample = sample_surface(plate, 2048, seed=0)
     assert ((sample.normals * plate.face_normals[sample.face_ids]).sum(1) < 0).sum() <= most
+
+
+def test_a_cup_cloud_has_its_inner_wall_facing_into_the_cup():
+    """Normals pointing away from the centroid turn a cup's inner wall inward (the example
+    mug's cloud: 43 %); the walk over the neighbour graph keeps every side outward."""
+    from pathlib import Path
+
+    import trimesh
+
+    mug = trimesh.load(Path(__file__).resolve().parents[2] / "examples" / "mug.obj", force="mesh")
+    points, _ = trimesh.sample.sample_surface(mug, 20000, seed=1)
+    sample = sample_point_cloud(np.asarray(points))
+    _, _, tri = trimesh.proximity.closest_point(mug, sample.points)
+    agree = (sample.normals * mug.face_normals[tri]).sum(1)
+    assert (agree < 0).mean() < 0.005
+    assert np.median(agree) > np.cos(np.radians(5))
+
+
+def test_a_large_cloud_is_thinned_before_its_normals_are_estimated():
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(300_000, 3))
+    points = 0.05 * points / np.linalg.norm(points, axis=1, keepdims=True)
+    sample = sample_point_cloud(points, 2048)
+    assert ((sample.normals * sample.points).sum(1) > 0.95 * 0.05).all()  # outward and radial

@@ -88,14 +88,15 @@ def _crop_surface(loaded, center: np.ndarray, radius: float, num_points: int, se
 def _crop_cloud(loaded, center: np.ndarray, radius: float, num_points: int) -> SurfaceSample | None:
     """N of a point cloud's points within `radius` of `center` (farthest-point sampled);
     None when fewer than N lie there."""
-    from regiongrasp_cli.points.sample import estimate_normals
+    from regiongrasp_cli.points.sample import cloud_normals
 
     points = np.asarray(loaded.vertices_m, dtype=np.float64) - center
     inside = np.flatnonzero((points ** 2).sum(axis=1) <= radius * radius)
     if len(inside) < num_points:
         return None
-    keep = inside[_fps(points[inside], num_points)]
-    return SurfaceSample(points=points[keep] + center, normals=np.asarray(estimate_normals(points[keep]), dtype=np.float32),
+    keep_local = _fps(points[inside], num_points)
+    keep = inside[keep_local]
+    return SurfaceSample(points=points[keep] + center, normals=np.asarray(cloud_normals(points[inside], keep_local), dtype=np.float32),
                          face_ids=None)
 
 

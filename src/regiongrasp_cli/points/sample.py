@@ -2,7 +2,8 @@
 
 Area-weighted random points (`oversample` x N of them, seeded), then farthest point sampling
 (fpsample) down to N: even coverage, and the same points for the same mesh and seed.
-A point cloud input is thinned by FPS alone; its normals are estimated if missing.
+A point cloud input is thinned by FPS alone; its normals are estimated if missing
+(`cloud_normals`: local PCA, oriented by a walk over the neighbour graph).
 
 A kept point's normal is the mean of the face normals of its `NORMAL_NEIGHBOURS` nearest
 candidates (`surface_normals`), not its own face's: the candidates are area-uniform, so this
@@ -156,19 +157,47 @@ def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int 
 
 
 def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
-    """(M, 3) -> (M, 3) unit normals from the local PCA of k neighbours, pointing away from
-    the cloud's centroid (right for roughly convex objects, a guess elsewhere)."""
+    """(M, 3) -> (M, 3) unit normals of a point cloud: the local PCA of k neighbours, oriented
+    consistently by propagation (Hoppe et al. 1992, "Surface reconstruction from unorganized
+    points"): over a minimum spanning tree of the k-neighbour graph, whose edges cost
+    1 - |n_i . n_j| plus a little of their length (so the walk follows smooth, near
+    neighbours and not a thin wall's other side), each point takes the side of the one before
+    it. Each connected part starts from its point farthest from the cloud's centroid, pointing
+    away from it. Pointing away from the centroid alone turned a mug cloud's inner wall inward
+    (43 % of its normals)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
     from scipy.spatial import cKDTree
 
     k = min(k, len(points))
-    _, idx = cKDTree(points).query(points, k=k)
+    dist, idx = cKDTree(points).query(points, k=k)
     nbrs = points[idx] - points[idx].mean(axis=1, keepdims=True)  # (M, k, 3)
     cov = np.einsum("mki,mkj->mij", nbrs, nbrs)
     _, vecs = np.linalg.eigh(cov)
     normals = vecs[:, :, 0]
-    outward = np.sign(((points - points.mean(axis=0)) * normals).sum(axis=1))
-    outward[outward == 0] = 1.0
-    return normals * outward[:, None]
+    centre = points.mean(axis=0)
+    if k < 2:
+        outward = np.sign(((points - centre) * normals).sum(axis=1))
+        return normals * np.where(outward == 0, 1.0, outward)[:, None]
+    rows = np.repeat(np.arange(len(points)), k - 1)
+    cols = idx[:, 1:].reshape(-1)
+    cost = 1.0 - np.abs(np.einsum("mi,mi->m", normals[rows], normals[cols]))
+    scale = float(dist[:, 1:].mean()) or 1.0
+    cost = cost + 0.1 * dist[:, 1:].reshape(-1) / scale + 1e-9  # > 0: a zero weight is no edge
+    tree = minimum_spanning_tree(coo_matrix((cost, (rows, cols)), shape=(len(points),) * 2).tocsr())
+    tree = tree + tree.T
+    parts, label = connected_components(tree, directed=False)
+    far = ((points - centre) ** 2).sum(axis=1)
+    flip = [False] * len(points)
+    for part in range(parts):
+        members = np.flatnonzero(label == part)
+        seed = int(members[far[members].argmax()])
+        flip[seed] = bool(np.dot(points[seed] - centre, normals[seed]) < 0)
+        order, parent = breadth_first_order(tree, seed, directed=False, return_predecessors=True)
+        agree = np.einsum("mi,mi->m", normals[order[1:]], normals[parent[order[1:]]]) >= 0
+        for node, up, same in zip(order[1:].tolist(), parent[order[1:]].tolist(), agree.tolist()):
+            flip[node] = flip[up] if same else not flip[up]
+    return np.where(np.asarray(flip)[:, None], -normals, normals)
 
 
 def sample_point_cloud(points: np.ndarray, num_points: int = 2048, normals: np.ndarray | None = None) -> SurfaceSample:
@@ -179,13 +208,20 @@ def sample_point_cloud(points: np.ndarray, num_points: int = 2048, normals: np.n
         raise InputError(f"the point cloud has {len(points)} points, fewer than --num-points {num_points}")
     points, origin = centred(points)
     keep = _fps(points, num_points)
-    if normals is None:
-        normals = estimate_normals(points)
     return SurfaceSample(
         points=points[keep] + origin,
-        normals=np.asarray(normals[keep], dtype=np.float32),
+        normals=np.asarray(normals[keep] if normals is not None else cloud_normals(points, keep), dtype=np.float32),
         face_ids=None,
     )
+
+
+def cloud_normals(points: np.ndarray, keep: np.ndarray, oversample: int = 8) -> np.ndarray:
+    """(K, 3) normals of the kept points `keep` (K,) of an (M, 3) cloud near the origin,
+    estimated (`estimate_normals`) over an even spread of `oversample` x K of its points (FPS)
+    and the kept ones: the same scale as a mesh's candidates (`surface_normals`), and the
+    orientation walk over a million points would take seconds."""
+    spread = np.union1d(_fps(points, min(len(points), oversample * len(keep))), keep)
+    return estimate_normals(points[spread])[np.searchsorted(spread, keep)]
 
 
 def resample(loaded, num_points: int = 2048, seed: int = 0) -> SurfaceSample:
