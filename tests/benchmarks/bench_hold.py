@@ -33,9 +33,8 @@ def main() -> None:
     from regiongrasp_cli.synth import library
 
     model = rg.load_model(args.weights, threads=1)
-    keys = ("grip_success", "force_closure", "cr", "region_contact", "iv_cm3")
     names = ("default", "hold")
-    values = {n: {k: [] for k in keys} for n in names}
+    values = {n: holding_values() for n in names}
     seconds = {n: [] for n in names}
     print("| object | grip default (%) | grip --hold (%) | s default | s --hold |")
     print("|---|---|---|---|---|")
@@ -52,10 +51,7 @@ def main() -> None:
                     r = model.generate((v, f), center=tuple(points[anchor]), n=args.n, seed=j, hold=name == "hold",
                                        metrics="none")
                 seconds[name].append(time.perf_counter() - start)
-                m = _measure(r)
-                for k in keys:
-                    values[name][k].extend(np.asarray(m[k], dtype=np.float64).tolist())
-                grip[name].extend(m["grip_success"])
+                grip[name].extend(add_measured(values[name], r)["grip_success"])
         print(f"| {oid} | " + " | ".join(f"{100 * np.mean(grip[n]):.0f}" for n in names) + " | "
               + " | ".join(f"{np.median(seconds[n][-2:]):.1f}" for n in names) + " |", flush=True)
     print()
@@ -73,6 +69,32 @@ def holding_cells(values: dict) -> str:
     a = {k: np.nanmean(v) for k, v in values.items()}
     return (f"{100 * a['grip_success']:.1f} | {100 * a['force_closure']:.1f} | {100 * a['cr']:.1f} | "
             f"{100 * a['region_contact']:.1f} | {a['iv_cm3']:.2f}")
+
+
+HOLDING_KEYS = ("grip_success", "force_closure", "cr", "region_contact", "iv_cm3")
+
+
+def holding_values() -> dict:
+    """Empty per-grasp lists of HOLDING_KEYS, for `add_measured`."""
+    return {k: [] for k in HOLDING_KEYS}
+
+
+def add_measured(values: dict, result) -> dict:
+    """Measure a Result's grasps (`_measure`), append them to `values` (HOLDING_KEYS lists)
+    and return the per-grasp metrics."""
+    m = _measure(result)
+    for k in HOLDING_KEYS:
+        values[k].extend(np.asarray(m[k], dtype=np.float64).tolist())
+    return m
+
+
+def print_holding_table(values: dict) -> None:
+    """The summary table: one row per label of {label: HOLDING_KEYS lists}."""
+    print()
+    print("| | grip success (%) | force closure (%) | CR (%) | region contact (%) | IV (cm^3) |")
+    print("|---|---|---|---|---|---|")
+    for label, v in values.items():
+        print(f"| {label} | {holding_cells(v)} |")
 
 
 def _measure(result) -> dict:

@@ -85,12 +85,11 @@ def main() -> None:
     from regiongrasp_cli.mesh.load import mesh_from_arrays
     from regiongrasp_cli.points.prepare import prepare_object
 
-    from bench_hold import _measure, holding_cells
+    from bench_hold import add_measured, holding_values, print_holding_table
 
     model = rg.load_model(args.weights, threads=1)
-    keys = ("grip_success", "force_closure", "cr", "region_contact", "iv_cm3")
     kinds = ("clean", "scan-like")
-    values = {n: {k: [] for k in keys} for n in kinds}
+    values = {n: holding_values() for n in kinds}
     print("| object | faces clean / scan-like | passed the screen, clean | scan-like |")
     print("|---|---|---|---|")
     for i, (name, (v, f)) in enumerate(objects(args.objects).items()):
@@ -106,16 +105,10 @@ def main() -> None:
                     warnings.simplefilter("ignore")
                     r = model.generate((mm, mf), center=tuple(centre_mm), n=args.n, seed=j, units="mm", metrics="none")
                 passed[kind] += r.grasp_set.meta["screen"]["kept_passing"]
-                m = _measure(r)
-                for k in keys:
-                    values[kind][k].extend(np.asarray(m[k], dtype=np.float64).tolist())
+                add_measured(values[kind], r)
         print(f"| {name} | {len(f)} / {len(meshes['scan-like'][1])} | {passed['clean']} of {2 * args.n} | "
               f"{passed['scan-like']} of {2 * args.n} |", flush=True)
-    print()
-    print("| | grip success (%) | force closure (%) | CR (%) | region contact (%) | IV (cm^3) |")
-    print("|---|---|---|---|---|---|")
-    for kind in kinds:
-        print(f"| {kind} | {holding_cells(values[kind])} |")
+    print_holding_table(values)
 
 
 if __name__ == "__main__":

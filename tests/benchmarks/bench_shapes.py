@@ -58,12 +58,11 @@ def main() -> None:
     from regiongrasp_cli.mesh.load import mesh_from_arrays
     from regiongrasp_cli.points.prepare import prepare_object
 
-    from bench_hold import _measure, holding_cells
+    from bench_hold import add_measured, holding_values, print_holding_table
 
     model = rg.load_model(args.weights, threads=1)
-    keys = ("grip_success", "force_closure", "cr", "region_contact", "iv_cm3")
     settings = {"push-out": gen.PUSH_OUT_M, "without": 0.0}
-    values = {n: {k: [] for k in keys} for n in settings}
+    values = {n: holding_values() for n in settings}
     print("| shape | passed the screen, push-out | without |")
     print("|---|---|---|")
     for name, mesh in shapes().items():
@@ -77,16 +76,10 @@ def main() -> None:
                     warnings.simplefilter("ignore")
                     r = model.generate((v, f), center=tuple(points[anchor]), n=args.n, seed=j, metrics="none")
                 passed[label] += r.grasp_set.meta["screen"]["kept_passing"]
-                m = _measure(r)
-                for k in keys:
-                    values[label][k].extend(np.asarray(m[k], dtype=np.float64).tolist())
+                add_measured(values[label], r)
         print(f"| {name} | {passed['push-out']} of {2 * args.n} | {passed['without']} of {2 * args.n} |", flush=True)
     gen.PUSH_OUT_M = settings["push-out"]
-    print()
-    print("| | grip success (%) | force closure (%) | CR (%) | region contact (%) | IV (cm^3) |")
-    print("|---|---|---|---|---|---|")
-    for label in settings:
-        print(f"| {label} | {holding_cells(values[label])} |")
+    print_holding_table(values)
 
 
 if __name__ == "__main__":
