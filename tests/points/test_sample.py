@@ -174,3 +174,44 @@ def test_a_large_cloud_is_thinned_before_its_normals_are_estimated():
     points = 0.05 * points / np.linalg.norm(points, axis=1, keepdims=True)
     sample = sample_point_cloud(points, 2048)
     assert ((sample.normals * sample.points).sum(1) > 0.95 * 0.05).all()  # outward and radial
+
+
+def _cloud_inward_share(mesh, count: int, noise_m: float, seed: int) -> float:
+    import trimesh
+
+    points, _ = trimesh.sample.sample_surface(mesh, count, seed=seed)
+    points = np.asarray(points) + np.random.default_rng(seed).normal(0.0, noise_m, (count, 3))
+    sample = sample_point_cloud(points)
+    _, _, tri = trimesh.proximity.closest_point(mesh, sample.points)
+    return float(((sample.normals * mesh.face_normals[tri]).sum(1) < 0).mean())
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_the_walk_does_not_cross_a_noisy_mug_wall(seed):
+    """0.3 mm of noise on a 20k-point mug cloud: the walk once went through the 4 mm wall and
+    turned the inside out (42 % inward on these seeds)."""
+    from pathlib import Path
+
+    import trimesh
+
+    mug = trimesh.load(Path(__file__).resolve().parents[2] / "examples" / "mug.obj", force="mesh")
+    assert _cloud_inward_share(mug, 20000, 0.0003, seed) < 0.01
+
+
+def test_a_5_mm_board_cloud_keeps_both_faces_outward():
+    import trimesh
+
+    board = trimesh.creation.box(extents=(0.3, 0.2, 0.005))
+    assert _cloud_inward_share(board, 100000, 0.0, 1) < 0.01
+
+
+def test_one_stray_point_does_not_turn_a_cloud_inside_out():
+    rng = np.random.default_rng(0)
+    for trial in range(10):
+        points = rng.normal(size=(20000, 3))
+        points = 0.05 * points / np.linalg.norm(points, axis=1, keepdims=True)
+        stray = rng.normal(size=3)
+        points[0] = (0.07 + 0.08 * rng.random()) * stray / np.linalg.norm(stray)
+        sample = sample_point_cloud(points)
+        radial = sample.points / np.linalg.norm(sample.points, axis=1, keepdims=True)
+        assert ((radial * sample.normals).sum(1) < 0).mean() < 0.01, trial

@@ -159,45 +159,55 @@ def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int 
 def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     """(M, 3) -> (M, 3) unit normals of a point cloud: the local PCA of k neighbours, oriented
     consistently by propagation (Hoppe et al. 1992, "Surface reconstruction from unorganized
-    points"): over a minimum spanning tree of the k-neighbour graph, whose edges cost
-    1 - |n_i . n_j| plus a little of their length (so the walk follows smooth, near
-    neighbours and not a thin wall's other side), each point takes the side of the one before
-    it. Each connected part starts from its point farthest from the cloud's centroid, pointing
-    away from it. Pointing away from the centroid alone turned a mug cloud's inner wall inward
-    (43 % of its normals)."""
+    points"): over a minimum spanning tree of the k-neighbour graph, each point takes the side
+    of the one before it. An edge costs 1 - |n_i . n_j|, plus a little of its length, plus its
+    slope out of the two tangent planes (an edge straight through a thin wall joins parallel
+    unsigned normals: without the slope the walk crossed a mug's 4 mm wall and turned its
+    inside out). Each connected part is then turned as a whole so that the sum of (p - c) . n
+    over it is positive (3 x the volume for a closed surface; no single point, an outlier
+    say, decides). Pointing each normal away from the centroid turned a mug cloud's inner wall
+    inward (43 % of its normals). Walls thinner than about half the neighbour spacing (a 1 mm
+    plate in a 16k-point spread) are not told apart: half their normals may face the other
+    side."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
     from scipy.spatial import cKDTree
 
     k = min(k, len(points))
+    centre = points.mean(axis=0)
+    if k < 2:  # a single point: no neighbourhood, no walk
+        return np.tile([0.0, 0.0, 1.0], (len(points), 1))
     dist, idx = cKDTree(points).query(points, k=k)
     nbrs = points[idx] - points[idx].mean(axis=1, keepdims=True)  # (M, k, 3)
     cov = np.einsum("mki,mkj->mij", nbrs, nbrs)
     _, vecs = np.linalg.eigh(cov)
     normals = vecs[:, :, 0]
-    centre = points.mean(axis=0)
-    if k < 2:
-        outward = np.sign(((points - centre) * normals).sum(axis=1))
-        return normals * np.where(outward == 0, 1.0, outward)[:, None]
     rows = np.repeat(np.arange(len(points)), k - 1)
     cols = idx[:, 1:].reshape(-1)
+    step = points[cols] - points[rows]
+    length = dist[:, 1:].reshape(-1)
+    unit = step / np.where(length > 0, length, 1.0)[:, None]
+    # an edge's slope out of both tangent planes: ~0 along the surface, ~1 straight through a
+    # thin wall, whose two sides' unsigned normals agree (1 - |n_i . n_j| ~ 0 there)
+    slope = 0.5 * (np.abs(np.einsum("mi,mi->m", unit, normals[rows])) + np.abs(np.einsum("mi,mi->m", unit, normals[cols])))
     cost = 1.0 - np.abs(np.einsum("mi,mi->m", normals[rows], normals[cols]))
-    scale = float(dist[:, 1:].mean()) or 1.0
-    cost = cost + 0.1 * dist[:, 1:].reshape(-1) / scale + 1e-9  # > 0: a zero weight is no edge
+    scale = float(length.mean()) or 1.0
+    cost = cost + 0.1 * length / scale + slope + 1e-9  # > 0: a zero weight is no edge
     tree = minimum_spanning_tree(coo_matrix((cost, (rows, cols)), shape=(len(points),) * 2).tocsr())
     tree = tree + tree.T
     parts, label = connected_components(tree, directed=False)
-    far = ((points - centre) ** 2).sum(axis=1)
-    flip = [False] * len(points)
-    for part in range(parts):
-        members = np.flatnonzero(label == part)
-        seed = int(members[far[members].argmax()])
-        flip[seed] = bool(np.dot(points[seed] - centre, normals[seed]) < 0)
+    flip = np.zeros(len(points), dtype=bool)
+    firsts = np.unique(label, return_index=True)[1]
+    for seed in firsts.tolist():  # each part's walk from its first point, in the seed's own sign
         order, parent = breadth_first_order(tree, seed, directed=False, return_predecessors=True)
         agree = np.einsum("mi,mi->m", normals[order[1:]], normals[parent[order[1:]]]) >= 0
         for node, up, same in zip(order[1:].tolist(), parent[order[1:]].tolist(), agree.tolist()):
             flip[node] = flip[up] if same else not flip[up]
-    return np.where(np.asarray(flip)[:, None], -normals, normals)
+    oriented = np.where(flip[:, None], -normals, normals)
+    # each part turned as a whole so that sum (p - c) . n > 0: 3 x the volume for a closed
+    # surface of any shape, and not one point's (an outlier's) say
+    flux = np.bincount(label, weights=np.einsum("mi,mi->m", points - centre, oriented), minlength=parts)
+    return np.where((flux[label] < 0)[:, None], -oriented, oriented)
 
 
 def sample_point_cloud(points: np.ndarray, num_points: int = 2048, normals: np.ndarray | None = None) -> SurfaceSample:
