@@ -37,7 +37,8 @@ FLAT = 1e-4
 def _face_pairs(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(F, 3) welded faces -> the pairs of faces that share an edge of exactly two faces:
     (P,) first faces, (P,) second faces, (P,) whether the two traverse it the same way (one
-    of them then wound against the other)."""
+    of them then wound against the other); and (F,) which faces have an edge in no pair (an
+    open piece's border, an edge of three or more faces)."""
     edges = welded[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)  # face i owns rows 3i .. 3i + 2
     lo, hi = edges.min(axis=1), edges.max(axis=1)
     forward = edges[:, 0] < edges[:, 1]
@@ -77,7 +78,7 @@ def _consistent_flips(count: int, fa: np.ndarray, fb: np.ndarray, against: np.nd
     cols = np.r_[fb, fa, first]
     walk = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(count + 1, count + 1)).tocsr()
     order, parent = breadth_first_order(walk, root, directed=True, return_predecessors=True)
-    pair_key = np.r_[np.minimum(fa, fb) * count + np.maximum(fa, fb)]
+    pair_key = np.minimum(fa, fb) * count + np.maximum(fa, fb)
     sort = np.argsort(pair_key)
     pair_key, pair_against = pair_key[sort], against[sort]
     nodes = order[1:].astype(np.int64)  # every face, parents first (csgraph gives int32)
@@ -104,6 +105,13 @@ def _weld(v: np.ndarray) -> np.ndarray:
     return ids
 
 
+def _volume_area(tri: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per face of (F, 3, 3) triangles about (F, 3) or (3,) centres: 6 x its signed volume
+    (the tetrahedron to the centre) and 2 x its area."""
+    a, b, c = (tri[:, k] - centre for k in range(3))
+    return np.einsum("ij,ij->i", a, np.cross(b, c)), np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
 def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int]:
     """(V, 3) vertices, (F, 3) faces -> the faces wound consistently and outward (a copy
     where any changed, the input otherwise), and how many were flipped."""
@@ -120,19 +128,16 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     centre = np.zeros((pieces, 3))
     np.add.at(centre, label, tri.mean(axis=1))
     centre /= np.bincount(label, minlength=pieces)[:, None]
-    a, b, c = (tri[:, k] - centre[label] for k in range(3))
-    volume = np.bincount(label, weights=np.einsum("ij,ij->i", a, np.cross(b, c)), minlength=pieces)
-    area = np.bincount(label, weights=np.linalg.norm(np.cross(b - a, c - a), axis=1), minlength=pieces)
+    face_volume, face_area = _volume_area(tri, centre[label])
+    volume = np.bincount(label, weights=face_volume, minlength=pieces)
+    area = np.bincount(label, weights=face_area, minlength=pieces)
     closed = np.bincount(label, weights=open_face, minlength=pieces) == 0
     turn = closed & (volume < -FLAT * area ** 1.5)  # a flat or tiny piece has no inside: left as wound
     # Open pieces (a scan's holes; a CAD export's patches split by T-junctions, where an inner
     # wall's own volume is negative though it faces out) are judged together, about one centre.
     if not closed.all():
         part = ~closed[label]
-        o = tri[part].reshape(-1, 3).mean(axis=0)
-        pa, pb, pc = (tri[part, k] - o for k in range(3))
-        total = float(np.einsum("ij,ij->", pa, np.cross(pb, pc)))
-        total_area = float(np.linalg.norm(np.cross(pb - pa, pc - pa), axis=1).sum())
+        total, total_area = (x.sum() for x in _volume_area(tri[part], tri[part].reshape(-1, 3).mean(axis=0)))
         if total < -FLAT * total_area ** 1.5:
             turn |= ~closed
     flip ^= turn[label]

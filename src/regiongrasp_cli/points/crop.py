@@ -21,12 +21,12 @@ import numpy as np
 
 from regiongrasp_cli.errors import InputError
 from regiongrasp_cli.points.frame import ObjectFrame
-from regiongrasp_cli.points.sample import SurfaceSample, _fps, sample_triangles, surface_normals, triangle_areas_normals
+from regiongrasp_cli.points.sample import (OVERSAMPLE, SurfaceSample, _fps, sample_triangles, surface_normals,
+                                          triangle_areas_normals)
 
-# Area-weighted candidates per kept point, as `points.sample`; at most MAX_CANDIDATES drawn
-# (about 0.4 GB while they are drawn) when the faces reaching into the ball are much larger
-# than it (a long box of a few big triangles).
-OVERSAMPLE = 8
+# At most MAX_CANDIDATES candidates are drawn (about 0.4 GB while they are drawn) when the
+# faces reaching into the ball are much larger than it (a long box of a few big triangles);
+# per kept point `points.sample.OVERSAMPLE` of them, as for a whole surface.
 MAX_CANDIDATES = 4_000_000
 
 # The default reach: 15 cm from the region's centre covers the whole open hand around a thumb

@@ -28,7 +28,8 @@ import numpy as np
 from regiongrasp_cli.errors import InputError
 
 
-NORMAL_NEIGHBOURS = 16  # candidates averaged per kept point: with 8 candidates a point, about one spacing
+OVERSAMPLE = 8  # area-weighted candidates (or, for a cloud, spread points) drawn per kept point
+NORMAL_NEIGHBOURS = 16  # candidates averaged per kept point: with OVERSAMPLE a point, about one spacing
 THIN_WALL_SLOPE = 0.5  # the far side of a wall lies this far off the tangent plane per unit distance, or more
 CREASE_DEGREES = 60.0  # a neighbour's face turned further than this from the point's estimate is another side
 
@@ -105,8 +106,8 @@ def surface_normals(candidates: np.ndarray, candidate_normals: np.ndarray, keep:
     `neighbours` candidates, over those within CREASE_DEGREES of a reference, twice (the
     second time about the first mean). The reference is the point's own face normal, unless
     that points away from the plain mean of its neighbours (a face folded over by noise), then
-    that mean; the far side of a thin wall has no vote in it. Where a mean vanishes the point keeps its face's
-    normal."""
+    that mean; the far side of a thin wall has no vote in it. Where a mean vanishes the point
+    keeps its face's normal."""
     from scipy.spatial import cKDTree
 
     own = np.asarray(candidate_normals[keep], dtype=np.float64)
@@ -135,7 +136,7 @@ def surface_normals(candidates: np.ndarray, candidate_normals: np.ndarray, keep:
     return estimate.astype(np.float32)
 
 
-def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int = 8) -> SurfaceSample:
+def sample_surface(mesh, num_points: int = 2048, seed: int = 0, oversample: int = OVERSAMPLE) -> SurfaceSample:
     """Sample `num_points` (N) points on a triangle surface (area-weighted + FPS).
 
     mesh : anything with (V, 3) `vertices` and (F, 3) `faces` in metres (a `trimesh.Trimesh`,
@@ -225,7 +226,7 @@ def sample_point_cloud(points: np.ndarray, num_points: int = 2048, normals: np.n
     )
 
 
-def cloud_normals(points: np.ndarray, keep: np.ndarray, oversample: int = 8) -> np.ndarray:
+def cloud_normals(points: np.ndarray, keep: np.ndarray, oversample: int = OVERSAMPLE) -> np.ndarray:
     """(K, 3) normals of the kept points `keep` (K,) of an (M, 3) cloud near the origin,
     estimated (`estimate_normals`) over an even spread of `oversample` x K of its points (FPS)
     and the kept ones: the same scale as a mesh's candidates (`surface_normals`), and the
