@@ -19,7 +19,12 @@ in one call at most 3 s over importing torch; the network part for 20 grasps at 
 - The network part is `GraspSampler.sample` for one object and region: ConditionNet once,
   20 latent samples decoded in one batch, the hand layer; in-process, 1 torch thread, after
   warm-up, median of `--network-repeats` calls (also split into its three parts).
-- Every process runs with OMP_NUM_THREADS=1 unless --threads says otherwise.
+- Every process runs with OMP_NUM_THREADS=1 unless --threads says otherwise, and with
+  bytecode caching on (PYTHONDONTWRITEBYTECODE dropped from its environment), as an installed
+  package runs: pip compiles a package's modules when it installs it, and an editable
+  install writes them on its first run. Each one-mesh command runs once, untimed, before the
+  timing, so that every source tree timed has its caches. Without them each process compiles about
+  a hundred of the package's modules again (0.2-0.5 s here).
 """
 
 from __future__ import annotations
@@ -140,7 +145,8 @@ def main() -> None:
     args = ap.parse_args()
 
     def env_for(src: Path) -> dict:
-        env = {**os.environ, "OMP_NUM_THREADS": str(args.threads)}
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["OMP_NUM_THREADS"] = str(args.threads)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(src), env.get("PYTHONPATH", "")) if p)
         return env
 
@@ -179,6 +185,9 @@ def main() -> None:
         if args.other_src is not None:
             cases["other: generate -n 20 (default outputs)"] = (gen, half, other)
     targets = {"generate -n 20": 1.0, "10 meshes": 3.0, "other: generate": 1.0, "other: 10 meshes": 3.0}
+    for name, (cmd, _, case_env) in cases.items():  # untimed: writes the bytecode caches
+        if "10 meshes" not in name:  # the ten meshes import what one mesh does
+            run_once(cmd, case_env)
     results = timed_round_robin(cases)
     torch_s, torch_cpu = results[baseline]
     rows = []

@@ -12,7 +12,10 @@ from regiongrasp_cli.cli import app
 from regiongrasp_cli.grasps.generate import GenerateOptions, RegionRequest, generate, redraw_seed
 from regiongrasp_cli.grasps.sampler import GraspSampler
 from regiongrasp_cli.grasps.screen import (
+    MIN_EPSILON,
+    PREFER_EPSILON,
     passing,
+    preferred,
     MAX_DEPTH_M,
     MAX_GAP_M,
     MIN_OPPOSITION,
@@ -93,6 +96,30 @@ def test_closure_check_on_a_slab():
     assert passing(v).tolist() == [True, False]
     kept = screen_hands(hands[::-1].copy(), np.array([0, 1]), points, normals, region, 1, closure=True)
     assert kept.kept.tolist() == [1] and kept.accepted == 1
+
+
+def _values(epsilon, cr=None):
+    """ScreenValues of hands that pass every geometric check, with these epsilons (and CRs)."""
+    n = len(epsilon)
+    cr = np.ones(n) if cr is None else np.asarray(cr, dtype=float)
+    return ScreenValues(cr, np.zeros(n), np.zeros(n), np.zeros(n), np.ones(n), np.asarray(epsilon, dtype=float))
+
+
+def test_the_preferred_epsilon_comes_first_then_the_other_passing_hands():
+    """Of six hands (draw order), two preferred (epsilon >= PREFER_EPSILON), two only in force
+    closure, two failing (no closure; thumb off the region): keep 3 takes the two preferred
+    and the first closure-only hand; keep 5 all four passing and the failure closest to
+    passing; keep 2 the preferred alone."""
+    weak = 0.5 * (MIN_EPSILON + PREFER_EPSILON)
+    v = _values([weak, PREFER_EPSILON, 0.0, weak, 2 * PREFER_EPSILON, 0.3], cr=[1, 1, 1, 1, 1, 0.2])
+    assert passing(v).tolist() == [True, True, False, True, True, False]
+    assert preferred(v).tolist() == [False, True, False, False, True, False]
+    r = screen(v, 3)
+    assert r.kept.tolist() == [0, 1, 4] and r.accepted == 3 and r.preferred == 2
+    r = screen(v, 5)
+    assert r.kept.tolist() == [0, 1, 2, 3, 4] and r.accepted == 4 and r.preferred == 2
+    r = screen(v, 2)
+    assert r.kept.tolist() == [1, 4] and r.accepted == 2 and r.preferred == 2
 
 
 def test_contact_opposition_is_the_most_opposed_pair_of_contact_normals():
@@ -206,10 +233,10 @@ def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weigh
     monkeypatch.setattr(sampler, "sample", recorded)
     screened = generate([MUG], regions, sampler, GenerateOptions(num_grasps=3, seed=3, oversample=4))[0][2]
     meta = screened.meta["screen"]
-    # The random weights miss: short of 3 passing, further rounds of 12 draws were screened.
-    assert len(screened) == 3 and 0 <= meta["kept_passing"] <= 3
+    # The random weights miss: short of 3 preferred, further rounds of 12 draws were screened.
+    assert len(screened) == 3 and 0 <= meta["kept_preferred"] <= meta["kept_passing"] <= 3
     assert meta["drawn"] == 12 * (1 + meta["redraws"]) == 12 * len(calls) and meta["redraws"] <= REDRAWS
-    assert (meta["kept_passing"] < 3) == (meta["redraws"] == REDRAWS)
+    assert (meta["kept_preferred"] < 3) == (meta["redraws"] == REDRAWS)
     assert 3 <= meta["checked"] <= meta["drawn"]
     assert "screen" in screened.meta["timing_s"]
     # Round r: 12 draws seeded by redraw_seed, the cloud turned by redraw_turn; round 0 the

@@ -112,12 +112,13 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did.
     While fewer than `keep` have passed, up to `redraws` further rounds of as many draws as
     the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
-    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened. Still short, the
-    first draws refused as sunk with the thumb on the region (as many as two rounds have, at
-    most) are pushed out (`pushed_out`) and their copies, appended after all draws, screened
+    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened; while `keep` pass
+    but fewer are preferred (`screen.preferred`), up to `PREFER_REDRAWS` rounds. Still short
+    of `keep` that pass, the first draws refused as sunk with the thumb on the region (as
+    many as two rounds have, at most) are pushed out (`pushed_out`) and their copies, appended after all draws, screened
     too, a few at a time until enough pass."""
     from regiongrasp_cli.grasps.pushout import pushed_out
-    from regiongrasp_cli.grasps.screen import MIN_CR, screen_hands
+    from regiongrasp_cli.grasps.screen import MIN_CR, PREFER_REDRAWS, screen_hands
     from regiongrasp_cli.limits import MAX_REDRAWN
 
     asset = sampler.asset
@@ -135,7 +136,7 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
         start = time.perf_counter()
         result = screened(sampled, None if result is None else result.values, last and PUSH_OUT_M <= 0)
         screen_s += time.perf_counter() - start
-        if result.accepted >= keep or last:
+        if result.preferred >= keep or (result.accepted >= keep and rounds >= PREFER_REDRAWS) or last:
             break
         rounds += 1
         start = time.perf_counter()
@@ -170,6 +171,7 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
             "checked": int(np.isfinite(result.values.cr).sum()),
             **({} if eps is None else {"closure_checked": int(np.isfinite(eps).sum())}),
             "kept_passing": result.accepted,
+            "kept_preferred": result.preferred,
             "sample_index": kept.tolist(),
             "timing_s": {"screen": round(screen_s, 4), **({"redraw": round(decode_s, 4)} if rounds else {}),
                          **({"push_out": round(push_s, 4)} if push_s else {})}}

@@ -30,10 +30,20 @@ the object's resampled cloud alone (no mesh, no physics: 20-60 ms for 20 on the 
   about the cloud's centroid scaled by its largest radius, exceeds `MIN_EPSILON`. Computed
   last, only for hands that pass every other check (10-20 ms a hand).
 
+Of the hands that pass, the preferred come first: those whose epsilon is at least
+`PREFER_EPSILON` and none of whose checked vertices is deeper than `PREFER_DEPTH_M`. The
+screen keeps the first K of them in draw order, and only when fewer are preferred does it
+add the other passing hands (in draw order). Among the hands that pass the screen, the epsilon is
+the number that best tells those that pass the grip test (AUC 0.75 on val, 480 grasps;
+within objects 0.54-1.0; `tests/benchmarks/closure_vs_grip.py`): 0-5 % of those under 0.06
+held, 30 % of those over 0.1. The limits were chosen on val (docs/screen-and-refine.md): the
+depth limit alone held no more often, beside the epsilon it trims the IV the epsilon adds.
+
 Taking the first K that pass is rejection sampling: the kept grasps are the model's own
 distribution restricted to the check, so their diversity is what the model gives there. When
 fewer than K of the M x K pass, `generate` decodes up to `redraws` further rounds of M x K
-(seeds of their own) and screens them after the first (`screen_hands(done=...)` resumes
+(seeds of their own; while K pass but fewer are preferred, up to `prefer_redraws`) and
+screens them after the first (`screen_hands(done=...)` resumes
 where the last round stopped); still short, the rest are filled with the failing samples
 that come closest (`screen_score`), so a run always returns K grasps;
 `ScreenResult.accepted` says how many passed.
@@ -79,6 +89,9 @@ class ScreenConfig:
     max_overlap_points: int
     min_opposition: float
     min_epsilon: float
+    prefer_epsilon: float
+    prefer_depth_m: float
+    prefer_redraws: int
 
 
 SETTINGS = ScreenConfig()
@@ -93,6 +106,9 @@ OVERLAP_MARGIN_M = SETTINGS.overlap_margin_m
 MAX_OVERLAP_POINTS = SETTINGS.max_overlap_points
 MIN_OPPOSITION = SETTINGS.min_opposition
 MIN_EPSILON = SETTINGS.min_epsilon
+PREFER_EPSILON = SETTINGS.prefer_epsilon
+PREFER_DEPTH_M = SETTINGS.prefer_depth_m
+PREFER_REDRAWS = SETTINGS.prefer_redraws
 
 
 @dataclass(frozen=True)
@@ -100,8 +116,8 @@ class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
     the hand (float; NaN when not checked: hands that fail another check are not);
-    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0; above MIN_EPSILON only a lower
-    bound, as the check stops once it is sure; NaN where not computed: hands that fail
+    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0; above PREFER_EPSILON only a
+    lower bound, as the check stops once it is sure; NaN where not computed: hands that fail
     another check), or None when force closure is not checked."""
 
     cr: np.ndarray
@@ -115,12 +131,13 @@ class ScreenValues:
 @dataclass(frozen=True)
 class ScreenResult:
     """kept (K,) candidate indices in draw order; passed (M,) bool; accepted = passed among
-    the kept (<= K)."""
+    the kept (<= K); preferred = those of them that are preferred (`preferred`, <= accepted)."""
 
     kept: np.ndarray
     passed: np.ndarray
     accepted: int
     values: ScreenValues
+    preferred: int = 0
 
 
 def overlap_counts(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, probe: np.ndarray) -> np.ndarray:
@@ -186,7 +203,7 @@ def screen_values(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarr
     normals = np.asarray(normals, dtype=np.float64)
     for i in np.flatnonzero(_passes_geometry(values)):
         epsilon[i] = cloud_epsilon(np.asarray(vertices[i, checked], dtype=np.float64), signed[i], normals[nearest[i]],
-                                   centre, radius, enough=MIN_EPSILON)
+                                   centre, radius, enough=max(MIN_EPSILON, PREFER_EPSILON))
     return ScreenValues(cr, gap, depth, overlap, opposition, epsilon)
 
 
@@ -196,8 +213,8 @@ def cloud_epsilon(vertices: np.ndarray, signed: np.ndarray, normals: np.ndarray,
     tangent-plane distances (C,) and their nearest cloud points' outward normals (C, 3); the
     contacts are the vertices within `physics.closure.THRESHOLD` (or inside), at most
     `MAX_CONTACTS` of them (farthest point subset), moved onto their tangent planes. With
-    `enough` (the screen passes MIN_EPSILON), a lower bound once it exceeds that: the screen's
-    epsilon only says pass or fail."""
+    `enough` (the screen passes PREFER_EPSILON), a lower bound once it exceeds that: the
+    screen's epsilon only says fail, pass or preferred."""
     from regiongrasp_cli.physics.closure import MAX_CONTACTS, THRESHOLD, grasp_epsilon
 
     near = np.flatnonzero(signed < THRESHOLD)
@@ -225,7 +242,8 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
                  faces: np.ndarray | None = None, closure: bool = False,
                  done: ScreenValues | None = None, fill_up: bool = True) -> ScreenResult:
     """`screen` over M hands, checked `keep` at a time in draw order and stopped once `keep`
-    have passed: the same choice as checking all M first, at the cost of the hands it needs.
+    preferred ones have passed: the same choice as checking all M first, at the cost of the
+    hands it needs.
     Values of hands never checked are NaN (and they do not pass). done: the values of the
     first hands from an earlier call on them (a further round of draws appended after
     them): only the hands after those are checked. fill_up False: a round that will be
@@ -248,9 +266,9 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
                              probe, faces, closure)
         for name in names:
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
-        if passing(values).sum() >= keep:
+        if preferred(values).sum() >= keep:
             break
-    else:  # too few passed: the failures fill up by score, which needs the overlap of those it takes
+    else:  # too few preferred; when too few passed, the failures: the failures fill up by score, which needs the overlap of those it takes
         if faces is not None and fill_up:
             faces = np.asarray(faces, dtype=np.int64)
             _overlaps_for_fill_up(values, keep, lambda ids: overlap_counts(
@@ -265,6 +283,8 @@ def _overlaps_for_fill_up(values: ScreenValues, keep: int, count_overlap) -> Non
     until the best scores known beat every bound left. `count_overlap(ids) -> (len(ids),)`."""
     passed = passing(values)
     need = keep - int(passed.sum())
+    if need <= 0:
+        return
     todo = np.flatnonzero(~passed & np.isnan(values.overlap))
     bound = screen_score(values)  # an unknown overlap counts as 0 here: the upper bound
     todo = todo[np.argsort(-bound[todo], kind="stable")]
@@ -293,6 +313,13 @@ def passing(values: ScreenValues) -> np.ndarray:
     return ok if values.epsilon is None else ok & (values.epsilon > MIN_EPSILON)
 
 
+def preferred(values: ScreenValues) -> np.ndarray:
+    """(M,) bool: the passing candidates no deeper than PREFER_DEPTH_M whose epsilon is at
+    least PREFER_EPSILON (the epsilon not asked when force closure is not checked)."""
+    ok = passing(values) & (values.depth <= PREFER_DEPTH_M)
+    return ok if values.epsilon is None else ok & (values.epsilon >= PREFER_EPSILON)
+
+
 def screen_score(values: ScreenValues) -> np.ndarray:
     """(M,) higher is closer to passing: cr minus the gap, depth and overlap beyond their
     limits, each in units of its limit, minus the opposition's shortfall, and minus 0.25 for a
@@ -307,16 +334,19 @@ def screen_score(values: ScreenValues) -> np.ndarray:
 
 
 def screen(values: ScreenValues, keep: int) -> ScreenResult:
-    """The first `keep` passing candidates in draw order, filled up with the best-scoring
-    failures when too few pass; the kept indices are returned in draw order."""
+    """The first `keep` preferred candidates in draw order, then the first other passing
+    ones, then the best-scoring failures while too few pass; the kept indices are returned in
+    draw order."""
     count = len(values.cr)
     if not 0 < keep <= count:
         raise ValueError(f"keep must be in 1..{count}, got {keep}")
     passed = passing(values)
-    chosen = np.flatnonzero(passed)[:keep]
+    best = preferred(values)
+    chosen = np.flatnonzero(best)[:keep]
+    chosen = np.concatenate([chosen, np.flatnonzero(passed & ~best)[: keep - len(chosen)]])
     accepted = len(chosen)
     if accepted < keep:
         failed = np.flatnonzero(~passed)  # all were checked: too few passed
         order = failed[np.argsort(-screen_score(values)[failed], kind="stable")]
         chosen = np.concatenate([chosen, order[: keep - accepted]])
-    return ScreenResult(np.sort(chosen), passed, accepted, values)
+    return ScreenResult(np.sort(chosen), passed, accepted, values, int(best[chosen].sum()))
