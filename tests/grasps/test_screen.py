@@ -14,6 +14,7 @@ from regiongrasp_cli.grasps.sampler import GraspSampler
 from regiongrasp_cli.grasps.screen import (
     MIN_EPSILON,
     PREFER_EPSILON,
+    PREFER_REDRAWS,
     passing,
     preferred,
     MAX_DEPTH_M,
@@ -236,7 +237,11 @@ def test_oversampled_run_records_the_screen_and_keeps_sampled_hands(random_weigh
     # The random weights miss: short of 3 preferred, further rounds of 12 draws were screened.
     assert len(screened) == 3 and 0 <= meta["kept_preferred"] <= meta["kept_passing"] <= 3
     assert meta["drawn"] == 12 * (1 + meta["redraws"]) == 12 * len(calls) and meta["redraws"] <= REDRAWS
-    assert (meta["kept_preferred"] < 3) == (meta["redraws"] == REDRAWS)
+    # The rounds stop early only once 3 are preferred, or 3 pass and PREFER_REDRAWS rounds were drawn.
+    if meta["kept_passing"] < 3:
+        assert meta["redraws"] == REDRAWS
+    if meta["redraws"] < REDRAWS:
+        assert meta["kept_preferred"] == 3 or (meta["kept_passing"] == 3 and meta["redraws"] >= PREFER_REDRAWS)
     assert 3 <= meta["checked"] <= meta["drawn"]
     assert "screen" in screened.meta["timing_s"]
     # Round r: 12 draws seeded by redraw_seed, the cloud turned by redraw_turn; round 0 the

@@ -112,8 +112,9 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     """`keep` of the decoded hands by `grasps.screen` (draw order), and what the screen did.
     While fewer than `keep` have passed, up to `redraws` further rounds of as many draws as
     the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
-    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened; while `keep` pass
-    but fewer are preferred (`screen.preferred`), up to `PREFER_REDRAWS` rounds. Still short
+    `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened; once `keep` pass,
+    the rounds stop when `keep` are preferred (`screen.preferred`) or `PREFER_REDRAWS`
+    further rounds have been drawn in all. Still short
     of `keep` that pass, the first draws refused as sunk with the thumb on the region (as
     many as two rounds have, at most) are pushed out (`pushed_out`) and their copies, appended after all draws, screened
     too, a few at a time until enough pass."""

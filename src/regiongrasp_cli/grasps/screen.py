@@ -39,11 +39,11 @@ within objects 0.54-1.0; `tests/benchmarks/closure_vs_grip.py`): 0-5 % of those 
 held, 30 % of those over 0.1. The limits were chosen on val (docs/screen-and-refine.md): the
 depth limit alone held no more often, beside the epsilon it trims the IV the epsilon adds.
 
-Taking the first K that pass is rejection sampling: the kept grasps are the model's own
-distribution restricted to the check, so their diversity is what the model gives there. When
+Taking the first K that pass (preferred first) is rejection sampling: within each tier the
+kept grasps are the model's own distribution restricted to the check, so their diversity is what the model gives there. When
 fewer than K of the M x K pass, `generate` decodes up to `redraws` further rounds of M x K
-(seeds of their own; while K pass but fewer are preferred, up to `prefer_redraws`) and
-screens them after the first (`screen_hands(done=...)` resumes
+(seeds of their own; once K pass, rounds stop when K are preferred or `prefer_redraws`
+rounds have been drawn) and screens them after the first (`screen_hands(done=...)` resumes
 where the last round stopped); still short, the rest are filled with the failing samples
 that come closest (`screen_score`), so a run always returns K grasps;
 `ScreenResult.accepted` says how many passed.
@@ -116,8 +116,8 @@ class ScreenValues:
     """Per candidate (M,): cr in [0, 1]; gap (m, signed: negative inside) of the thumb pulp's
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
     the hand (float; NaN when not checked: hands that fail another check are not);
-    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0; above PREFER_EPSILON only a
-    lower bound, as the check stops once it is sure; NaN where not computed: hands that fail
+    opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0; above the larger of
+    MIN_EPSILON and PREFER_EPSILON only a lower bound, as the check stops once it is sure; NaN where not computed: hands that fail
     another check), or None when force closure is not checked."""
 
     cr: np.ndarray
@@ -213,8 +213,8 @@ def cloud_epsilon(vertices: np.ndarray, signed: np.ndarray, normals: np.ndarray,
     tangent-plane distances (C,) and their nearest cloud points' outward normals (C, 3); the
     contacts are the vertices within `physics.closure.THRESHOLD` (or inside), at most
     `MAX_CONTACTS` of them (farthest point subset), moved onto their tangent planes. With
-    `enough` (the screen passes PREFER_EPSILON), a lower bound once it exceeds that: the
-    screen's epsilon only says fail, pass or preferred."""
+    `enough` (the screen passes the larger of MIN_EPSILON and PREFER_EPSILON), a lower bound
+    once it exceeds that: the screen's epsilon only says fail, pass or preferred."""
     from regiongrasp_cli.physics.closure import MAX_CONTACTS, THRESHOLD, grasp_epsilon
 
     near = np.flatnonzero(signed < THRESHOLD)
@@ -268,7 +268,7 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if preferred(values).sum() >= keep:
             break
-    else:  # too few preferred; when too few passed, the failures: the failures fill up by score, which needs the overlap of those it takes
+    else:  # too few preferred; if too few passed, the failures fill up by score, which needs the overlap of those it takes
         if faces is not None and fill_up:
             faces = np.asarray(faces, dtype=np.int64)
             _overlaps_for_fill_up(values, keep, lambda ids: overlap_counts(
