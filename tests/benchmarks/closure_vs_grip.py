@@ -10,7 +10,7 @@ the Ferrari-Canny epsilon and of the deepest hand point.
         --no-sim --out runs/val
     python tests/benchmarks/closure_vs_grip.py runs/val/*/report.json
 
-The AUC is the Mann-Whitney U over (held, dropped) pairs, ties counted half; grasps with
+The AUC is `bench_holding.auc` (over (held, dropped) pairs, ties counted half); grasps with
 no value for a number (None) are left out of that number's AUC.
 """
 
@@ -21,22 +21,20 @@ import json
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import mannwhitneyu
+
+from bench_holding import auc  # the script beside this one
 
 NUMBERS = ("epsilon", "force_closure", "depth_cm", "iv_cm3", "contact_area_cm2", "num_fingers_in_contact", "cr")
 EPSILON_BANDS = (0.0, 0.001, 0.01, 0.03, 0.06, 0.1, np.inf)
 DEPTH_BANDS_CM = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, np.inf)
 
 
-def auc(values, held) -> float:
-    """Area under the ROC curve of `values` for `held` (bool); NaN without both classes."""
+def finite_auc(values, held) -> float:
+    """`bench_holding.auc` of `values` for `held` (bool) over the grasps with a value."""
     x = np.asarray(values, dtype=np.float64)
     y = np.asarray(held, dtype=bool)
     ok = np.isfinite(x)
-    x, y = x[ok], y[ok]
-    if y.all() or not y.any():
-        return float("nan")
-    return float(mannwhitneyu(x[y], x[~y]).statistic / (y.sum() * (~y).sum()))
+    return auc(x[ok], y[ok])
 
 
 def column(grasps: list[dict], name: str) -> np.ndarray:
@@ -56,7 +54,7 @@ def describe(label: str, grasps: list[dict]) -> None:
     held = np.array([bool(g["grip_success"]) for g in grasps])
     print(f"{label}: {len(grasps)} grasps, grip success {100 * held.mean():.1f} %")
     for name in NUMBERS:
-        print(f"  AUC {name:24s} {auc(column(grasps, name), held):.3f}")
+        print(f"  AUC {name:24s} {finite_auc(column(grasps, name), held):.3f}")
     print("  grip success by epsilon: " + banded(np.nan_to_num(column(grasps, "epsilon")), held, EPSILON_BANDS))
     print("  grip success by depth (cm): " + banded(np.nan_to_num(column(grasps, "depth_cm")), held, DEPTH_BANDS_CM))
 

@@ -114,10 +114,10 @@ def _screened(sampler: GraspSampler, sampled: SampledHands, obj, region, keep: i
     the first (seeded by `redraw_seed`, the object turned by `frames.redraw_turn`, within
     `limits.MAX_REDRAWN` draws in all) are decoded, appended and screened; once `keep` pass,
     the rounds stop when `keep` are preferred (`screen.preferred`) or `PREFER_REDRAWS`
-    further rounds have been drawn in all. Still short
-    of `keep` that pass, the first draws refused as sunk with the thumb on the region (as
-    many as two rounds have, at most) are pushed out (`pushed_out`) and their copies, appended after all draws, screened
-    too, a few at a time until enough pass."""
+    further rounds have been drawn in all. Still short of `keep` that pass, the first draws
+    refused as sunk with the thumb on the region (as many as two rounds have, at most) are
+    pushed out (`pushed_out`) and their copies, appended after all draws, screened too, a
+    few at a time until enough pass."""
     from regiongrasp_cli.grasps.pushout import pushed_out
     from regiongrasp_cli.grasps.screen import MIN_CR, PREFER_REDRAWS, screen_hands
     from regiongrasp_cli.limits import MAX_REDRAWN

@@ -33,15 +33,15 @@ the object's resampled cloud alone (no mesh, no physics: 20-60 ms for 20 on the 
 Of the hands that pass, the preferred come first: those whose epsilon is at least
 `PREFER_EPSILON` and none of whose checked vertices is deeper than `PREFER_DEPTH_M`. The
 screen keeps the first K of them in draw order, and only when fewer are preferred does it
-add the other passing hands (in draw order). Among the hands that pass the screen, the epsilon is
-the number that best tells those that pass the grip test (AUC 0.75 on val, 480 grasps;
+add the other passing hands (in draw order). Among the hands that pass the screen, the
+epsilon is the number that best tells those that pass the grip test (AUC 0.75 on val, 480 grasps;
 within objects 0.54-1.0; `tests/benchmarks/closure_vs_grip.py`): 0-5 % of those under 0.06
 held, 30 % of those over 0.1. The limits were chosen on val (docs/screen-and-refine.md): the
 depth limit alone held no more often, beside the epsilon it trims the IV the epsilon adds.
 
 Taking the first K that pass (preferred first) is rejection sampling: within each tier the
-kept grasps are the model's own distribution restricted to the check, so their diversity is what the model gives there. When
-fewer than K of the M x K pass, `generate` decodes up to `redraws` further rounds of M x K
+kept grasps are the model's own distribution restricted to the check, so their diversity is
+what the model gives there. When fewer than K of the M x K pass, `generate` decodes up to `redraws` further rounds of M x K
 (seeds of their own; once K pass, rounds stop when K are preferred or `prefer_redraws`
 rounds have been drawn) and screens them after the first (`screen_hands(done=...)` resumes
 where the last round stopped); still short, the rest are filled with the failing samples
@@ -117,8 +117,9 @@ class ScreenValues:
     closest vertex; depth (m, >= 0) of the deepest hand vertex; overlap: cloud points inside
     the hand (float; NaN when not checked: hands that fail another check are not);
     opposition in [-1, 1] (`contact_opposition`); epsilon (>= 0; above the larger of
-    MIN_EPSILON and PREFER_EPSILON only a lower bound, as the check stops once it is sure; NaN where not computed: hands that fail
-    another check), or None when force closure is not checked."""
+    MIN_EPSILON and PREFER_EPSILON only a lower bound, as the check stops once it is sure;
+    NaN where not computed: hands that fail another check), or None when force closure is
+    not checked."""
 
     cr: np.ndarray
     gap: np.ndarray
@@ -268,7 +269,7 @@ def screen_hands(vertices: np.ndarray, thumb_pulp: np.ndarray, points: np.ndarra
             getattr(values, name)[start:start + len(part.cr)] = getattr(part, name)
         if preferred(values).sum() >= keep:
             break
-    else:  # too few preferred; if too few passed, the failures fill up by score, which needs the overlap of those it takes
+    else:  # too few preferred; if too few passed, the failures fill up by score (needs their overlaps)
         if faces is not None and fill_up:
             faces = np.asarray(faces, dtype=np.int64)
             _overlaps_for_fill_up(values, keep, lambda ids: overlap_counts(
